@@ -1,0 +1,2 @@
+# Airspace experiment (SPEC 4). Filled in by the simulator.
+name: airspace
