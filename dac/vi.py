@@ -1,0 +1,202 @@
+"""Value iteration on the pairwise MDP and the solved Q table ("VICAS").
+
+The transition of each action is built once as a sparse matrix over grid states (chunks of
+states at a time, so the build fits in memory); the terminal state is absorbing with value 0
+(COC costs nothing there), so its column is dropped and rows that leave the grid are
+sub-stochastic. A sweep is then one sparse matrix-vector product for all actions at once:
+`Q = R + gamma * T @ max_a Q`.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from tqdm.auto import tqdm
+
+from dac.artifacts import artifact_path, get_or_build
+from dac.config import compose, require, subtree
+from dac.grid import Grid
+from dac.mdp import N_ACTIONS, PairwiseModel
+
+# keys of the mdp config that do not change the solved table
+_NON_MODEL_KEYS = ("name",)
+_SOLVER_NON_MODEL_KEYS = ("chunk_states",)
+
+
+def table_key(mdp_cfg: dict) -> dict:
+    """The part of the mdp config that determines the table (what its artifact is keyed by)."""
+    key = {k: v for k, v in mdp_cfg.items() if k not in _NON_MODEL_KEYS}
+    key["solver"] = {k: v for k, v in key["solver"].items() if k not in _SOLVER_NON_MODEL_KEYS}
+    return key
+
+
+def build_transition(grid: Grid, model: PairwiseModel, chunk_states: int = 16384,
+                     progress: bool = True) -> sp.csr_matrix:
+    """Sparse transition (6 * n, n): row `a * n + s` holds P(s' | s, a) over grid states."""
+    n = grid.n_states
+    states = grid.states()
+    starts = range(0, n, chunk_states)
+    blocks = []
+    bar = tqdm(total=N_ACTIONS * n, desc="build T", unit="state", disable=not progress,
+               unit_scale=True, leave=False)
+    for action in range(N_ACTIONS):
+        for start in starts:
+            chunk = states[start:start + chunk_states]
+            m = chunk.shape[0]
+            nxt, terminal = model.next_states(chunk, action)
+            idx, w = grid.interpolants(nxt.reshape(-1, nxt.shape[-1]))
+            w *= (model.sigma_weights[None, :] * ~terminal).reshape(-1, 1)
+            rows = np.repeat(np.arange(m), nxt.shape[1] * idx.shape[1])
+            keep = w.ravel() > 0
+            block = sp.csr_matrix((w.ravel()[keep], (rows[keep], idx.ravel()[keep])),
+                                  shape=(m, n))
+            block.sum_duplicates()
+            blocks.append(block)
+            bar.update(m)
+    bar.close()
+    T = sp.vstack(blocks, format="csr")
+    if T.indices.dtype != np.int32 and T.nnz < np.iinfo(np.int32).max:
+        T.indices = T.indices.astype(np.int32)
+        T.indptr = T.indptr.astype(np.int64)
+    return T
+
+
+@dataclass
+class SolveStats:
+    sweeps: int
+    residual: float
+    solve_s: float
+    sweep_s: float
+    residuals: list = field(default_factory=list)
+
+
+def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance: float,
+                    max_sweeps: int, progress: bool = True) -> tuple[np.ndarray, SolveStats]:
+    """Synchronous sweeps `Q <- R + discount * T @ max_a Q` from Q = 0.
+
+    `R` is (6, n); returns Q (6, n) and the sweep statistics. Stops when the largest change
+    of Q in a sweep falls below `tolerance` or after `max_sweeps` sweeps.
+    """
+    n = R.shape[1]
+    Q = np.zeros_like(R)
+    residual = np.inf
+    residuals = []
+    t0 = time.perf_counter()
+    bar = tqdm(total=max_sweeps, desc="value iteration", unit="sweep", disable=not progress,
+               leave=False)
+    sweeps = 0
+    while sweeps < max_sweeps:
+        V = Q.max(axis=0)
+        Q_new = R + discount * (T @ V).reshape(N_ACTIONS, n)
+        residual = float(np.max(np.abs(Q_new - Q)))
+        Q = Q_new
+        sweeps += 1
+        residuals.append(residual)
+        bar.update(1)
+        bar.set_postfix(residual=f"{residual:.2e}", refresh=False)
+        if residual < tolerance:
+            break
+    bar.close()
+    solve_s = time.perf_counter() - t0
+    return Q, SolveStats(sweeps, residual, solve_s, solve_s / max(sweeps, 1), residuals)
+
+
+class QTable:
+    """A solved pairwise Q table with vectorised lookups at continuous states."""
+
+    def __init__(self, grid: Grid, model: PairwiseModel, q: np.ndarray, meta: dict | None = None):
+        require(q.shape == (grid.n_states, N_ACTIONS), "q", "table shape does not match the grid",
+                q.shape)
+        self.grid = grid
+        self.model = model
+        self.q = q                      # (n_states, 6)
+        self.q_terminal = model.terminal_reward() / (1.0 - 0.0)  # value of the absorbing state
+        self.meta = meta or {}
+
+    @property
+    def turn_rates(self) -> np.ndarray:
+        """(5,) advisory turn rates, rad/s, of SR..SL."""
+        return self.model.turn_rates
+
+    def q_values(self, states: np.ndarray) -> np.ndarray:
+        """Q rows (n, 6) at continuous states (n, 5) [m, rad, rad, m/s, m/s]."""
+        states = np.asarray(states, dtype=float).reshape(-1, 5)
+        idx, w = self.grid.interpolants(states)
+        out = np.einsum("mk,mka->ma", w, self.q[idx])
+        beyond = states[:, 0] > self.grid.rho_max
+        out[beyond] = self.q_terminal
+        return out
+
+    def advisories(self, states: np.ndarray) -> np.ndarray:
+        """Greedy action index (n,) at each state (ties go to the lowest index)."""
+        return np.argmax(self.q_values(states), axis=1)
+
+
+def solve(mdp_cfg, progress: bool = True) -> tuple[QTable, dict]:
+    """Build the transition and run value iteration for an `mdp` config."""
+    grid = Grid.from_config(mdp_cfg.grid)
+    model = PairwiseModel.from_config(mdp_cfg, grid.rho_max)
+    solver = mdp_cfg.solver
+    require(solver.tolerance > 0, "mdp.solver.tolerance", "must be > 0", solver.tolerance)
+    require(isinstance(solver.max_sweeps, int) and solver.max_sweeps > 0, "mdp.solver.max_sweeps",
+            "must be a positive integer", solver.max_sweeps)
+    require(solver.chunk_states > 0, "mdp.solver.chunk_states", "must be > 0", solver.chunk_states)
+    t0 = time.perf_counter()
+    T = build_transition(grid, model, int(solver.chunk_states), progress)
+    build_s = time.perf_counter() - t0
+    R = model.reward(grid.states()).T.copy()
+    Q, stats = value_iteration(T, R, model.discount, float(solver.tolerance),
+                               int(solver.max_sweeps), progress)
+    info = {
+        "states": grid.n_states, "nnz": int(T.nnz), "sweeps": stats.sweeps,
+        "residual": stats.residual, "build_s": build_s, "solve_s": stats.solve_s,
+        "sweep_s": stats.sweep_s,
+        "transition_bytes": int(T.data.nbytes + T.indices.nbytes + T.indptr.nbytes),
+    }
+    return QTable(grid, model, np.ascontiguousarray(Q.T), info), info
+
+
+def _save(table: QTable, info: dict, path) -> None:
+    with open(path, "wb") as fh:
+        np.savez(fh, q=table.q, info=json.dumps(info))
+
+
+def _is_valid(path, grid: Grid) -> bool:
+    try:
+        with np.load(path) as data:
+            q = data["q"]
+            json.loads(str(data["info"]))
+        return q.shape == (grid.n_states, N_ACTIONS) and bool(np.all(np.isfinite(q)))
+    except Exception:
+        return False
+
+
+def table_from_config(cfg, progress: bool = True) -> QTable:
+    """The solved table for `cfg.mdp`, from the artifact cache or solved and cached now."""
+    mdp_dict = subtree(cfg, "mdp")
+    key = table_key(mdp_dict)
+    grid = Grid.from_config(cfg.mdp.grid)
+    model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
+    path = artifact_path(cfg.paths.artifacts, "qtable", key, "npz")
+    solved = {}
+
+    def build(tmp):
+        table, info = solve(cfg.mdp, progress)
+        solved["info"] = info
+        _save(table, info, tmp)
+
+    path, cached = get_or_build(path, build, lambda p: _is_valid(p, grid), key_cfg=key)
+    with np.load(path) as data:
+        q = data["q"]
+        info = json.loads(str(data["info"]))
+    info.update(cached=cached, path=str(path))
+    return QTable(grid, model, q, info)
+
+
+def load_table(overrides: list[str] | None = None, progress: bool = True) -> QTable:
+    """The table of the default config, or of the given Hydra overrides (e.g. ["mdp=small"])."""
+    return table_from_config(compose(overrides), progress)
