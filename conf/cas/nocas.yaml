@@ -1,0 +1,2 @@
+# No CAS: every aircraft always flies clear of conflict (steers to its destination).
+name: nocas

@@ -1,0 +1,38 @@
+"""Simulators: airspace, stress test, alert frequency, policy slices, trajectories.
+
+`run_experiment(cfg)` validates the config, builds the CAS and runs the experiment named by
+`cfg.sim.name`, returning its rows as a DataFrame (what `python -m dac.run` writes).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import pandas as pd
+
+from dac.config import ConfigError
+
+EXPERIMENTS = ("airspace", "stress", "alerts", "slices", "trajectories")
+
+
+def experiment_module(name: str):
+    if name not in EXPERIMENTS:
+        raise ConfigError(f"sim.name={name!r}: unknown experiment; valid: {', '.join(EXPERIMENTS)}")
+    return importlib.import_module(f"dac.sim.{name}")
+
+
+def validate(cfg) -> None:
+    """Check every input of the experiment (and the CAS name) before anything runs."""
+    from dac.cas import check_cas_name
+
+    check_cas_name(str(cfg.cas.name))
+    experiment_module(str(cfg.sim.name)).validate(cfg)
+
+
+def run_experiment(cfg, cas=None) -> pd.DataFrame:
+    """Rows of one experiment cell; `cas` overrides the one built from `cfg.cas`."""
+    from dac.cas import make_cas
+
+    validate(cfg)
+    module = experiment_module(str(cfg.sim.name))
+    return module.run(cfg, cas if cas is not None else make_cas(cfg))

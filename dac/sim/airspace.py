@@ -1,0 +1,228 @@
+"""The airspace experiment (SPEC section 4): take-offs into a square, everyone flies one CAS.
+
+Step t (dt seconds): the aircraft taking off at t appear at their origins; every aircraft
+senses the others within the sensing range (k-d tree); the metrics of the step are counted
+(aircraft-seconds, pairs inside the NMAC radius, encounter sizes); the CAS gives every
+aircraft an advisory from these observations; all turn and move at once; those within the
+arrival radius of their destination are removed.
+
+Common random numbers: the whole traffic (take-off counts, origins, destinations, initial
+headings) is drawn up front from a generator seeded by `seed` alone, so every CAS flies the
+same traffic for the same seed.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from dac import metrics
+from dac.config import require
+from dac.mdp import COC
+from dac.sim.traffic import Kinematics, observe, sense_pairs
+
+# generator streams: [stream, seed] keeps the traffic independent of anything else drawn
+TRAFFIC_STREAM = 1
+
+
+@dataclass
+class Traffic:
+    """Every flight of a run, drawn up front, in take-off order."""
+
+    takeoff_step: np.ndarray   # (M,) step at which each flight appears (sorted)
+    origin: np.ndarray         # (M, 2)
+    dest: np.ndarray           # (M, 2)
+    heading: np.ndarray        # (M,) initial heading
+
+    @property
+    def n(self) -> int:
+        return self.takeoff_step.shape[0]
+
+
+def takeoff_mean(rate: float, square_m: float, dt: float) -> float:
+    """Mean number of take-offs per step: rate (flights / km^2 / h) x area x dt / 3600 s."""
+    return rate * (square_m / 1000.0) ** 2 * dt / 3600.0
+
+
+def draw_traffic(sim, rate: float, seed: int, n_steps: int) -> Traffic:
+    """The traffic of one run: n_initial flights at step 0, then Poisson take-offs per step."""
+    rng = np.random.default_rng([TRAFFIC_STREAM, int(seed)])
+    counts = rng.poisson(takeoff_mean(rate, sim.square_m, sim.dt), size=n_steps)
+    counts[0] += int(sim.n_initial)
+    m = int(counts.sum())
+    takeoff = np.repeat(np.arange(n_steps), counts)
+    origin = rng.uniform(0.0, sim.square_m, size=(m, 2))
+    dest = rng.uniform(0.0, sim.square_m, size=(m, 2))
+    heading = rng.uniform(0.0, 2.0 * np.pi, size=m)
+    if sim.initial_heading == "destination":
+        heading = np.mod(np.arctan2(*(dest - origin).T[::-1]), 2.0 * np.pi)
+    return Traffic(takeoff, origin, dest, heading)
+
+
+def validate(cfg) -> None:
+    sim = cfg.sim
+    require(cfg.rate > 0, "rate", "take-off rate (flights / km^2 / h) must be > 0", cfg.rate)
+    require(sim.square_m > 0, "sim.square_m", "must be > 0", sim.square_m)
+    require(sim.duration_s >= sim.dt, "sim.duration_s", f"must be >= sim.dt ({sim.dt})",
+            sim.duration_s)
+    require(sim.n_initial >= 0, "sim.n_initial", "must be >= 0", sim.n_initial)
+    require(sim.speed > 0, "sim.speed", "must be > 0", sim.speed)
+    require(sim.arrival_radius > 0, "sim.arrival_radius", "must be > 0", sim.arrival_radius)
+    require(sim.sensing_range > 0, "sim.sensing_range", "must be > 0", sim.sensing_range)
+    require(sim.nmac_radius > 0, "sim.nmac_radius", "must be > 0", sim.nmac_radius)
+    require(sim.nmac_radius <= sim.sensing_range, "sim.nmac_radius",
+            f"must be <= sim.sensing_range ({sim.sensing_range})", sim.nmac_radius)
+    require(sim.initial_heading in ("uniform", "destination"), "sim.initial_heading",
+            "must be 'uniform' or 'destination'", sim.initial_heading)
+
+
+@dataclass
+class StepInfo:
+    """What one step saw (for tests and traces)."""
+
+    t: int
+    airborne: int
+    nmac_pairs: int
+    nmac_new: int
+    alerts: int
+
+
+class Airspace:
+    """The state of one airspace run (structure of arrays) and its running tallies."""
+
+    def __init__(self, cfg, cas, traffic: Traffic | None = None):
+        sim = cfg.sim
+        self.sim = sim
+        self.cas = cas
+        self.kin = Kinematics.from_config(cfg)
+        self.n_steps = int(round(sim.duration_s / sim.dt))
+        self.traffic = traffic or draw_traffic(sim, cfg.rate, cfg.seed, self.n_steps)
+        self.t = 0
+        self._next = 0                            # next flight of the traffic to take off
+        # the airborne aircraft
+        self.ids = np.empty(0, dtype=np.int64)    # index into the traffic
+        self.xy = np.empty((0, 2))
+        self.heading = np.empty(0)
+        self.flown = np.empty(0)
+        self.prev_dist = np.empty(0)
+        # tallies
+        self.aircraft_steps = 0
+        self.alert_steps = 0
+        self.enc_counts = np.zeros(len(metrics.ENCOUNTER_BINS), dtype=np.int64)
+        self.nmac = metrics.NmacEventCounter()
+        self.arrived_flown: list[np.ndarray] = []
+        self.arrived_ids: list[np.ndarray] = []
+
+    @property
+    def n(self) -> int:
+        return self.ids.shape[0]
+
+    @property
+    def dest(self) -> np.ndarray:
+        return self.traffic.dest[self.ids]
+
+    def _take_off(self) -> None:
+        steps = self.traffic.takeoff_step
+        stop = int(np.searchsorted(steps, self.t, side="right"))
+        if stop > self._next:
+            new = np.arange(self._next, stop)
+            self._next = stop
+            origin = self.traffic.origin[new]
+            self.ids = np.concatenate([self.ids, new])
+            self.xy = np.concatenate([self.xy, origin])
+            self.heading = np.concatenate([self.heading, self.traffic.heading[new]])
+            self.flown = np.concatenate([self.flown, np.zeros(new.size)])
+            self.prev_dist = np.concatenate(
+                [self.prev_dist, np.hypot(*(self.traffic.dest[new] - origin).T)])
+
+    def step(self) -> StepInfo:
+        sim, kin = self.sim, self.kin
+        self._take_off()
+        n = self.n
+        dest = self.dest
+        speed = np.full(n, float(sim.speed))
+        pairs = sense_pairs(self.xy, float(sim.sensing_range))
+        obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
+                      ids=self.ids)
+        # metrics of this step's geometry
+        self.aircraft_steps += n
+        self.enc_counts += metrics.encounter_counts(obs.counts)
+        d = self.xy[pairs[:, 1]] - self.xy[pairs[:, 0]]
+        close = pairs[np.hypot(d[:, 0], d[:, 1]) < sim.nmac_radius]
+        new_nmac = self.nmac.update(metrics.pair_keys(self.ids[close[:, 0]],
+                                                      self.ids[close[:, 1]]))
+        # decide, then everyone moves
+        advisory = self.cas.advise(obs)
+        alerts = int(np.count_nonzero(advisory != COC))
+        self.alert_steps += alerts
+        dist_now = obs.dest_dist
+        self.heading = kin.new_headings(self.xy, self.heading, dest, advisory)
+        self.xy = kin.move(self.xy, self.heading, speed)
+        self.flown = self.flown + speed * kin.dt
+        self.prev_dist = dist_now
+        arrived = np.hypot(*(dest - self.xy).T) < sim.arrival_radius
+        if arrived.any():
+            self.arrived_flown.append(self.flown[arrived])
+            self.arrived_ids.append(self.ids[arrived])
+            keep = ~arrived
+            self.ids, self.xy, self.heading = self.ids[keep], self.xy[keep], self.heading[keep]
+            self.flown, self.prev_dist = self.flown[keep], self.prev_dist[keep]
+        info = StepInfo(self.t, n, int(close.shape[0]), new_nmac, alerts)
+        self.t += 1
+        return info
+
+    def run(self, progress: bool = False) -> Airspace:
+        bar = tqdm(total=self.n_steps, desc=f"airspace {self.cas.name}", unit="step",
+                   disable=not progress, leave=False, mininterval=1.0)
+        while self.t < self.n_steps:
+            info = self.step()
+            bar.update(1)
+            if progress and self.t % 100 == 0:
+                bar.set_postfix(airborne=info.airborne, refresh=False)
+        bar.close()
+        return self
+
+    def summary(self) -> dict:
+        """The metrics of the run so far (the airspace parquet columns, less wall_s)."""
+        sim = self.sim
+        aircraft_s = self.aircraft_steps * float(sim.dt)
+        ids = np.concatenate(self.arrived_ids) if self.arrived_ids else np.empty(0, int)
+        flown = np.concatenate(self.arrived_flown) if self.arrived_flown else np.empty(0)
+        straight = np.hypot(*(self.traffic.dest[ids] - self.traffic.origin[ids]).T)
+        enc = metrics.encounter_distribution(self.enc_counts)
+        duration = self.t * float(sim.dt)
+        row = {
+            "duration_s": duration,
+            "nmac_paper": metrics.nmac_paper(self.nmac.pair_steps, aircraft_s),
+            "nmac_events_per_fh": metrics.nmac_events_per_fh(self.nmac.events, aircraft_s),
+            "route_len_norm": metrics.route_length_norm(flown, straight, sim.arrival_radius),
+            "alert_frac": self.alert_steps / self.aircraft_steps if self.aircraft_steps
+            else float("nan"),
+            "flight_hours": aircraft_s / 3600.0,
+            "flights_created": int(self._next),
+            "flights_arrived": int(ids.size),
+            "mean_airborne": aircraft_s / duration if duration else float("nan"),
+            "nmac_pair_steps": int(self.nmac.pair_steps),
+            "nmac_events": int(self.nmac.events),
+        }
+        row.update({name: float(v) for name, v in zip(metrics.ENCOUNTER_BINS, enc, strict=True)})
+        return row
+
+
+def show_progress(cfg) -> bool:
+    return bool(cfg.sim.progress) and sys.stderr.isatty()
+
+
+def run(cfg, cas) -> pd.DataFrame:
+    """One airspace run: one row of the airspace columns."""
+    t0 = time.perf_counter()
+    sim = Airspace(cfg, cas).run(progress=show_progress(cfg))
+    row = {"cas": cas.name, "rate": float(cfg.rate), "seed": int(cfg.seed)}
+    row.update(sim.summary())
+    row["wall_s"] = time.perf_counter() - t0
+    return pd.DataFrame([row])

@@ -1,0 +1,145 @@
+"""Aircraft kinematics, steering and sensing shared by every simulator (SPEC section 4).
+
+Aircraft are a structure of arrays: positions (n, 2), headings (n,), speeds (n,),
+destinations (n, 2). Headings are radians counter-clockwise from east; a positive turn rate
+turns left (the conventions of `dac.geometry` and of the pairwise MDP).
+
+One step of any simulator is: sense (pairs within the sensing range), every aircraft's CAS
+decides from those observations, then every aircraft turns and moves at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from dac.config import require
+from dac.geometry import relative_state, wrap_2pi, wrap_pi
+from dac.mdp import COC
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Step length, advisory turn rates and the COC steering law, from the config."""
+
+    dt: float
+    turn_rates: np.ndarray   # (5,) rad/s of the advisories SR..SL
+    max_turn: float          # rad/s, COC's turn rate towards the destination
+    snap: float              # rad, below this heading error COC points straight at it
+
+    @classmethod
+    def from_config(cls, cfg) -> Kinematics:
+        sim = cfg.sim
+        require(sim.dt > 0, "sim.dt", "must be > 0", sim.dt)
+        rates = np.deg2rad(np.asarray(cfg.mdp.turn_rates_deg_s, dtype=float))
+        require(sim.steering.max_turn_deg_s > 0, "sim.steering.max_turn_deg_s", "must be > 0",
+                sim.steering.max_turn_deg_s)
+        require(sim.steering.snap_deg >= 0, "sim.steering.snap_deg", "must be >= 0",
+                sim.steering.snap_deg)
+        return cls(float(sim.dt), rates, float(np.deg2rad(sim.steering.max_turn_deg_s)),
+                   float(np.deg2rad(sim.steering.snap_deg)))
+
+    def new_headings(self, xy, heading, dest, advisory) -> np.ndarray:
+        """Headings after one step's turn.
+
+        Under COC an aircraft turns towards its destination at `max_turn` until its heading
+        error falls below `snap`, and then points straight at it; under an advisory it turns
+        at the advisory's rate.
+        """
+        advisory = np.asarray(advisory)
+        to_dest = np.arctan2(dest[:, 1] - xy[:, 1], dest[:, 0] - xy[:, 0])
+        err = wrap_pi(to_dest - heading)
+        coc = advisory == COC
+        step = self.max_turn * self.dt
+        steered = np.where(np.abs(err) < self.snap, to_dest, heading + np.sign(err) * step)
+        rate = self.turn_rates[np.where(coc, 0, advisory)]
+        turned = heading + rate * self.dt
+        return wrap_2pi(np.where(coc, steered, turned))
+
+    def move(self, xy, heading, speed) -> np.ndarray:
+        """Positions after flying `speed * dt` along `heading`."""
+        d = (speed * self.dt)[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+        return xy + d
+
+
+def sense_pairs(xy: np.ndarray, sensing_range: float) -> np.ndarray:
+    """Unordered pairs (k, 2), i < j, of aircraft within `sensing_range`, via a k-d tree."""
+    if xy.shape[0] < 2:
+        return np.empty((0, 2), dtype=np.int64)
+    tree = cKDTree(xy)
+    return tree.query_pairs(r=sensing_range, output_type="ndarray").astype(np.int64)
+
+
+@dataclass
+class Observations:
+    """What every aircraft senses at one step: its pairwise states, grouped by ownship.
+
+    Pairs are ordered (one row per ownship-intruder pair, both directions of each sensed
+    pair) and sorted by ownship, so that the rows of ownship i are
+    `starts[i]:starts[i] + counts[i]`. Per-aircraft fields describe all n aircraft, for the
+    CAS that need more than the pairwise states (destination features, persistent ids).
+    """
+
+    own: np.ndarray          # (m,) ownship index of each pair, ascending
+    intruder: np.ndarray     # (m,) intruder index
+    states: np.ndarray       # (m, 5) [rho, theta, psi, v_own, v_int]
+    xy: np.ndarray           # (n, 2)
+    heading: np.ndarray      # (n,)
+    speed: np.ndarray        # (n,)
+    dest: np.ndarray         # (n, 2)
+    prev_dist: np.ndarray    # (n,) distance to destination at the previous step
+    ids: np.ndarray          # (n,) persistent aircraft ids
+    counts: np.ndarray = field(init=False)   # (n,) intruders sensed by each aircraft
+    starts: np.ndarray = field(init=False)   # (n,) first pair row of each aircraft
+
+    def __post_init__(self):
+        n = self.xy.shape[0]
+        self.counts = np.bincount(self.own, minlength=n)
+        self.starts = np.concatenate([[0], np.cumsum(self.counts)[:-1]]).astype(np.int64)
+
+    @property
+    def n(self) -> int:
+        return self.xy.shape[0]
+
+    @property
+    def dest_dist(self) -> np.ndarray:
+        """(n,) distance of each aircraft to its destination."""
+        return np.hypot(*(self.dest - self.xy).T)
+
+    @property
+    def dest_heading_error(self) -> np.ndarray:
+        """(n,) bearing of the destination minus heading, in [-pi, pi)."""
+        d = self.dest - self.xy
+        return wrap_pi(np.arctan2(d[:, 1], d[:, 0]) - self.heading)
+
+
+def observe(xy, heading, speed, dest, pairs, sensing_range=None, prev_dist=None,
+            ids=None, both_directions=True) -> Observations:
+    """Observations from candidate pairs (k, 2).
+
+    Each pair (i, j) gives the rows "i senses j" and, with `both_directions`, "j senses i"
+    (without it the pairs are directed: only the first aircraft senses the second). Pairs
+    farther than `sensing_range` are dropped when it is given (candidate pairs from an
+    enumeration rather than from `sense_pairs`).
+    """
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if sensing_range is not None and pairs.size:
+        d = xy[pairs[:, 1]] - xy[pairs[:, 0]]
+        pairs = pairs[np.hypot(d[:, 0], d[:, 1]) <= sensing_range]
+    if both_directions:
+        own = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        intr = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    else:
+        own, intr = pairs[:, 0], pairs[:, 1]
+    order = np.argsort(own, kind="stable")
+    own, intr = own[order], intr[order]
+    states = relative_state(xy[own], heading[own], speed[own], xy[intr], heading[intr],
+                            speed[intr]).reshape(-1, 5)
+    n = xy.shape[0]
+    if prev_dist is None:
+        prev_dist = np.hypot(*(dest - xy).T)
+    if ids is None:
+        ids = np.arange(n)
+    return Observations(own, intr, states, xy, heading, speed, dest, prev_dist, ids)
