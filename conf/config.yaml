@@ -1,6 +1,7 @@
 # Root config of the dac study. Every number lives under conf/; code reads it from here.
 defaults:
   - mdp: mid3
+  - correction: closest
   - cas: vicas_multi
   - sim: airspace
   - _self_

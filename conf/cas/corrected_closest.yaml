@@ -1,15 +1,19 @@
-# CorrectedClosest: VICASMulti (max-min) plus the deep correction trained with the closest
-# encoding (the 4 nearest intruders, nearest first), SPEC section 3.
-# Selects the matching correction config, whose trained network (an artifact keyed by the
-# correction and mdp configs and the seed) is loaded, or trained once if missing.
+# @package _global_
+# CorrectedClosest: VICASMulti (max-min) plus the deep correction trained with the closest encoding
+# (the 4 nearest intruders, nearest first), SPEC section 3. Global package so that it can select the matching
+# correction config; the trained network (an artifact keyed by the correction and mdp
+# configs and the training seed) is loaded, or trained once if missing.
 defaults:
   - override /correction: closest
-name: corrected_closest
-encoding: closest
-# correction weight at evaluation, separate from correction.w_c (training): the policy is
-# argmax_a (1 - w_c) Q_lo + w_c delta. The paper's authors used 0.005 to 0.09.
-w_c: ${correction.w_c}
-# seed of the training run whose network is flown (the top-level seed is the traffic's)
-train_seed: 0
-# train the network now if its artifact is missing (false: fail with the command to run)
-train_if_missing: true
+cas:
+  name: corrected_closest
+  encoding: closest
+  # correction weight at evaluation, separate from correction.w_c (training): the policy is
+  # argmax_a (1 - w_c) Q_lo + w_c delta. The paper's authors flew 0.005 to 0.09.
+  w_c: ${correction.w_c}
+  # seed of the training run whose network is flown (the top-level seed is the traffic's)
+  train_seed: 0
+  # train the network now if its artifact is missing (false: fail, naming the command)
+  train_if_missing: true
+  # an aircraft that senses no intruder gets COC (the CAS interface), whatever the network
+  coc_when_clear: true

@@ -1,0 +1,6 @@
+# Deep correction with the 4 closest intruders, nearest first (paper "Closest Intruders").
+defaults:
+  - sector
+  - _self_
+name: closest
+encoding: closest

@@ -1,0 +1,88 @@
+# Deep correction (SPEC section 3, paper "Deep Correction"): network input, training
+# environment, correction reward and DQN. `closest.yaml` differs only in the encoding.
+name: sector
+# slot encoding of the network input: sector (closest intruder per 90 deg quadrant of
+# relative bearing) | closest (4 nearest, nearest first)
+encoding: sector
+# intruders farther than this (m) are not in the network state (nor in Q_lo)
+sensing_range: 1000.0
+# input scaling: rho / scale.rho, speeds / scale.speed, destination distances / scale.dest
+# (angles are divided by 2pi, the heading error by pi)
+scale: {rho: 1000.0, speed: 50.0, dest: 10000.0}
+# correction weight during training: Q = (1 - w_c) Q_lo + w_c delta (evaluation has its own,
+# cas.w_c)
+w_c: 0.25
+
+env:
+  # environments stepped together in one numpy pass (one Q-table lookup for all their pairs)
+  n_envs: 16
+  dt: ${mdp.dt}
+  own_speed: 50.0          # m/s
+  dest_range: 10000.0      # m, destination distance from the start, random direction
+  arrival_radius: 120.0    # m, episode ends (terminated) on arrival
+  max_steps: 1000          # episode truncated after this many steps
+  # intruders appear on a ring around the ownship and fly to another point of it
+  ring_radius: 1200.0      # m; an intruder leaves once beyond it (or at its goal)
+  intruder_speed: {min: 50.0, max: 50.0}   # m/s, uniform
+  goal_offset_deg: {min: 45.0, max: 315.0}  # goal angle = spawn angle + U(min, max)
+  heading_noise_deg: 20.0  # initial heading = bearing to goal + N(0, this)
+  intruder_arrival_radius: 120.0
+  # live intruders kept at once: a target count drawn per episode, uniform in [min, max];
+  # intruders that leave are replaced
+  n_intruders: {min: 1, max: 8}
+  # intruders fly VICAS against their most threatening neighbour (lowest max-Q among the
+  # ownship and the other intruders within sensing range): softmax | greedy
+  intruder_policy: softmax
+  # softmax temperature in normalised-Q units (Q rows of the table differ by ~0.005-0.05;
+  # a temperature of 1 would make intruders' advisories almost uniformly random)
+  softmax_temperature: 0.001
+  # under COC an aircraft steers to its destination at this rate until within the tolerance,
+  # then points straight at it
+  coc_turn_deg_s: 10.0
+  coc_heading_tolerance_deg: 10.0
+  # encounter bearing distribution (relative to ownship heading): 30 bins of 12 deg centred
+  # at 6, 18, ..., 354 deg; the first 15 probabilities, the other 15 mirror them
+  bearing_bin_deg: 12.0
+  bearing_probs_half: [0.0489, 0.0474, 0.0474, 0.0459, 0.0425, 0.0403, 0.0365, 0.0333, 0.0304,
+                       0.0269, 0.0237, 0.0210, 0.0194, 0.0183, 0.0181]
+
+# correction reward, divided by the pairwise normaliser of mdp.reward
+reward:
+  w_conflict: 50.0
+  w_a: 2.0                 # per (deg/s)^2
+  w_nmac: 7000.0           # averaged over the 4 slots
+  w_rho: 500.0             # averaged over the 4 slots
+  rho_nmac: 150.0          # m
+  w_deviation: 0.8         # per degree of heading error to the destination
+  w_digression: 50.0       # per metre the distance to the destination grew this step
+  w_dest: 0.0              # on arrival
+
+dqn:
+  hidden: [64, 32, 32, 32, 32]
+  dueling: true
+  double_q: true
+  lr: 1.0e-4
+  adam_eps: 1.0e-8
+  grad_clip: 10.0          # global gradient-norm clip
+  huber_delta: 1.0
+  discount: ${mdp.solver.discount}
+  buffer_size: 300000
+  prioritized: false       # proportional prioritized replay instead of uniform
+  per_alpha: 0.6
+  per_beta: 0.4
+  per_eps: 1.0e-6
+  total_steps: 2000000     # environment steps (summed over the n_envs environments)
+  learning_starts: 100000
+  # SPEC/authors: batch 64 every 2 steps. On 2 CPU cores an update costs about as much at
+  # 256 as at 64 (per-op overhead), so the default replays the same 32 samples per
+  # environment step as 256 every 8 steps: ~2.5x faster end to end (benchmarks/bench_train.py)
+  batch_size: 256
+  train_freq: 8            # one gradient update per this many environment steps
+  target_update: 5000      # environment steps between target-network copies
+  eps_start: 1.0
+  eps_end: 0.01
+  eps_fraction: 0.5        # epsilon decays linearly over this fraction of total_steps
+  # torch threads for training (this machine has 2 cores shared with simulations)
+  threads: 1
+  log_every: 2000          # environment steps between rows of the training log
+  checkpoint_every: 100000 # environment steps between partial checkpoints (0: never)

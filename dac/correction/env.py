@@ -1,0 +1,362 @@
+"""Training environment of the deep correction (paper "State Transition through Simulation").
+
+One learning ownship flies from the origin to a destination `dest_range` away in a random
+direction (it starts pointing at it). Intruders appear on a ring of radius `ring_radius`
+around the ownship, at a bearing (relative to the ownship heading) drawn from the encounter
+bearing distribution, and head for another point of the ring (spawn angle + U(45, 315) deg)
+with N(0, 20 deg) heading noise. They fly VICAS against their most threatening neighbour
+(lowest max-Q among the ownship and the other intruders within sensing range), their
+advisory drawn through a softmax over its Q row, and leave when beyond the ring or at their
+goal; a per-episode target number of live intruders is kept by spawning replacements.
+The episode ends on arrival (terminated) or after `max_steps` (truncated).
+
+`TrafficBatch` steps many independent environments at once (structure of arrays, one numpy
+pass, one Q-table lookup for all pairs); `CorrectionEnv` is the single-environment
+Gymnasium wrapper (`reset(seed=...) -> (obs, info)`, 5-tuple `step`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+from dac.config import require
+from dac.encoding import DEST_DIM, N_SLOTS, OBS_DIM, SLOT_DIM, Encoder, destination_features, \
+    slot_q_lo
+from dac.geometry import relative_state, wrap_2pi, wrap_pi
+from dac.mdp import COC, N_ACTIONS
+
+
+@dataclass(frozen=True)
+class EnvParams:
+    """Numbers of the training environment (from `cfg.correction` and `cfg.mdp`)."""
+
+    encoder: Encoder
+    turn_rates: np.ndarray        # (5,) rad/s of SR..SL
+    normaliser: float             # pairwise reward normaliser of mdp.reward
+    dt: float
+    own_speed: float
+    dest_range: float
+    arrival_radius: float
+    max_steps: int
+    ring_radius: float
+    intruder_speed: tuple[float, float]
+    goal_offset: tuple[float, float]   # rad
+    heading_noise: float               # rad
+    intruder_arrival_radius: float
+    n_intruders: tuple[int, int]
+    softmax: bool
+    temperature: float
+    coc_turn: float                    # rad/s
+    coc_tolerance: float               # rad
+    bearing_centres: np.ndarray        # (30,) rad
+    bearing_probs: np.ndarray          # (30,)
+    # reward weights
+    w_conflict: float
+    w_a: float
+    w_nmac: float
+    w_rho: float
+    rho_nmac: float
+    w_deviation: float
+    w_digression: float
+    w_dest: float
+
+    @property
+    def sensing_range(self) -> float:
+        return self.encoder.sensing_range
+
+    @classmethod
+    def from_config(cls, cfg) -> EnvParams:
+        c, e, r = cfg.correction, cfg.correction.env, cfg.correction.reward
+        m = cfg.mdp.reward
+        rates = np.deg2rad(np.asarray(cfg.mdp.turn_rates_deg_s, dtype=float))
+        require(rates.shape == (N_ACTIONS - 1,), "mdp.turn_rates_deg_s",
+                f"needs {N_ACTIONS - 1} rates", list(cfg.mdp.turn_rates_deg_s))
+        normaliser = (float(m.w_conflict) + float(m.w_a) * float(np.max(np.rad2deg(
+            np.abs(rates))))**2 + float(m.w_nmac) + np.e * float(m.w_rho))
+        half = np.asarray(e.bearing_probs_half, dtype=float)
+        require(half.ndim == 1 and half.size > 0 and np.all(half >= 0),
+                "correction.env.bearing_probs_half", "must be non-negative numbers",
+                list(e.bearing_probs_half))
+        probs = np.concatenate([half, half[::-1]])
+        probs = probs / probs.sum()
+        width = np.deg2rad(float(e.bearing_bin_deg))
+        require(abs(width * probs.size - 2 * np.pi) < 1e-6, "correction.env.bearing_bin_deg",
+                f"bins must cover 360 deg ({probs.size} bins)", e.bearing_bin_deg)
+        centres = width * (np.arange(probs.size) + 0.5)
+        n_min, n_max = int(e.n_intruders.min), int(e.n_intruders.max)
+        require(0 <= n_min <= n_max, "correction.env.n_intruders",
+                "needs 0 <= min <= max", dict(e.n_intruders))
+        require(int(e.max_steps) > 0, "correction.env.max_steps", "must be > 0", e.max_steps)
+        require(float(e.ring_radius) > float(c.sensing_range), "correction.env.ring_radius",
+                "must exceed correction.sensing_range (intruders enter from outside)",
+                e.ring_radius)
+        require(e.intruder_policy in ("softmax", "greedy"), "correction.env.intruder_policy",
+                "must be softmax or greedy", e.intruder_policy)
+        require(float(e.softmax_temperature) > 0, "correction.env.softmax_temperature",
+                "must be > 0", e.softmax_temperature)
+        return cls(
+            encoder=Encoder.from_config(c), turn_rates=rates, normaliser=normaliser,
+            dt=float(e.dt), own_speed=float(e.own_speed), dest_range=float(e.dest_range),
+            arrival_radius=float(e.arrival_radius), max_steps=int(e.max_steps),
+            ring_radius=float(e.ring_radius),
+            intruder_speed=(float(e.intruder_speed.min), float(e.intruder_speed.max)),
+            goal_offset=(np.deg2rad(float(e.goal_offset_deg.min)),
+                         np.deg2rad(float(e.goal_offset_deg.max))),
+            heading_noise=np.deg2rad(float(e.heading_noise_deg)),
+            intruder_arrival_radius=float(e.intruder_arrival_radius),
+            n_intruders=(n_min, n_max), softmax=e.intruder_policy == "softmax",
+            temperature=float(e.softmax_temperature), coc_turn=np.deg2rad(float(e.coc_turn_deg_s)),
+            coc_tolerance=np.deg2rad(float(e.coc_heading_tolerance_deg)),
+            bearing_centres=centres, bearing_probs=probs,
+            w_conflict=float(r.w_conflict), w_a=float(r.w_a), w_nmac=float(r.w_nmac),
+            w_rho=float(r.w_rho), rho_nmac=float(r.rho_nmac), w_deviation=float(r.w_deviation),
+            w_digression=float(r.w_digression), w_dest=float(r.w_dest),
+        )
+
+
+def steer_to(xy, heading, goal_xy, max_rate, tolerance, dt):
+    """COC steering: turn towards the goal at `max_rate` until the heading error is below
+    `tolerance`, then point straight at it. Returns the new heading."""
+    d = goal_xy - xy
+    bearing = np.arctan2(d[..., 1], d[..., 0])
+    err = wrap_pi(bearing - heading)
+    turned = heading + np.sign(err) * max_rate * dt
+    return wrap_2pi(np.where(np.abs(err) < tolerance, bearing, turned))
+
+
+def advisory_heading(xy, heading, goal_xy, advisory, params: EnvParams):
+    """New heading after one step of `advisory` (COC: steer to the goal)."""
+    rate = params.turn_rates[np.minimum(advisory, N_ACTIONS - 2)]
+    turned = wrap_2pi(heading + rate * params.dt)
+    coc = steer_to(xy, heading, goal_xy, params.coc_turn, params.coc_tolerance, params.dt)
+    return np.where(advisory == COC, coc, turned)
+
+
+class TrafficBatch:
+    """`n_envs` independent training environments stepped together (structure of arrays)."""
+
+    def __init__(self, params: EnvParams, table, n_envs: int, rng: np.random.Generator):
+        self.p = params
+        self.table = table
+        self.E = int(n_envs)
+        self.K = max(params.n_intruders[1], 1)
+        self.rng = rng
+        E, K = self.E, self.K
+        self.own_xy = np.zeros((E, 2))
+        self.own_h = np.zeros(E)
+        self.dest = np.zeros((E, 2))
+        self.prev_dist = np.zeros(E)
+        self.t = np.zeros(E, dtype=np.int64)
+        self.target_n = np.zeros(E, dtype=np.int64)
+        self.int_xy = np.zeros((E, K, 2))
+        self.int_h = np.zeros((E, K))
+        self.int_v = np.zeros((E, K))
+        self.int_goal = np.zeros((E, K, 2))
+        self.alive = np.zeros((E, K), dtype=bool)
+        self.obs = np.zeros((E, OBS_DIM), dtype=np.float32)
+        self.q_lo = np.zeros((E, N_ACTIONS))
+        self.slots = np.zeros((E, N_SLOTS, SLOT_DIM))
+        self.present = np.zeros((E, N_SLOTS), dtype=bool)
+        self.dest_feat = np.zeros((E, DEST_DIM))
+
+    # -- episode start -------------------------------------------------------------------
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """Start new episodes in the environments of `mask` (all if None); re-observe."""
+        idx = np.arange(self.E) if mask is None else np.flatnonzero(mask)
+        if idx.size:
+            n = idx.size
+            angle = self.rng.uniform(0.0, 2 * np.pi, n)
+            self.own_xy[idx] = 0.0
+            self.own_h[idx] = wrap_2pi(angle)
+            self.dest[idx] = self.p.dest_range * np.column_stack([np.cos(angle), np.sin(angle)])
+            self.prev_dist[idx] = self.p.dest_range
+            self.t[idx] = 0
+            lo, hi = self.p.n_intruders
+            self.target_n[idx] = self.rng.integers(lo, hi + 1, n)
+            self.alive[idx] = False
+            self._spawn()
+        self._observe()
+
+    def _spawn(self) -> None:
+        """Fill dead intruder slots up to each environment's target count."""
+        dead = ~self.alive
+        need = self.target_n - self.alive.sum(axis=1)
+        rank = np.cumsum(dead, axis=1) - 1
+        spawn = dead & (rank < need[:, None])
+        e, k = np.nonzero(spawn)
+        n = e.size
+        if n == 0:
+            return
+        p, rng = self.p, self.rng
+        bin_ = rng.choice(p.bearing_centres.size, size=n, p=p.bearing_probs)
+        bearing = p.bearing_centres[bin_]
+        spawn_angle = self.own_h[e] + bearing
+        goal_angle = spawn_angle + rng.uniform(p.goal_offset[0], p.goal_offset[1], n)
+        centre = self.own_xy[e]
+        start = centre + p.ring_radius * np.column_stack([np.cos(spawn_angle),
+                                                          np.sin(spawn_angle)])
+        goal = centre + p.ring_radius * np.column_stack([np.cos(goal_angle), np.sin(goal_angle)])
+        d = goal - start
+        heading = np.arctan2(d[:, 1], d[:, 0]) + rng.normal(0.0, p.heading_noise, n)
+        self.int_xy[e, k] = start
+        self.int_goal[e, k] = goal
+        self.int_h[e, k] = wrap_2pi(heading)
+        self.int_v[e, k] = rng.uniform(p.intruder_speed[0], p.intruder_speed[1], n)
+        self.alive[e, k] = True
+
+    # -- observation ---------------------------------------------------------------------
+    def ego_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pairwise states (m, 5) of the ownship against its live intruders, and the env index."""
+        e, k = np.nonzero(self.alive)
+        states = relative_state(self.own_xy[e], self.own_h[e], self.p.own_speed,
+                                self.int_xy[e, k], self.int_h[e, k], self.int_v[e, k])
+        return states, e
+
+    def _observe(self) -> None:
+        states, owner = self.ego_pairs()
+        self.dest_feat = destination_features(self.own_xy, self.own_h, self.dest, self.prev_dist)
+        self.obs, self.slots, self.present = self.p.encoder.encode(states, owner, self.E,
+                                                                   self.dest_feat)
+        self.q_lo = slot_q_lo(self.table, self.slots, self.present)
+
+    # -- intruder policy -----------------------------------------------------------------
+    def intruder_advisories(self) -> np.ndarray:
+        """(E, K) advisory of every intruder: VICAS against its most threatening neighbour."""
+        E, K, p = self.E, self.K, self.p
+        adv = np.full((E, K), COC, dtype=np.int64)
+        xy = np.concatenate([self.int_xy, self.own_xy[:, None]], axis=1)     # (E, K+1, 2)
+        h = np.concatenate([self.int_h, self.own_h[:, None]], axis=1)
+        v = np.concatenate([self.int_v, np.full((E, 1), p.own_speed)], axis=1)
+        live = np.concatenate([self.alive, np.ones((E, 1), dtype=bool)], axis=1)
+        diff = xy[:, None, :, :] - xy[:, :K, None, :]                          # (E, K, K+1, 2)
+        dist2 = np.einsum("ekjd,ekjd->ekj", diff, diff)
+        valid = (self.alive[:, :, None] & live[:, None, :]
+                 & (dist2 <= p.sensing_range**2))
+        valid[:, np.arange(K), np.arange(K)] = False
+        e, i, j = np.nonzero(valid)
+        if e.size == 0:
+            return adv
+        states = relative_state(xy[e, i], h[e, i], v[e, i], xy[e, j], h[e, j], v[e, j])
+        q = self.table.q_values(states)
+        threat = q.max(axis=1)
+        owner = e * K + i
+        order = np.lexsort((threat, owner))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = owner[order][1:] != owner[order][:-1]
+        pick = order[first]
+        rows = q[pick]
+        if p.softmax:
+            z = (rows - rows.max(axis=1, keepdims=True)) / p.temperature
+            prob = np.exp(z)
+            cdf = np.cumsum(prob, axis=1)
+            u = self.rng.random(rows.shape[0]) * cdf[:, -1]
+            choice = np.minimum((cdf < u[:, None]).sum(axis=1), N_ACTIONS - 1)
+        else:
+            choice = np.argmax(rows, axis=1)
+        adv[e[pick], i[pick]] = choice
+        return adv
+
+    # -- dynamics ------------------------------------------------------------------------
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Advance every environment one step with the ownship `actions` (E,).
+
+        Returns (reward, terminated, truncated, info); afterwards `obs`, `q_lo` hold the new
+        observation (environments are not reset here: call `reset(done)`).
+        """
+        p = self.p
+        a = np.asarray(actions, dtype=np.int64).reshape(self.E)
+        int_adv = self.intruder_advisories()
+        # every aircraft decides from the same observation, then all move
+        self.own_h = advisory_heading(self.own_xy, self.own_h, self.dest, a, p)
+        self.own_xy = self.own_xy + p.own_speed * p.dt * np.column_stack(
+            [np.cos(self.own_h), np.sin(self.own_h)])
+        new_h = advisory_heading(self.int_xy, self.int_h, self.int_goal, int_adv, p)
+        self.int_h = np.where(self.alive, new_h, self.int_h)
+        step_xy = (self.int_v * p.dt)[..., None] * np.stack([np.cos(self.int_h),
+                                                            np.sin(self.int_h)], axis=-1)
+        self.int_xy = np.where(self.alive[..., None], self.int_xy + step_xy, self.int_xy)
+        self.t += 1
+
+        # NMAC count: every live intruder closer than rho_nmac (pair-steps)
+        rel = self.int_xy - self.own_xy[:, None]
+        dist = np.hypot(rel[..., 0], rel[..., 1])
+        nmac = (self.alive & (dist < p.rho_nmac)).sum(axis=1)
+
+        self.prev_dist = self.dest_feat[:, 1].copy()
+        self._observe_after_move(dist)
+        reward, arrived = self._reward(a)
+        terminated = arrived
+        truncated = ~terminated & (self.t >= p.max_steps)
+        info = {"nmac": nmac, "arrived": arrived, "alert": a != COC}
+        return reward, terminated, truncated, info
+
+    def _observe_after_move(self, dist: np.ndarray) -> None:
+        # intruders leave when beyond the ring or at their goal; replacements appear
+        g = self.int_goal - self.int_xy
+        at_goal = np.hypot(g[..., 0], g[..., 1]) < self.p.intruder_arrival_radius
+        self.alive &= ~((dist > self.p.ring_radius) | at_goal)
+        self._spawn()
+        self._observe()
+
+    def _reward(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p = self.p
+        rate_deg = np.rad2deg(p.turn_rates[np.minimum(a, N_ACTIONS - 2)])
+        alert = a != COC
+        r = -np.where(alert, p.w_conflict + p.w_a * rate_deg**2, 0.0)
+        rho = self.slots[..., 0]
+        close = p.w_nmac * (rho < p.rho_nmac) + p.w_rho * np.exp(-(rho - p.rho_nmac) / p.rho_nmac)
+        r -= np.where(self.present, close, 0.0).sum(axis=1) / N_SLOTS
+        err, dist, prev = self.dest_feat.T
+        arrived = dist < p.arrival_radius
+        r -= p.w_deviation * np.abs(np.rad2deg(err))
+        r -= p.w_digression * (dist - prev)
+        r += p.w_dest * arrived
+        return r / p.normaliser, arrived
+
+
+class CorrectionEnv(gym.Env):
+    """Gymnasium view of one training environment (observation: the 23-value network input).
+
+    `info["q_lo"]` carries the max-min low-fidelity Q row (6,) of the observation and
+    `info["nmac"]` the number of intruders within the NMAC radius after the step.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, params: EnvParams, table):
+        super().__init__()
+        self.params = params
+        self.table = table
+        enc = params.encoder
+        v_max = max(params.own_speed, params.intruder_speed[1])
+        slot_hi = [enc.sensing_range / enc.rho_scale, 1.0, 1.0, v_max / enc.speed_scale,
+                   v_max / enc.speed_scale]
+        d_hi = (params.dest_range + params.max_steps * params.own_speed * params.dt
+                + params.arrival_radius) / enc.dest_scale
+        low = np.array([0.0] * (N_SLOTS * SLOT_DIM) + [-1.0, 0.0, 0.0], dtype=np.float32)
+        high = np.array(slot_hi * N_SLOTS + [1.0, d_hi, d_hi], dtype=np.float32)
+        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+        self.action_space = gym.spaces.Discrete(N_ACTIONS)
+        self._batch: TrafficBatch | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._batch = TrafficBatch(self.params, self.table, 1, self.np_random)
+        self._batch.reset()
+        return self._batch.obs[0].copy(), {"q_lo": self._batch.q_lo[0].copy()}
+
+    def step(self, action):
+        b = self._batch
+        reward, terminated, truncated, info = b.step(np.array([int(action)]))
+        out_info = {"q_lo": b.q_lo[0].copy(), "nmac": int(info["nmac"][0]),
+                    "arrived": bool(info["arrived"][0])}
+        return (b.obs[0].copy(), float(reward[0]), bool(terminated[0]), bool(truncated[0]),
+                out_info)
+
+
+def make_env(cfg, table) -> CorrectionEnv:
+    """The Gymnasium training environment of a composed config."""
+    return CorrectionEnv(EnvParams.from_config(cfg), table)

@@ -1,0 +1,64 @@
+"""The correction network delta(s, a; theta) and the corrected value of SPEC section 3.
+
+    Q(s, a) = (1 - w_c) * Q_lo(s, a) + w_c * delta(s, a; theta)
+
+with Q_lo the max-min fusion of the pairwise Q rows over the intruders in the network state.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from dac.encoding import OBS_DIM
+from dac.mdp import N_ACTIONS
+
+
+class CorrectionNet(nn.Module):
+    """ReLU MLP from the 23-value input to 6 corrections, optionally with a dueling head."""
+
+    def __init__(self, obs_dim: int = OBS_DIM, n_actions: int = N_ACTIONS,
+                 hidden: tuple[int, ...] = (64, 32, 32, 32, 32), dueling: bool = True):
+        super().__init__()
+        self.arch = {"obs_dim": int(obs_dim), "n_actions": int(n_actions),
+                     "hidden": [int(h) for h in hidden], "dueling": bool(dueling)}
+        layers, width = [], obs_dim
+        for h in hidden:
+            layers += [nn.Linear(width, h), nn.ReLU()]
+            width = h
+        self.trunk = nn.Sequential(*layers)
+        self.dueling = dueling
+        if dueling:
+            self.value = nn.Linear(width, 1)
+            self.advantage = nn.Linear(width, n_actions)
+        else:
+            self.head = nn.Linear(width, n_actions)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        z = self.trunk(obs)
+        if not self.dueling:
+            return self.head(z)
+        adv = self.advantage(z)
+        return self.value(z) + adv - adv.mean(dim=-1, keepdim=True)
+
+
+def corrected_q(net: nn.Module, obs: torch.Tensor, q_lo: torch.Tensor, w_c: float) -> torch.Tensor:
+    """(1 - w_c) * Q_lo + w_c * delta(obs): the corrected action values (n, 6)."""
+    return (1.0 - w_c) * q_lo + w_c * net(obs)
+
+
+def save_network(net: CorrectionNet, path, extra: dict | None = None) -> None:
+    """Write the network (architecture + weights + any metadata) with torch.save."""
+    payload = {"arch": net.arch, "state_dict": net.state_dict(), "extra": extra or {}}
+    torch.save(payload, path)
+
+
+def load_network(path, device: str = "cpu") -> tuple[CorrectionNet, dict]:
+    """Read a network written by `save_network`; returns (net in eval mode, metadata)."""
+    payload = torch.load(path, map_location=device, weights_only=False)
+    arch = payload["arch"]
+    net = CorrectionNet(arch["obs_dim"], arch["n_actions"], tuple(arch["hidden"]),
+                        arch["dueling"]).to(device)
+    net.load_state_dict(payload["state_dict"])
+    net.eval()
+    return net, payload.get("extra", {})

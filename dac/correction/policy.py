@@ -1,0 +1,150 @@
+"""The trained correction as an artifact, and the corrected CAS flown by the simulators.
+
+The network is an artifact keyed by the correction config (less the keys that do not change
+the result), the part of the mdp config that determines the Q table it corrects, and the
+training seed: `load_or_train(cfg)` returns it from `<artifacts>/correction/<hash>.pt` or
+trains it once under a file lock (parallel sweep jobs wait for one build). The training log
+lands beside it as `<hash>.log.csv`, partial checkpoints as `<hash>.partial.pt`.
+
+The corrected policy (paper "Corrected Policy"):
+
+    pi_c(s) = argmax_a (1 - w_c) Q_lo(s, a) + w_c delta(s, a)
+
+with Q_lo the max-min fusion of the slots' pairwise Q rows and w_c the evaluation weight
+(`cas.w_c`, its own knob, separate from the training weight `correction.w_c`).
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+
+from dac.artifacts import artifact_path, get_or_build
+from dac.config import ConfigError, require, subtree
+from dac.correction.network import CorrectionNet, load_network, save_network
+from dac.encoding import Encoder, destination_features, slot_q_lo
+from dac.mdp import COC
+
+# correction keys that do not change the trained network
+_NON_RESULT_KEYS = ("name",)
+_DQN_NON_RESULT_KEYS = ("threads", "log_every", "checkpoint_every")
+
+
+def network_key(cfg) -> dict:
+    """What the trained network is keyed by: correction config, Q-table config, seed."""
+    from dac.vi import table_key
+
+    corr = {k: v for k, v in subtree(cfg, "correction").items() if k not in _NON_RESULT_KEYS}
+    corr["dqn"] = {k: v for k, v in corr["dqn"].items() if k not in _DQN_NON_RESULT_KEYS}
+    return {"correction": corr, "mdp": table_key(subtree(cfg, "mdp")), "seed": int(cfg.seed)}
+
+
+def network_path(cfg) -> Path:
+    return artifact_path(cfg.paths.artifacts, "correction", network_key(cfg), "pt")
+
+
+def log_path_of(path: Path) -> Path:
+    return Path(path).with_suffix(".log.csv")
+
+
+def partial_path_of(path: Path) -> Path:
+    return Path(path).with_suffix(".partial.pt")
+
+
+def _is_valid(path) -> bool:
+    try:
+        net, extra = load_network(path)
+        return bool(extra.get("complete")) and all(
+            torch.isfinite(p).all() for p in net.parameters())
+    except Exception:
+        return False
+
+
+def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = True
+                  ) -> tuple[CorrectionNet, Path, bool]:
+    """(network on cfg.device, artifact path, cached) for the correction of `cfg`."""
+    from dac.correction.dqn import train
+    from dac.vi import table_from_config
+
+    key = network_key(cfg)
+    path = network_path(cfg)
+    if not allow_train and not (path.exists() and _is_valid(path)):
+        raise ConfigError(
+            f"no trained correction network at {path} for correction={cfg.correction.name} "
+            f"mdp={cfg.mdp.name} seed={cfg.seed}; build it with: python -m dac.train "
+            f"correction={cfg.correction.name} mdp={cfg.mdp.name} seed={cfg.seed}")
+
+    def build(tmp):
+        tab = table if table is not None else table_from_config(cfg, progress=progress)
+        result = train(cfg, tab, progress=progress, log_path=log_path_of(path),
+                       checkpoint_path=partial_path_of(path))
+        save_network(result.net, tmp, {"complete": True, "steps": result.steps,
+                                       "updates": result.updates, "wall_s": result.wall_s,
+                                       "key": key})
+
+    path, cached = get_or_build(path, build, _is_valid, key_cfg=key)
+    partial = partial_path_of(path)
+    if partial.exists():
+        partial.unlink()
+    net, _ = load_network(path, str(cfg.device))
+    return net, path, cached
+
+
+class CorrectedCAS:
+    """VICASMulti plus the deep correction; `advise(obs)` follows the `dac.cas` interface."""
+
+    def __init__(self, name: str, table, encoder: Encoder, net: CorrectionNet, w_c: float,
+                 device: str = "cpu", coc_when_clear: bool = True):
+        require(0.0 <= w_c <= 1.0, "cas.w_c", "must lie in [0, 1]", w_c)
+        self.name = name
+        self.table = table
+        self.encoder = encoder
+        self.net = net
+        self.w_c = float(w_c)
+        self.device = torch.device(device)
+        self.coc_when_clear = coc_when_clear
+
+    def corrected_values(self, pair_states, owner, n_own, dest_features
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """(q (n_own, 6) corrected values, sensed (n_own,) whether any slot is filled)."""
+        x, slots, present = self.encoder.encode(pair_states, owner, n_own, dest_features)
+        q_lo = slot_q_lo(self.table, slots, present)
+        if self.w_c > 0.0 and n_own:
+            with torch.no_grad():
+                delta = self.net(torch.as_tensor(x, device=self.device)).double().cpu().numpy()
+            q = (1.0 - self.w_c) * q_lo + self.w_c * delta
+        else:
+            q = q_lo
+        return q, present.any(axis=1)
+
+    def advise(self, obs) -> np.ndarray:
+        dest = destination_features(obs.xy, obs.heading, obs.dest, obs.prev_dist)
+        q, sensed = self.corrected_values(obs.states, obs.own, obs.n, dest)
+        adv = np.argmax(q, axis=1).astype(np.int64)
+        if self.coc_when_clear:
+            adv[~sensed] = COC
+        return adv
+
+
+def corrected_cas(cfg) -> CorrectedCAS:
+    """Factory for `cas=corrected_sector` / `cas=corrected_closest` (the dac.cas registry)."""
+    from dac.vi import table_from_config
+
+    cas = cfg.cas
+    if str(cas.encoding) != str(cfg.correction.encoding):
+        raise ConfigError(
+            f"cas={cas.name} flies the {cas.encoding} encoding but correction="
+            f"{cfg.correction.name} uses {cfg.correction.encoding}; drop the correction= "
+            f"override (cas={cas.name} selects correction={cas.encoding})")
+    train_cfg = copy.deepcopy(cfg)
+    OmegaConf.set_struct(train_cfg, False)
+    train_cfg.seed = int(cas.get("train_seed", cfg.seed))
+    table = table_from_config(cfg, progress=False)
+    net, _, _ = load_or_train(train_cfg, table, progress=bool(cfg.get("sim", {}).get(
+        "progress", True)), allow_train=bool(cas.get("train_if_missing", True)))
+    return CorrectedCAS(str(cas.name), table, Encoder.from_config(cfg.correction), net,
+                        float(cas.w_c), str(cfg.device), bool(cas.get("coc_when_clear", True)))

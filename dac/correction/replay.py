@@ -1,0 +1,127 @@
+"""Replay buffers: uniform (default) and proportional prioritized (Schaul et al. 2016).
+
+A transition stores the network input and the low-fidelity Q row of both its states, so a
+gradient update needs no Q-table lookups: (obs, q_lo, action, reward, next_obs, next_q_lo,
+terminated). Truncated episodes are not terminal: their next state is bootstrapped.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from dac.encoding import OBS_DIM
+from dac.mdp import N_ACTIONS
+
+FIELDS = ("obs", "q_lo", "action", "reward", "next_obs", "next_q_lo", "terminated")
+
+
+class ReplayBuffer:
+    """Fixed-size ring buffer sampled uniformly."""
+
+    def __init__(self, capacity: int, rng: np.random.Generator, device: str = "cpu"):
+        self.capacity = int(capacity)
+        self.rng = rng
+        self.device = torch.device(device)
+        n = self.capacity
+        self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self.next_obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self.q_lo = np.zeros((n, N_ACTIONS), dtype=np.float32)
+        self.next_q_lo = np.zeros((n, N_ACTIONS), dtype=np.float32)
+        self.action = np.zeros(n, dtype=np.int64)
+        self.reward = np.zeros(n, dtype=np.float32)
+        self.terminated = np.zeros(n, dtype=np.float32)
+        self.pos = 0
+        self.size = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, obs, q_lo, action, reward, next_obs, next_q_lo, terminated) -> np.ndarray:
+        """Add a batch of transitions (leading axis = environments); returns their indices."""
+        m = len(action)
+        idx = (self.pos + np.arange(m)) % self.capacity
+        self.obs[idx] = obs
+        self.q_lo[idx] = q_lo
+        self.action[idx] = action
+        self.reward[idx] = reward
+        self.next_obs[idx] = next_obs
+        self.next_q_lo[idx] = next_q_lo
+        self.terminated[idx] = terminated
+        self.pos = int((self.pos + m) % self.capacity)
+        self.size = min(self.size + m, self.capacity)
+        return idx
+
+    def _gather(self, idx: np.ndarray) -> dict:
+        batch = {f: torch.from_numpy(getattr(self, f)[idx]).to(self.device) for f in FIELDS}
+        batch["index"] = idx
+        return batch
+
+    def sample(self, batch_size: int) -> dict:
+        """A batch of tensors keyed by FIELDS (+ "index", + "weight" of ones)."""
+        idx = self.rng.integers(0, self.size, batch_size)
+        batch = self._gather(idx)
+        batch["weight"] = torch.ones(batch_size, device=self.device)
+        return batch
+
+    def update_priorities(self, idx: np.ndarray, td_error: np.ndarray) -> None:
+        """Uniform replay ignores priorities."""
+
+
+class PrioritizedReplayBuffer(ReplayBuffer):
+    """Proportional prioritized replay over a vectorised sum tree.
+
+    P(i) = p_i^alpha / sum_j p_j^alpha with p_i = |td error| + eps; importance weights
+    (N P(i))^-beta, normalised by the largest weight in the batch.
+    """
+
+    def __init__(self, capacity: int, rng: np.random.Generator, device: str = "cpu",
+                 alpha: float = 0.6, beta: float = 0.4, eps: float = 1e-6):
+        super().__init__(capacity, rng, device)
+        self.alpha, self.beta, self.eps = float(alpha), float(beta), float(eps)
+        self.leaves = 1 << int(np.ceil(np.log2(max(self.capacity, 2))))
+        self.depth = int(np.log2(self.leaves))
+        self.tree = np.zeros(2 * self.leaves)
+        self.max_priority = 1.0
+
+    def _set(self, idx: np.ndarray, value: np.ndarray) -> None:
+        pos = np.asarray(idx) + self.leaves
+        self.tree[pos] = value
+        for _ in range(self.depth):
+            pos = np.unique(pos // 2)
+            self.tree[pos] = self.tree[2 * pos] + self.tree[2 * pos + 1]
+
+    def add(self, *args) -> np.ndarray:
+        idx = super().add(*args)
+        self._set(idx, np.full(idx.size, self.max_priority**self.alpha))
+        return idx
+
+    def sample(self, batch_size: int) -> dict:
+        total = self.tree[1]
+        u = (np.arange(batch_size) + self.rng.random(batch_size)) * (total / batch_size)
+        pos = np.ones(batch_size, dtype=np.int64)
+        for _ in range(self.depth):
+            left = 2 * pos
+            right = u >= self.tree[left]
+            u = u - self.tree[left] * right
+            pos = left + right
+        idx = np.minimum(pos - self.leaves, self.size - 1)
+        prob = self.tree[idx + self.leaves] / total
+        weight = (self.size * np.maximum(prob, 1e-12)) ** (-self.beta)
+        batch = self._gather(idx)
+        batch["weight"] = torch.as_tensor(weight / weight.max(), dtype=torch.float32,
+                                          device=self.device)
+        return batch
+
+    def update_priorities(self, idx: np.ndarray, td_error: np.ndarray) -> None:
+        p = np.abs(td_error) + self.eps
+        self.max_priority = max(self.max_priority, float(p.max()))
+        self._set(idx, p**self.alpha)
+
+
+def make_buffer(dqn_cfg, rng: np.random.Generator, device: str = "cpu") -> ReplayBuffer:
+    if bool(dqn_cfg.prioritized):
+        return PrioritizedReplayBuffer(int(dqn_cfg.buffer_size), rng, device,
+                                       float(dqn_cfg.per_alpha), float(dqn_cfg.per_beta),
+                                       float(dqn_cfg.per_eps))
+    return ReplayBuffer(int(dqn_cfg.buffer_size), rng, device)
