@@ -8,8 +8,6 @@ bounded axis is clamped to its end points; a periodic axis wraps.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import product
-
 import numpy as np
 
 from dac.config import require
@@ -108,23 +106,29 @@ class Grid:
         mesh = np.meshgrid(*[a.points for a in self.axes], indexing="ij")
         return np.stack([m.ravel() for m in mesh], axis=1)
 
-    def interpolants(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Flat vertex indices (m, 2^d) int64 and weights (m, 2^d) of points (m, d)."""
+    def interpolants(self, points: np.ndarray, prune: bool = False
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """Flat vertex indices (m, 2^d) int64 and weights (m, 2^d) of points (m, d).
+
+        Vertices are the binary corners (lower, upper node) of the axes, the first axis the
+        most significant. With `prune`, an axis on which every point sits on a node adds no
+        corners (so fewer than 2^d columns come back); the interpolant is the same.
+        """
         points = np.asarray(points, dtype=float)
-        brackets = [a.bracket(points[:, i]) for i, a in enumerate(self.axes)]
-        m, d = points.shape[0], len(self.axes)
-        indices = np.empty((m, 2**d), dtype=np.int64)
-        weights = np.empty((m, 2**d), dtype=float)
-        for c, corner in enumerate(product((0, 1), repeat=d)):
-            idx = np.zeros(m, dtype=np.int64)
-            w = np.ones(m)
-            for i, bit in enumerate(corner):
-                lower, upper, frac = brackets[i]
-                idx += (upper if bit else lower) * self.strides[i]
-                w *= frac if bit else 1.0 - frac
-            indices[:, c] = idx
-            weights[:, c] = w
-        return indices, weights
+        m = points.shape[0]
+        # corners on the leading axis keep numpy's inner loops long (over points)
+        indices = np.zeros((1, m), dtype=np.int64)
+        weights = np.ones((1, m))
+        for i, axis in enumerate(self.axes):
+            lower, upper, frac = axis.bracket(points[:, i])
+            stride = self.strides[i]
+            if prune and not frac.any():
+                indices = indices + lower * stride
+                continue
+            # each axis doubles the corners: (k, m) -> (2k, m)
+            indices = np.concatenate([indices + lower * stride, indices + upper * stride])
+            weights = np.concatenate([weights * (1.0 - frac), weights * frac])
+        return np.ascontiguousarray(indices.T), np.ascontiguousarray(weights.T)
 
     def interpolate(self, values: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Multilinear interpolation of per-state `values` (n_states, ...) at `points`."""

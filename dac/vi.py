@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,13 +25,16 @@ from dac.mdp import N_ACTIONS, PairwiseModel
 
 # keys of the mdp config that do not change the solved table
 _NON_MODEL_KEYS = ("name",)
-_SOLVER_NON_MODEL_KEYS = ("chunk_states",)
+_SOLVER_NON_MODEL_KEYS = ("chunk_states", "threads")
+# bump when a change to the model's code changes the solved table, so old caches are not reused
+MODEL_VERSION = 2
 
 
 def table_key(mdp_cfg: dict) -> dict:
     """The part of the mdp config that determines the table (what its artifact is keyed by)."""
     key = {k: v for k, v in mdp_cfg.items() if k not in _NON_MODEL_KEYS}
     key["solver"] = {k: v for k, v in key["solver"].items() if k not in _SOLVER_NON_MODEL_KEYS}
+    key["model_version"] = MODEL_VERSION
     return key
 
 
@@ -48,13 +52,21 @@ def build_transition(grid: Grid, model: PairwiseModel, chunk_states: int = 16384
             chunk = states[start:start + chunk_states]
             m = chunk.shape[0]
             nxt, terminal = model.next_states(chunk, action)
-            idx, w = grid.interpolants(nxt.reshape(-1, nxt.shape[-1]))
-            w *= (model.sigma_weights[None, :] * ~terminal).reshape(-1, 1)
-            rows = np.repeat(np.arange(m), nxt.shape[1] * idx.shape[1])
-            keep = w.ravel() > 0
-            block = sp.csr_matrix((w.ravel()[keep], (rows[keep], idx.ravel()[keep])),
-                                  shape=(m, n))
+            # one sigma point at a time, so axes a sigma point leaves on a node add no
+            # vertices (the nominal point keeps both speeds on their nodes, for instance)
+            idx_parts, w_parts = [], []
+            for k in range(nxt.shape[1]):
+                idx, w = grid.interpolants(nxt[:, k], prune=True)
+                w *= model.sigma_weights[k] * ~terminal[:, k, None]
+                idx_parts.append(idx)
+                w_parts.append(w)
+            idx, w = np.hstack(idx_parts), np.hstack(w_parts)
+            # merging repeated vertices and dropping zero weights leaves the sparse row
+            per_row = idx.shape[1]
+            block = sp.csr_matrix(
+                (w.ravel(), idx.ravel(), np.arange(0, m * per_row + 1, per_row)), shape=(m, n))
             block.sum_duplicates()
+            block.eliminate_zeros()
             blocks.append(block)
             bar.update(m)
     bar.close()
@@ -63,6 +75,13 @@ def build_transition(grid: Grid, model: PairwiseModel, chunk_states: int = 16384
         T.indices = T.indices.astype(np.int32)
         T.indptr = T.indptr.astype(np.int64)
     return T
+
+
+def row_block(T: sp.csr_matrix, lo: int, hi: int) -> sp.csr_matrix:
+    """Rows lo:hi of a CSR matrix as a view on its arrays (no copy)."""
+    start, stop = T.indptr[lo], T.indptr[hi]
+    return sp.csr_matrix((T.data[start:stop], T.indices[start:stop], T.indptr[lo:hi + 1] - start),
+                         shape=(hi - lo, T.shape[1]), copy=False)
 
 
 @dataclass
@@ -75,13 +94,24 @@ class SolveStats:
 
 
 def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance: float,
-                    max_sweeps: int, progress: bool = True) -> tuple[np.ndarray, SolveStats]:
+                    max_sweeps: int, progress: bool = True, threads: int = 1
+                    ) -> tuple[np.ndarray, SolveStats]:
     """Synchronous sweeps `Q <- R + discount * T @ max_a Q` from Q = 0.
 
     `R` is (6, n); returns Q (6, n) and the sweep statistics. Stops when the largest change
-    of Q in a sweep falls below `tolerance` or after `max_sweeps` sweeps.
+    of Q in a sweep falls below `tolerance` or after `max_sweeps` sweeps. With `threads` > 1
+    the rows of T are split into blocks multiplied in parallel (scipy releases the GIL).
     """
     n = R.shape[1]
+    bounds = np.linspace(0, T.shape[0], threads + 1).astype(int)
+    blocks = [row_block(T, lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
+    pool = ThreadPoolExecutor(threads) if threads > 1 else None
+
+    def apply(V):
+        if pool is None:
+            return T @ V
+        return np.concatenate(list(pool.map(lambda block: block @ V, blocks)))
+
     Q = np.zeros_like(R)
     residual = np.inf
     residuals = []
@@ -91,7 +121,7 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
     sweeps = 0
     while sweeps < max_sweeps:
         V = Q.max(axis=0)
-        Q_new = R + discount * (T @ V).reshape(N_ACTIONS, n)
+        Q_new = R + discount * apply(V).reshape(N_ACTIONS, n)
         residual = float(np.max(np.abs(Q_new - Q)))
         Q = Q_new
         sweeps += 1
@@ -101,6 +131,8 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
         if residual < tolerance:
             break
     bar.close()
+    if pool is not None:
+        pool.shutdown()
     solve_s = time.perf_counter() - t0
     return Q, SolveStats(sweeps, residual, solve_s, solve_s / max(sweeps, 1), residuals)
 
@@ -149,8 +181,9 @@ def solve(mdp_cfg, progress: bool = True) -> tuple[QTable, dict]:
     T = build_transition(grid, model, int(solver.chunk_states), progress)
     build_s = time.perf_counter() - t0
     R = model.reward(grid.states()).T.copy()
+    require(solver.threads >= 1, "mdp.solver.threads", "must be >= 1", solver.threads)
     Q, stats = value_iteration(T, R, model.discount, float(solver.tolerance),
-                               int(solver.max_sweeps), progress)
+                               int(solver.max_sweeps), progress, int(solver.threads))
     info = {
         "states": grid.n_states, "nnz": int(T.nnz), "sweeps": stats.sweeps,
         "residual": stats.residual, "build_s": build_s, "solve_s": stats.solve_s,

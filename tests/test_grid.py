@@ -89,7 +89,8 @@ def test_interpolant_recovers_coordinates(rho, theta, psi):
     # cos/sin of the node angle only at nodes; here check rho which is bounded and linear)
     grid = make_grid()
     p = np.array([[rho, theta, psi, 45.0, 55.0]])
-    assert np.allclose(grid.interpolate(grid.states()[:, 0], p), rho)
+    # nodes snap within 1e-9 of a spacing, so the coordinate comes back to within a micrometre
+    assert np.allclose(grid.interpolate(grid.states()[:, 0], p), rho, atol=1e-6)
     assert np.allclose(grid.interpolate(grid.states()[:, 3], p), 45.0)
 
 

@@ -36,3 +36,5 @@ solver:
   max_sweeps: 3000
   # states per chunk when building the sparse transition (memory vs. speed)
   chunk_states: 16384
+  # threads for the sparse sweep (row blocks multiplied in parallel)
+  threads: 2

@@ -1,0 +1,31 @@
+# The study's commands. `make test` sets up .venv from scratch and runs the test suite.
+PY ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+
+.PHONY: venv test test-all solve bench lint clean
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --upgrade pip
+	$(BIN)/pip install -e '.[dev]'
+
+venv: $(BIN)/python
+
+test: venv
+	$(BIN)/python -m pytest -q
+
+test-all: venv
+	$(BIN)/python -m pytest -q -m ''
+
+solve: venv
+	$(BIN)/python -m dac.solve
+
+bench: venv
+	$(BIN)/python benchmarks/bench_vi.py
+
+lint: venv
+	$(BIN)/ruff check dac tests benchmarks
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis

@@ -1,0 +1,105 @@
+"""Result files: one parquet per job, tidy rows, the config kept beside the numbers.
+
+Each file holds the rows of one experiment cell (`run_experiment`), plus
+- columns `choice_<group>` for every config-group choice (cas, mdp, sim, ...) and
+  `overrides` (the job's command-line overrides, space-separated), so a row can be traced;
+- the fully resolved config as YAML in the parquet metadata under `dac.config`.
+
+`load_results(root)` reads every parquet under a folder back into one DataFrame;
+`airspace_table(df)` gives mean and standard error over seeds per (cas, rate), with D_TV
+against No CAS at the same rate and seed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+from omegaconf import OmegaConf
+
+from dac import metrics
+from dac.artifacts import atomic_write
+
+CONFIG_KEY = b"dac.config"
+
+AIRSPACE_COLUMNS = ("cas", "rate", "seed", "duration_s", "nmac_paper", "nmac_events_per_fh",
+                    "route_len_norm", "alert_frac", "flight_hours", "flights_created",
+                    "flights_arrived", "mean_airborne", *metrics.ENCOUNTER_BINS, "wall_s")
+STRESS_COLUMNS = ("cas", "n_aircraft", "seed", "episodes", "p_nmac", "p_nmac_se",
+                  "severity_mean", "v_closing_ratio", "resolution_time_s", "wall_s")
+ALERTS_COLUMNS = ("cas", "n_intruders", "samples", "alert_freq")
+COLUMNS = {"airspace": AIRSPACE_COLUMNS, "stress": STRESS_COLUMNS, "alerts": ALERTS_COLUMNS}
+
+
+def with_config_columns(df: pd.DataFrame, choices: dict, overrides: list[str]) -> pd.DataFrame:
+    """Add `choice_<group>` columns and the `overrides` string to every row."""
+    df = df.copy()
+    for group, option in sorted(choices.items()):
+        if "/" in group or group.startswith("hydra"):
+            continue  # Hydra's own groups (launcher, sweeper, ...)
+        df[f"choice_{group}"] = "" if option is None else str(option)
+    df["overrides"] = " ".join(overrides)
+    return df
+
+
+def write_parquet(df: pd.DataFrame, path, cfg=None) -> Path:
+    """Write `df` to `path` atomically, with the resolved config in the metadata."""
+    path = Path(path)
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    if cfg is not None:
+        meta = dict(table.schema.metadata or {})
+        meta[CONFIG_KEY] = OmegaConf.to_yaml(cfg, resolve=True).encode()
+        table = table.replace_schema_metadata(meta)
+    with atomic_write(path) as tmp:
+        pq.write_table(table, tmp)
+    return path
+
+
+def read_config(path):
+    """The resolved config a result file was written with (an OmegaConf DictConfig)."""
+    meta = pq.read_schema(path).metadata or {}
+    return OmegaConf.create(meta[CONFIG_KEY].decode()) if CONFIG_KEY in meta else None
+
+
+def load_results(root, pattern: str = "**/*.parquet") -> pd.DataFrame:
+    """Every result file under `root`, concatenated, with a `path` column."""
+    frames = []
+    for path in sorted(Path(root).glob(pattern)):
+        df = pd.read_parquet(path)
+        df["path"] = str(path)
+        frames.append(df)
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def add_d_tv(df: pd.DataFrame, reference: str = "nocas") -> pd.DataFrame:
+    """Add `d_tv`: total variation between a row's encounter distribution and the reference
+    CAS's at the same rate and seed (common random numbers make the pairing meaningful)."""
+    bins = list(metrics.ENCOUNTER_BINS)
+    ref = df[df["cas"] == reference].drop_duplicates(["rate", "seed"]).set_index(["rate", "seed"])
+    out = df.copy()
+    d_tv = []
+    for _, row in out.iterrows():
+        key = (row["rate"], row["seed"])
+        d_tv.append(metrics.total_variation(row[bins].to_numpy(float),
+                                            ref.loc[key, bins].to_numpy(float))
+                    if key in ref.index else np.nan)
+    out["d_tv"] = d_tv
+    return out
+
+
+def airspace_table(df: pd.DataFrame, values=("nmac_paper", "nmac_events_per_fh",
+                                             "route_len_norm", "d_tv", "alert_frac")):
+    """Mean and standard error over seeds per (cas, rate): columns `<value>` and
+    `<value>_se`, plus `seeds`."""
+    if "d_tv" in values and "d_tv" not in df:
+        df = add_d_tv(df)
+    rows = []
+    for (cas, rate), g in df.groupby(["cas", "rate"], sort=True):
+        row = {"cas": cas, "rate": rate, "seeds": g["seed"].nunique()}
+        for v in values:
+            row[v], row[f"{v}_se"] = metrics.mean_se(g[v])
+        rows.append(row)
+    return pd.DataFrame(rows)
