@@ -129,6 +129,9 @@ CAS_FACTORIES: dict[str, Callable] = {
     "vicas_closest": _table_cas,
     "vicas_multi": _table_cas,
     "vicas_sum": _table_cas,
+    # deep correction (dac.correction.policy): loads the trained network, or trains it once
+    "corrected_sector": lazy("dac.correction.policy:corrected_cas"),
+    "corrected_closest": lazy("dac.correction.policy:corrected_cas"),
 }
 
 
