@@ -14,6 +14,22 @@ seed: 0
 # torch device for networks: "cpu" or "cuda" (or "cuda:0"); CPU is the default.
 device: cpu
 
+# What `python -m dac.study` runs (experiment presets change it): sweep name (its folder
+# under outputs/multirun, so a rerun resumes it), seeds and take-off rates of the airspace
+# sweep, CAS options ("all" = every option of conf/cas), experiments, parallel jobs.
+study:
+  name: default
+  seeds: [0, 1, 2]
+  rates: [5, 10, 20, 40, 60]
+  cas: all
+  sims: [airspace, stress, alerts, slices, trajectories]
+  encodings: [sector, closest]
+  jobs: 2
+
+# Name of a multirun sweep: its folder is outputs/multirun/<sweep_id>; running the same sweep
+# again with the same sweep_id skips the cells whose parquet is complete.
+sweep_id: ${now:%Y-%m-%d_%H-%M-%S}
+
 paths:
   # Root of everything the study writes (git-ignored). Relative paths resolve against the
   # directory the command is started from; set DAC_OUTPUTS to move it.
@@ -24,7 +40,10 @@ hydra:
   run:
     dir: ${paths.outputs}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
-    dir: ${paths.outputs}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${paths.outputs}/multirun/${sweep_id}
     subdir: ${hydra.job.override_dirname}
   job:
     chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [sweep_id, experiment, hydra/launcher, hydra.launcher.n_jobs, paths.outputs]
