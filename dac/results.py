@@ -64,6 +64,25 @@ def read_config(path):
     return OmegaConf.create(meta[CONFIG_KEY].decode()) if CONFIG_KEY in meta else None
 
 
+def is_complete(path, cfg) -> bool:
+    """Whether `path` holds a readable result written with the same config as `cfg` (so an
+    interrupted sweep, run again, can skip the cell). The sweep's name does not count."""
+    path = Path(path)
+    if not path.exists():
+        return False
+    try:
+        stored = read_config(path)
+        rows = pq.read_metadata(path).num_rows
+    except Exception:
+        return False
+    if stored is None or rows == 0:
+        return False
+    current = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    for c in (stored, current):
+        c.pop("sweep_id", None)
+    return OmegaConf.to_yaml(stored) == OmegaConf.to_yaml(current)
+
+
 def load_results(root, pattern: str = "**/*.parquet") -> pd.DataFrame:
     """Every result file under `root`, concatenated, with a `path` column."""
     frames = []

@@ -22,7 +22,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from dac import results
-from dac.config import CONF_DIR, ConfigError, check_group_choices, group_options
+from dac.config import CONF_DIR, ConfigError, check_overrides, group_options
 from dac.sim import run_experiment
 
 SUMMARY = {
@@ -64,12 +64,16 @@ def summary_line(cfg, df: pd.DataFrame, path: Path) -> str:
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     hc = HydraConfig.get()
+    path = Path(hc.runtime.output_dir) / f"{cfg.sim.name}.parquet"
+    if results.is_complete(path, cfg):
+        print(f"{cfg.sim.name} cas={cfg.cas.name} seed={cfg.seed}: complete, skipped -> {path}",
+              flush=True)
+        return
     try:
         df = run_experiment(cfg)
     except ConfigError as err:
         sys.exit(f"error: {err}")
     df = results.with_config_columns(df, dict(hc.runtime.choices), list(hc.overrides.task))
-    path = Path(hc.runtime.output_dir) / f"{cfg.sim.name}.parquet"
     results.write_parquet(df, path, cfg)
     print(summary_line(cfg, df, path), flush=True)
 
@@ -77,7 +81,7 @@ def main(cfg: DictConfig) -> None:
 def cli() -> None:
     sys.argv[1:] = expand_all(sys.argv[1:])
     try:
-        check_group_choices(sys.argv[1:])
+        check_overrides(sys.argv[1:])
     except ConfigError as err:
         sys.exit(f"error: {err}")
     main()

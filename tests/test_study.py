@@ -1,0 +1,109 @@
+"""The study's command surface: configs compose, every CAS runs, sweeps, races, resume, bad input."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dac.config import ConfigError, check_overrides, compose, group_options
+from dac.results import load_results
+
+GROUPS = ("mdp", "cas", "sim", "correction", "experiment")
+TINY = ["experiment=smoke", "sim.duration_s=60", "sim.n_initial=10"]
+
+
+def run_cli(args, **kw):
+    return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True, **kw)
+
+
+@pytest.mark.parametrize("group", GROUPS)
+def test_every_option_composes(group):
+    options = group_options(group)
+    assert options, f"conf/{group} is empty"
+    for option in options:
+        cfg = compose([f"{group}={option}"])
+        assert cfg.rate > 0 and "mdp" in cfg and "sim" in cfg
+
+
+@pytest.mark.parametrize("cas", group_options("cas"))
+def test_every_cas_flies_a_smoke_cell(cas, tmp_path):
+    from dac.sim import run_experiment
+
+    cfg = compose([f"cas={cas}", *TINY, f"paths.outputs={tmp_path}", "rate=40"])
+    df = run_experiment(cfg)
+    assert len(df) == 1 and df.cas.iloc[0] == cfg.cas.name
+    assert df.flights_created.iloc[0] > 0 and df.nmac_paper.iloc[0] >= 0
+    if cas == "nocas":
+        assert df.alert_frac.iloc[0] == 0.0
+
+
+def test_cas_all_multirun_one_parquet_per_cell_and_resume(tmp_path):
+    out = tmp_path / "outputs"
+    args = ["dac.run", "-m", "cas=all", "rate=5,60", *TINY, f"paths.outputs={out}",
+            "sweep_id=t"]
+    res = run_cli(args)
+    assert res.returncode == 0, res.stderr[-2000:]
+    files = sorted((out / "multirun" / "t").rglob("*.parquet"))
+    n_cas = len(group_options("cas"))
+    assert len(files) == 2 * n_cas
+    df = load_results(out / "multirun" / "t")
+    assert len(df) == 2 * n_cas
+    assert set(df.cas) == {compose([f"cas={c}"]).cas.name for c in group_options("cas")}
+    assert sorted(set(df.rate)) == [5, 60]
+    for col in ("nmac_paper", "route_len_norm", "enc_1", "enc_6plus", "choice_cas"):
+        assert col in df
+    # interrupt: lose one cell, then rerun the same sweep: only that cell is redone
+    lost = files[0]
+    kept = {p: p.stat().st_mtime_ns for p in files[1:]}
+    lost.unlink()
+    res = run_cli(args)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert lost.exists()
+    assert all(p.stat().st_mtime_ns == t for p, t in kept.items())
+    assert res.stdout.count("skipped") == len(kept)
+
+
+def test_racing_jobs_build_the_table_once(tmp_path):
+    code = ("import json; from dac.vi import load_table; "
+            f"t = load_table(['mdp=small', 'paths.outputs={tmp_path}'], progress=False); "
+            "print(json.dumps(t.meta['cached']))")
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+             for _ in range(3)]
+    flags = [p.communicate()[0].strip().splitlines()[-1] for p in procs]
+    assert sorted(flags) == ["false", "true", "true"]
+    assert len(list((tmp_path / "artifacts" / "qtable").glob("*.npz"))) == 1
+
+
+@pytest.mark.parametrize("bad, key", [("cas=bogus", "cas"), ("rate=-5", "rate"),
+                                      ("rate=abc", "rate"), ("rate=5,-1", "rate"),
+                                      ("sim=nope", "sim")])
+def test_bad_overrides_fail_before_any_job(bad, key, tmp_path):
+    with pytest.raises(ConfigError, match=key):
+        check_overrides([bad])
+    res = run_cli(["dac.run", "-m", bad, "rate=5" if key != "rate" else "seed=0",
+                   f"paths.outputs={tmp_path}", "sweep_id=bad"])
+    assert res.returncode != 0
+    assert f"{key}" in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "multirun").exists()
+
+
+def test_unknown_cas_lists_valid_ones():
+    with pytest.raises(ConfigError) as err:
+        check_overrides(["cas=bogus"])
+    for option in group_options("cas"):
+        assert option in str(err.value)
+
+
+def test_study_commands_cover_every_stage():
+    from dac.study import stage_commands
+
+    commands = stage_commands(["experiment=smoke"])
+    assert list(commands) == ["solve", "train", "sweep", "figures"]
+    sweeps = [" ".join(c) for c in commands["sweep"]]
+    for sim in ("airspace", "stress", "alerts", "slices", "trajectories"):
+        assert any(f"sim={sim}" in s for s in sweeps)
+    assert all("experiment=smoke" in s for s in sweeps)
+    assert len(commands["train"]) == 2
