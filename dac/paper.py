@@ -161,7 +161,7 @@ def pareto(rates=(20, 40, 60)) -> pd.DataFrame:
     df = performance_wide()
     df = df[df["rate"].isin(rates)][["cas", "rate", "route_len_norm", "nmac_paper"]].copy()
     df["on_frontier"] = False
-    for rate, g in df.groupby("rate"):
+    for _, g in df.groupby("rate"):
         g = g.sort_values(["route_len_norm", "nmac_paper"])
         best = np.inf
         for idx, row in g.iterrows():

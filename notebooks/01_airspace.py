@@ -1,0 +1,286 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Airspace simulations: Table "performance", the Pareto frontiers, encounter distributions
+#
+# Regenerates, from the airspace parquet files (`sim=airspace`, one per CAS x rate x seed):
+#
+# - **Table "performance"**: NMAC rate (`nmac_paper`, the paper's definition: NMAC pair-steps
+#   per aircraft-second x 1e3, printed as "NMAC / flight hour x 1e-3"), normalized route length
+#   (`route_len_norm`) and D_TV of the encounter distribution against No CAS at the same rate
+#   and seed, as mean ± standard error over seeds, with the paper's values beside ours.
+#   Also ours only: distinct NMAC events per flight hour (the aviation definition) and the
+#   alert fraction. Written as `performance.csv` (tidy) and `performance.md`.
+# - **Figure "pareto_takeoffrates"**: NMAC rate vs route length, one point per CAS and rate.
+# - **Figure "distribution"**: the encounter distributions at take-off rates 5 and 40.
+
+# %% tags=["parameters"]
+import os
+
+RESULTS = os.environ.get("DAC_RESULTS", "outputs/multirun")
+FIGURES = os.environ.get("DAC_FIGURES", "outputs/figures")
+QUERY = os.environ.get("DAC_QUERY") or None  # pandas query on the result rows, or None
+DIST_RATES = [5, 40]  # take-off rates of the encounter-distribution figure (the paper's)
+
+# %%
+# ruff: noqa: E402 (the imports follow the parameters cell)
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from IPython.display import Markdown, display
+from matplotlib.lines import Line2D
+from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+
+from dac import paper, report
+
+report.setup_plots()
+raw = report.load_kind(RESULTS, "airspace", QUERY)
+if raw.empty:
+    report.skip(f"no airspace results found under {report.resolve(RESULTS)}: table "
+                "'performance', the Pareto figure and the encounter distributions are skipped "
+                "(run: python -m dac.run -m sim=airspace cas=all rate=5,10,20,40,60)")
+    summary = pd.DataFrame()
+else:
+    raw = report.add_d_tv(raw)
+    summary = report.airspace_summary(raw)
+    print(f"{len(raw)} runs from {raw['path'].nunique()} files: "
+          f"CAS {sorted(raw['label'].unique())}, rates {sorted(raw['rate'].unique())}, "
+          f"seeds per cell {summary['seeds'].min()}..{summary['seeds'].max()}")
+    if "nocas" not in set(raw["cas"]):
+        print("[note] no No CAS runs: D_TV (which compares against No CAS) is not available")
+    missing = sorted(set(paper.CAS_ORDER) - set(raw["cas"]))
+    if missing:
+        print(f"[note] no runs yet for {[report.cas_label(c) for c in missing]}: their rows "
+              "show the paper's values only")
+
+# %% [markdown]
+# ## Table "performance"
+
+# %%
+METRICS = {  # metric -> (title, display scale, decimals (the paper's), in the paper?)
+    "nmac_paper": ("NMAC / flight hour (×10⁻³), the paper's definition", 1.0, 2, True),
+    "route_len_norm": ("Normalized route length", 1.0, 3, True),
+    "d_tv": ("D_TV vs No CAS (×10⁻²)", 100.0, 3, True),
+    "nmac_events_per_fh": ("NMAC events / flight hour (aviation definition; ours only)", 1.0,
+                           3, False),
+    "alert_frac": ("Alert fraction (non-COC aircraft-steps; ours only)", 1.0, 3, False),
+}
+
+if not summary.empty:
+    ours = []
+    for m in METRICS:
+        if m in summary:
+            part = summary[["cas", "label", "rate", "seeds", m, f"{m}_se"]].rename(
+                columns={m: "ours", f"{m}_se": "ours_se"})
+            ours.append(part.assign(metric=m))
+    ours = pd.concat(ours, ignore_index=True)
+    ref = paper.performance().rename(columns={"value": "paper", "se": "paper_se"})
+    table = ours.merge(ref, on=["metric", "cas", "rate"], how="outer")
+    table["label"] = table["label"].fillna(table["cas"].map(report.cas_label))
+    table = table[["metric", "cas", "label", "rate", "seeds", "ours", "ours_se", "paper",
+                   "paper_se"]]
+    table["_o"] = table["cas"].map(report.cas_sort_key)
+    table["_m"] = table["metric"].map(list(METRICS).index)
+    table = table.sort_values(["_m", "_o", "label", "rate"]).drop(columns=["_o", "_m"])
+
+    lo, hi = int(summary["seeds"].min()), int(summary["seeds"].max())
+    md = [f"Ours: mean ± s.e. over {lo if lo == hi else f'{lo}–{hi}'} seed(s) per cell "
+          "(s.e. needs 2 or more); the paper's value in brackets; `-`: not run. "
+          "Take-off rates in flights / km²-h."]
+    for m, (title, scale, dec, in_paper) in METRICS.items():
+        t = table[table["metric"] == m]
+        if t["ours"].notna().sum() == 0 and not in_paper:
+            continue
+        rates = sorted(t["rate"].unique())
+        rows = []
+        for cas, label in report.ordered(t):
+            if m == "d_tv" and cas == "nocas":
+                rows.append({"CAS": f"{label} (ref)", **{f"{rate:g}": "-" for rate in rates}})
+                continue
+            r = {"CAS": label}
+            for rate in rates:
+                c = t[(t["label"] == label) & (t["rate"] == rate)]
+                if c.empty:
+                    r[f"{rate:g}"] = ""
+                    continue
+                c = c.iloc[0]
+                cell = report.fmt_pm(c["ours"] * scale, c["ours_se"] * scale, dec)
+                if in_paper and np.isfinite(c["paper"]):
+                    cell += f" ({report.fmt_pm(c['paper'] * scale, decimals=dec)})"
+                r[f"{rate:g}"] = cell
+            rows.append(r)
+        md += ["", f"**{title}**", "", report.to_markdown(pd.DataFrame(rows))]
+    markdown = "\n".join(md)
+    report.save_table(table, "performance", FIGURES, markdown)
+    display(Markdown(markdown))
+
+# %% [markdown]
+# The same numbers against the take-off rate: ours solid with error bars (s.e. over seeds),
+# the paper's dashed with hollow markers.
+
+# %%
+if not summary.empty:
+    panels = [("nmac_paper", "NMAC / flight hour (×10⁻³)"),
+              ("route_len_norm", "Normalized route length"),
+              ("d_tv", "D_TV vs No CAS (×10⁻²)")]
+    colors = report.palette(summary)
+    ref = paper.performance_wide()
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    for ax, (m, ylabel) in zip(axes, panels, strict=True):
+        scale = 100.0 if m == "d_tv" else 1.0
+        for _cas, label in report.ordered(summary):
+            g = summary[summary["label"] == label].sort_values("rate")
+            if m not in g or g[m].notna().sum() == 0:
+                continue
+            ax.errorbar(g["rate"], g[m] * scale, yerr=g[f"{m}_se"].fillna(0) * scale,
+                        color=colors[label], marker="o", lw=2, capsize=3, label=label)
+        for cas in paper.CAS_ORDER:
+            if cas not in set(summary["cas"]):
+                continue
+            p = ref[ref["cas"] == cas].sort_values("rate")
+            if p[m].notna().sum() == 0:
+                continue
+            ax.plot(p["rate"], p[m] * scale, ls="--", marker="o", mfc="white",
+                    color=report.CAS_COLORS[cas], lw=1.2, alpha=0.9)
+        ax.set_xlabel("Take-off rate (flights / km²-h)")
+        ax.set_ylabel(ylabel)
+        ax.set_xticks(sorted(set(summary["rate"]) | set(paper.RATES)))
+        if m == "route_len_norm":
+            ax.set_yscale("log")
+            ax.yaxis.set_major_formatter(ScalarFormatter())
+            ax.yaxis.set_minor_formatter(NullFormatter())
+    handles, labels = axes[0].get_legend_handles_labels()
+    handles += [Line2D([], [], color="grey", marker="o", lw=2),
+                Line2D([], [], color="grey", marker="o", mfc="white", ls="--", lw=1.2)]
+    labels += ["ours (± s.e.)", "paper"]
+    fig.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    fig.suptitle("Airspace simulations: performance vs take-off rate")
+    fig.tight_layout()
+    report.save_figure(fig, "performance_vs_rate", FIGURES)
+
+# %% [markdown]
+# ## Figure "pareto_takeoffrates": safety vs efficiency
+#
+# One panel per take-off rate; a point per CAS (ours filled with s.e. bars, the paper's
+# hollow), the non-dominated points joined (ours solid, the paper's dashed). The paper's
+# figure shows rates 20, 40 and 60; its table gives the points for every rate.
+
+# %%
+if not summary.empty:
+    rates = sorted(summary["rate"].unique())
+    colors = report.palette(summary)
+    ref = paper.performance_wide()
+    ncol = min(len(rates), 3)
+    nrow = int(np.ceil(len(rates) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(5.2 * ncol, 4.4 * nrow), squeeze=False)
+    for ax, rate in zip(axes.flat, rates, strict=False):
+        g = summary[summary["rate"] == rate]
+        for _cas, label in report.ordered(g):
+            r = g[g["label"] == label].iloc[0]
+            ax.errorbar(r["route_len_norm"], r["nmac_paper"],
+                        xerr=np.nan_to_num(r["route_len_norm_se"]),
+                        yerr=np.nan_to_num(r["nmac_paper_se"]), color=colors[label],
+                        marker="o", ms=8, capsize=3, ls="none", zorder=3)
+        ok = g[["route_len_norm", "nmac_paper"]].notna().all(axis=1)
+        gg = g[ok]
+        front = gg[report.pareto_mask(gg["route_len_norm"], gg["nmac_paper"])]
+        front = front.sort_values("route_len_norm")
+        ax.plot(front["route_len_norm"], front["nmac_paper"], color="0.3", lw=1.5, zorder=2)
+        p = ref[(ref["rate"] == rate) & ref["cas"].isin(set(g["cas"]))]
+        for r in p.itertuples():
+            ax.plot(r.route_len_norm, r.nmac_paper, marker="o", ms=8, mfc="white",
+                    mec=report.CAS_COLORS[r.cas], mew=1.8, ls="none", zorder=3)
+        pf = p[report.pareto_mask(p["route_len_norm"], p["nmac_paper"])] if len(p) else p
+        pf = pf.sort_values("route_len_norm")
+        ax.plot(pf["route_len_norm"], pf["nmac_paper"], color="0.5", ls="--", lw=1.2)
+        ax.set_xscale("log")
+        xs = pd.concat([g["route_len_norm"], p["route_len_norm"]]).dropna()
+        lo, hi = 0.98, max(1.1, float(xs.max()) * 1.08) if len(xs) else 2.0
+        ax.set_xlim(lo, hi)
+        ticks = [t for t in (1.0, 1.1, 1.2, 1.3, 1.5, 2, 3, 5, 8, 10, 20) if lo <= t <= hi]
+        ax.xaxis.set_major_locator(FixedLocator(ticks))
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_ylim(bottom=0)
+        ax.set_title(f"Take-off rate = {rate:g} flights / km²-h")
+        ax.set_xlabel("Normalized route length")
+        ax.set_ylabel("NMAC / flight hour (×10⁻³)")
+    for ax in list(axes.flat)[len(rates):]:
+        ax.set_visible(False)
+    handles = [Line2D([], [], color=colors[label], marker="o", ls="none", ms=8, label=label)
+               for _, label in report.ordered(summary)]
+    handles += [Line2D([], [], color="0.3", marker="o", ms=8, lw=1.5, label="ours, frontier"),
+                Line2D([], [], color="0.5", marker="o", ms=8, mfc="white", ls="--", lw=1.2,
+                       label="paper, frontier")]
+    fig.legend(handles=handles, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    fig.suptitle("Pareto frontiers between safety and efficiency")
+    fig.tight_layout()
+    report.save_figure(fig, "pareto", FIGURES)
+
+# %% [markdown]
+# ## Figure "distribution": encounter distributions
+#
+# For every aircraft-step with at least one intruder within the sensing range, the number of
+# intruders (1..5, ≥6), as a fraction of such steps (mean over seeds). Ours left, the
+# paper's right (hatched) for each CAS.
+
+# %%
+if not summary.empty and not set(report.ENCOUNTER_BINS) <= set(summary.columns):
+    report.skip("airspace results carry no enc_* columns: encounter distributions skipped")
+elif not summary.empty:
+    have = sorted(summary["rate"].unique())
+    rates = [r for r in DIST_RATES if r in have]
+    if not rates:
+        rates = sorted({have[0], have[-1]})
+        print(f"[note] no results at rates {DIST_RATES}; showing rates {rates} instead")
+    ref = paper.encounter_distribution_wide()
+    bins = list(report.ENCOUNTER_BINS)
+    bin_colors = plt.get_cmap("coolwarm")(np.linspace(0.0, 0.85, len(bins)))
+    fig, axes = plt.subplots(len(rates), 1, figsize=(12, 3.9 * len(rates)), squeeze=False)
+    for ax, rate in zip(axes[:, 0], rates, strict=True):
+        g = summary[summary["rate"] == rate]
+        groups = report.ordered(g)
+        ticks, ticklabels = [], []
+        for i, (cas, label) in enumerate(groups):
+            ours = g[g["label"] == label][bins].to_numpy(float)[0]
+            ours = ours / ours.sum() if ours.sum() > 0 else ours
+            bars = [(i - 0.2, ours, "ours", None)]
+            pr = ref[(ref["rate"] == rate) & (ref["cas"] == cas)]
+            if len(pr):
+                bars.append((i + 0.2, pr[bins].to_numpy(float)[0], "paper", "///"))
+            for x, dist, _, hatch in bars:
+                bottom = 0.0
+                for b, (f, c) in enumerate(zip(dist, bin_colors, strict=True)):
+                    ax.bar(x, f, 0.38, bottom=bottom, color=c, edgecolor="black", lw=0.6,
+                           hatch=hatch, alpha=0.75 if hatch else 1.0,
+                           label=report.ENCOUNTER_LABELS[b] if (i == 0 and x < i) else None)
+                    bottom += f
+            dtv = g[g["label"] == label]["d_tv"].iloc[0] if "d_tv" in g else np.nan
+            ours_tick = "ours" + (f"\nD_TV {dtv:.3f}" if cas != "nocas" and np.isfinite(dtv)
+                                  else "")
+            ticks += [i - 0.2] + ([i + 0.2] if len(pr) else [])
+            ticklabels += [ours_tick] + (["paper"] if len(pr) else [])
+            ax.text(i, -0.2, label, ha="center", va="top", fontsize=10, weight="bold",
+                    transform=ax.get_xaxis_transform())
+        ax.set_xticks(ticks, ticklabels, fontsize=8.5)
+        ax.set_ylim(0, 1)
+        ax.set_ylabel("Distribution")
+        ax.set_title(f"Take-off rate = {rate:g} flights / km²-h")
+        ax.legend(title="intruders", loc="center left", bbox_to_anchor=(1.0, 0.5))
+    fig.suptitle("Encounter distribution (D_TV: vs No CAS, ours)")
+    fig.tight_layout()
+    report.save_figure(fig, "encounter_distribution", FIGURES)
+    cols = ["cas", "label", "rate", "seeds", *bins, "d_tv"]
+    report.save_table(summary[[c for c in cols if c in summary]], "encounter_distribution",
+                      FIGURES)

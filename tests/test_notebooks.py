@@ -1,0 +1,205 @@
+"""Every notebook executes (nbclient, via dac.report) against a results folder and writes its
+figures; with an empty results folder each one skips cleanly instead of failing.
+
+THE RESULTS HERE ARE A SYNTHETIC TEST FIXTURE (`write_synthetic_results`), random numbers in
+the simulators' parquet schemas: not study results.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+pytest.importorskip("nbclient")
+pytest.importorskip("jupytext")
+
+from dac import report  # noqa: E402
+
+CAS = ("nocas", "vicas_multi", "vicas_closest", "corrected_sector", "corrected_closest")
+ACTIONS = ("SR", "WR", "MAINTAIN", "WL", "SL", "COC")
+
+
+def _write(df: pd.DataFrame, path: Path, config_yaml: str | None = None) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    if config_yaml is not None:
+        table = table.replace_schema_metadata({b"dac.config": config_yaml.encode()})
+    pq.write_table(table, path)
+
+
+def _cells(sim: str, cas: str, **extra) -> dict:
+    over = [f"sim={sim}", f"cas={cas}", *(f"{k}={v}" for k, v in extra.items()),
+            "experiment=fixture"]
+    return {"choice_sim": sim, "choice_cas": cas, "choice_mdp": "small",
+            "overrides": " ".join(over)}
+
+
+def write_synthetic_results(root: Path, cas=CAS, rates=(5, 40), seeds=(0, 1)) -> Path:
+    """FIXTURE: fake parquet files in the layout and schemas `python -m dac.run` writes
+    (one per job, in `<root>/<sim>/<override_dirname>/`), and a fake training log."""
+    rng = np.random.default_rng(0)
+    root = Path(root)
+    for c in cas:
+        k = list(CAS).index(c)
+        for rate in rates:
+            for seed in seeds:
+                enc = rng.dirichlet(np.linspace(6, 1, 6) * (1 + 4 * (rate < 20)))
+                row = dict(cas=c, rate=rate, seed=seed, duration_s=300.0,
+                           nmac_paper=rate * (1.5 - 0.2 * k) + rng.normal(0, 0.3),
+                           nmac_events_per_fh=rate * 0.1 + rng.normal(0, 0.01),
+                           route_len_norm=1.0 if c == "nocas" else 1.05 + 0.02 * k * rate / 5,
+                           alert_frac=0.0 if c == "nocas" else 0.1 * k,
+                           flight_hours=20.0, flights_created=200, flights_arrived=150,
+                           mean_airborne=50.0, **{b: f for b, f in zip(
+                               report.ENCOUNTER_BINS, enc, strict=True)}, wall_s=1.0)
+                df = pd.DataFrame([row]).assign(**_cells("airspace", c, rate=rate, seed=seed))
+                _write(df, root / "airspace" / f"cas={c},rate={rate},seed={seed}"
+                       / "airspace.parquet")
+        ns = (2, 3, 4)
+        p = np.clip([0.01 * n * (5 - k) for n in ns], 0, 1)
+        df = pd.DataFrame(dict(cas=c, n_aircraft=ns, seed=0, episodes=100, p_nmac=p,
+                               p_nmac_se=np.sqrt(p * (1 - p) / 100),
+                               severity_mean=[0.2 + 0.01 * k, np.nan, 0.3],
+                               v_closing_ratio=[0.9 - 0.05 * n for n in ns],
+                               resolution_time_s=[100.0, 120.0, 130.0], wall_s=1.0))
+        _write(df.assign(**_cells("stress", c)), root / "stress" / f"cas={c}" / "stress.parquet")
+        if c == "nocas":
+            continue  # (alerts, slices, trajectories: only the CAS that alert)
+        ks = (1, 2, 4)
+        f = [min(1.0, 0.1 * kk * (1 + 0.2 * k)) for kk in ks]
+        df = pd.DataFrame(dict(cas=c, n_intruders=ks, seed=0, samples=200, alert_freq=f,
+                               alert_freq_se=0.01, wall_s=0.1))
+        _write(df.assign(**_cells("alerts", c)), root / "alerts" / f"cas={c}" / "alerts.parquet")
+        g = np.linspace(-1000, 1000, 11)
+        gx, gy = np.meshgrid(g, g)
+        adv = ((np.hypot(gx, gy) < 400 + 50 * k) * rng.integers(0, 5, gx.shape)
+               + (np.hypot(gx, gy) >= 400 + 50 * k) * 5).ravel()
+        df = pd.DataFrame(dict(cas=c, x=gx.ravel(), y=gy.ravel(), advisory=adv,
+                               action=np.asarray(ACTIONS)[adv]))
+        slices_cfg = ("sim:\n  name: slices\n  ownship: {x: 0.0, y: 0.0, heading_deg: 90.0}\n"
+                      "  intruders:\n  - {x: 600.0, y: 400.0, heading_deg: 180.0}\n"
+                      "  - {x: -500.0, y: 600.0, heading_deg: 0.0}\n"
+                      "  free_intruder_heading_deg: 270.0\n")
+        _write(df.assign(**_cells("slices", c)), root / "slices" / f"cas={c}" / "slices.parquet",
+               slices_cfg)
+    for c in cas:  # trajectories, No CAS included (its NMAC is the point of the figure)
+        t = np.arange(0, 81, 1.0)
+        rows = []
+        for a, ang in enumerate((0.0, 2.1, 4.2)):
+            bend = 0.0 if c == "nocas" else 0.3 * np.sin(t / 80 * np.pi)
+            r = 2000 - 50 * t
+            rows.append(pd.DataFrame(dict(t=t, aircraft=a, x=r * np.cos(ang + bend),
+                                          y=r * np.sin(ang + bend), heading_deg=0.0,
+                                          advisory=np.where(t > 0, 5 if c == "nocas" else 1, -1),
+                                          arrived=False)))
+        df = pd.concat(rows, ignore_index=True)
+        df.insert(0, "cas", c)
+        df["action"] = [ACTIONS[v] if v >= 0 else "" for v in df["advisory"]]
+        df["min_sep"] = 20.0 if c == "nocas" else 400.0
+        df["nmac"] = c == "nocas"
+        _write(df.assign(**_cells("trajectories", c)),
+               root / "trajectories" / f"cas={c}" / "trajectories.parquet")
+    steps = np.arange(200, 4001, 200)
+    log = pd.DataFrame(dict(step=steps, updates=steps // 2, episodes=3,
+                            episode_return=-50 + 10 * np.log(steps) + rng.normal(0, 2, steps.size),
+                            episode_length=200.0, nmac_per_episode=rng.uniform(0, 0.2, steps.size),
+                            arrival_rate=rng.uniform(0.5, 1, steps.size),
+                            alert_fraction=rng.uniform(0, 0.5, steps.size),
+                            td_loss=np.r_[np.nan, 1 / steps[1:]], q_mean=-1.0,
+                            epsilon=np.maximum(0.01, 1 - steps / 2000), steps_per_s=4000.0,
+                            updates_per_s=100.0, wall_s=steps / 4000))
+    (root / "artifacts").mkdir(parents=True, exist_ok=True)
+    log.to_csv(root / "artifacts" / "0123456789abcdef.log.csv", index=False)
+    return root
+
+
+EXPECTED = {  # notebook -> figures it must write from the fixture
+    "01_airspace": ["performance_vs_rate", "pareto", "encounter_distribution"],
+    "02_alerts": ["alert_frequency"],
+    "03_stress": ["stress_nmac", "stress_closing_speed", "severity"],
+    "04_policy_slices": ["policy_slices"],
+    "05_trajectories": ["trajectories"],
+    "06_training": ["training_curves"],
+}
+TABLES = {"01_airspace": ["performance", "encounter_distribution"], "03_stress": ["severity"]}
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    """Run `python -m dac.report` (in-process) on the fixture; returns (figures, summary)."""
+    root = write_synthetic_results(tmp_path_factory.mktemp("results"))
+    figures = tmp_path_factory.mktemp("figures")
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    rc = report.main(["--results", str(root), "--figures", str(figures),
+                      "--training-logs", str(root / "artifacts")])
+    import json
+
+    return rc, figures, {r["name"]: r for r in json.loads((figures / "report.json").read_text())}
+
+
+def test_every_notebook_is_covered():
+    names = {p.stem for p in report.notebook_paths()}
+    assert names == set(EXPECTED), names
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_notebook_writes_its_figures(rendered, name):
+    rc, figures, summary = rendered
+    r = summary[name]
+    assert r["ok"], r["error"]
+    assert r["skipped"] == [], r["skipped"]
+    for fig in EXPECTED[name]:
+        for ext in ("png", "pdf"):
+            p = figures / f"{fig}.{ext}"
+            assert p.exists() and p.stat().st_size > 1000, p
+    for tab in TABLES.get(name, []):
+        for ext in ("csv", "md"):
+            p = figures / f"{tab}.{ext}"
+            assert p.exists() and p.stat().st_size > 0, p
+    assert (figures / "notebooks" / f"{name}.ipynb").exists()
+
+
+def test_report_exit_code(rendered):
+    assert rendered[0] == 0
+
+
+def test_performance_table_has_paper_beside_ours(rendered):
+    _, figures, _ = rendered
+    t = pd.read_csv(figures / "performance.csv")
+    cell = t[(t["metric"] == "nmac_paper") & (t["cas"] == "vicas_multi") & (t["rate"] == 40)]
+    assert len(cell) == 1
+    assert cell["paper"].iloc[0] == 8.18 and np.isfinite(cell["ours"].iloc[0])
+    assert cell["seeds"].iloc[0] == 2
+    # D_TV is computed from enc_* against No CAS; No CAS against itself is 0
+    d = t[(t["metric"] == "d_tv") & (t["cas"] == "nocas")]["ours"].dropna()
+    assert len(d) and np.allclose(d, 0.0)
+    assert "(4.83)" in (figures / "performance.md").read_text()
+
+
+def test_missing_data_skips_without_failing(tmp_path):
+    """Only part of the study run: no corrected CAS, no stress/slices/training at all.
+    (In-process execution of the same notebook code, to keep the suite quick.)"""
+    root = tmp_path / "results"
+    write_synthetic_results(root, cas=("nocas", "vicas_multi"), rates=(5,), seeds=(0,))
+    for sub in ("stress", "slices"):
+        for p in (root / sub).rglob("*.parquet"):
+            p.unlink()
+    (root / "artifacts" / "0123456789abcdef.log.csv").unlink()
+    figures = tmp_path / "figures"
+    rc = report.main(["--results", str(root), "--figures", str(figures),
+                      "--training-logs", str(root / "artifacts"),
+                      "--only", "stress", "--only", "slices", "--only", "training",
+                      "--only", "airspace", "--inprocess"])
+    assert rc == 0
+    import json
+
+    summary = {r["name"]: r for r in json.loads((figures / "report.json").read_text())}
+    for name in ("03_stress", "04_policy_slices", "06_training"):
+        assert summary[name]["ok"] and summary[name]["skipped"], summary[name]
+    assert summary["01_airspace"]["ok"] and (figures / "pareto.png").exists()
