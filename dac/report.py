@@ -425,12 +425,16 @@ def save_table(df: pd.DataFrame, name: str, figures, markdown: str | None = None
 
 
 def to_markdown(df: pd.DataFrame) -> str:
-    """A GitHub Markdown table (no `tabulate` needed)."""
+    """A GitHub Markdown table (no `tabulate` needed); floats to 4 significant digits."""
     cols = [str(c) for c in df.columns]
     lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    def cell(v) -> str:
+        if isinstance(v, float | np.floating):
+            return "" if np.isnan(v) else f"{v:.4g}"
+        return str(v)
+
     for row in df.itertuples(index=False):
-        lines.append("| " + " | ".join("" if (isinstance(v, float) and np.isnan(v)) else str(v)
-                                       for v in row) + " |")
+        lines.append("| " + " | ".join(cell(v) for v in row) + " |")
     return "\n".join(lines)
 
 

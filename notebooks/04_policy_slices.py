@@ -78,6 +78,8 @@ if not raw.empty:
         raw["scenario"] = ""
     # the CAS name without the variant (the rows carry the scenario)
     raw["cas_label"] = raw["cas"].map(report.cas_label)
+    if set(raw["cas"]) - {"nocas"}:
+        raw = raw[raw["cas"] != "nocas"]  # No CAS never alerts: nothing to see
     cas_list = [c for c, _ in report.ordered(raw.drop_duplicates("cas"))]
     scenarios = sorted(raw["scenario"].unique())
     ncol, nrow = len(cas_list), len(scenarios)

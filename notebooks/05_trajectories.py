@@ -76,9 +76,10 @@ if not raw.empty:
             c = ac_colors[k % len(ac_colors)]
             ax.plot(s["x"], s["y"], color=c, lw=1.8, label=f"aircraft {a}")
             ax.plot(s["x"].iloc[0], s["y"].iloc[0], "o", color=c, ms=7)
-            if len(s) > 1:
-                dx, dy = np.diff(s["x"].to_numpy()[-2:]), np.diff(s["y"].to_numpy()[-2:])
-                ang = np.degrees(np.arctan2(dy[0], dx[0])) - 90
+            dx, dy = np.diff(s["x"].to_numpy()), np.diff(s["y"].to_numpy())
+            moved = np.flatnonzero(np.hypot(dx, dy) > 1e-6)
+            if moved.size:  # the last move's direction (arrived aircraft stand still)
+                ang = np.degrees(np.arctan2(dy[moved[-1]], dx[moved[-1]])) - 90
                 ax.plot(s["x"].iloc[-1], s["y"].iloc[-1], marker=(3, 0, ang), color=c, ms=9)
             if "advisory" in s:
                 alert = s[(s["advisory"] >= 0) & (s["advisory"] != 5)]
@@ -102,7 +103,7 @@ if not raw.empty:
     handles, lbls = axes.flat[0].get_legend_handles_labels()
     handles += [plt.Line2D([], [], color="black", marker=".", ls="none"),
                 plt.Line2D([], [], color="red", marker="x", ls="none", mew=2)]
-    lbls += ["non-COC advisory", "closest approach"]
+    lbls += ["non-COC advisory", "closest approach (red: NMAC)"]
     fig.legend(handles, lbls, loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("Trajectories of a three-aircraft encounter")
     fig.tight_layout()

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import EngFormatter
 
 from dac import report
 
@@ -84,6 +85,7 @@ if not logs.empty:
                 ax.set_yscale("log")
     for ax in axes[-1]:
         ax.set_xlabel("Environment steps")
+        ax.xaxis.set_major_formatter(EngFormatter(sep=""))
     for ax in list(axes.flat)[len(panels):]:
         ax.set_visible(False)
     handles, labels = axes.flat[0].get_legend_handles_labels()
