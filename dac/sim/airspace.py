@@ -99,6 +99,11 @@ class Airspace:
         sim = cfg.sim
         self.sim = sim
         self.cas = cas
+        # plain floats: OmegaConf attribute access is slow in the step loop
+        self.speed = float(sim.speed)
+        self.sensing_range = float(sim.sensing_range)
+        self.nmac_radius = float(sim.nmac_radius)
+        self.arrival_radius = float(sim.arrival_radius)
         self.kin = Kinematics.from_config(cfg)
         self.n_steps = int(round(sim.duration_s / sim.dt))
         self.traffic = traffic or draw_traffic(sim, cfg.rate, cfg.seed, self.n_steps)
@@ -141,19 +146,19 @@ class Airspace:
                 [self.prev_dist, np.hypot(*(self.traffic.dest[new] - origin).T)])
 
     def step(self) -> StepInfo:
-        sim, kin = self.sim, self.kin
+        kin = self.kin
         self._take_off()
         n = self.n
         dest = self.dest
-        speed = np.full(n, float(sim.speed))
-        pairs = sense_pairs(self.xy, float(sim.sensing_range))
+        speed = np.full(n, self.speed)
+        pairs = sense_pairs(self.xy, self.sensing_range)
         obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
                       ids=self.ids)
         # metrics of this step's geometry
         self.aircraft_steps += n
         self.enc_counts += metrics.encounter_counts(obs.counts)
         d = self.xy[pairs[:, 1]] - self.xy[pairs[:, 0]]
-        close = pairs[np.hypot(d[:, 0], d[:, 1]) < sim.nmac_radius]
+        close = pairs[np.hypot(d[:, 0], d[:, 1]) < self.nmac_radius]
         new_nmac = self.nmac.update(metrics.pair_keys(self.ids[close[:, 0]],
                                                       self.ids[close[:, 1]]))
         # decide, then everyone moves
@@ -165,7 +170,7 @@ class Airspace:
         self.xy = kin.move(self.xy, self.heading, speed)
         self.flown = self.flown + speed * kin.dt
         self.prev_dist = dist_now
-        arrived = np.hypot(*(dest - self.xy).T) < sim.arrival_radius
+        arrived = np.hypot(*(dest - self.xy).T) < self.arrival_radius
         if arrived.any():
             self.arrived_flown.append(self.flown[arrived])
             self.arrived_ids.append(self.ids[arrived])
