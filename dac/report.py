@@ -154,7 +154,31 @@ def load_kind(path, kind: str, query: str | None = None, verbose: bool = True
     df = pd.concat(frames, ignore_index=True)
     if query:
         df = df.query(query)
-    return add_labels(df, verbose=verbose) if "cas" in df else df
+    if "cas" not in df:
+        return df
+    df = add_labels(df, verbose=verbose)
+    return drop_repeats(df, kind, verbose=verbose)
+
+
+# what identifies one result row of each kind (with `cas` and `variant`)
+CELL_KEYS = {"airspace": ("rate", "seed"), "stress": ("n_aircraft", "seed"),
+             "alerts": ("n_intruders", "seed"), "slices": ("x", "y"),
+             "trajectories": ("aircraft", "t")}
+
+
+def drop_repeats(df: pd.DataFrame, kind: str, verbose: bool = True) -> pd.DataFrame:
+    """Keep one row per cell (the newest file's) where the same cell was run more than once
+    (e.g. two sweeps with the same settings), so a repeat is not counted as another seed."""
+    keys = ["cas", "variant", *(k for k in CELL_KEYS.get(kind, ()) if k in df)]
+    if len(keys) <= 2 or "path" not in df:
+        return df
+    mtime = {p: os.path.getmtime(p) for p in df["path"].unique()}
+    df = df.assign(_mtime=df["path"].map(mtime)).sort_values("_mtime", kind="stable")
+    out = df.drop_duplicates(keys, keep="last").drop(columns="_mtime")
+    if verbose and len(out) < len(df):
+        print(f"[note] {kind}: {len(df) - len(out)} repeated rows (same cell run again) "
+              "dropped, keeping the newest file's")
+    return out.sort_index()
 
 
 def read_config(path):
@@ -380,13 +404,17 @@ def skip(message: str) -> None:
 
 
 def setup_plots() -> None:
+    """Seaborn's whitegrid look (matplotlib's bundled copy of the style, which spares the
+    notebooks seaborn's 2 s import of scipy.stats) and print-friendly defaults."""
     import matplotlib
-    import seaborn as sns
+    import matplotlib.pyplot as plt
 
-    sns.set_theme(context="paper", style="whitegrid", font_scale=1.15)
+    plt.style.use("seaborn-v0_8-whitegrid")
     matplotlib.rcParams.update({"figure.dpi": 110, "savefig.dpi": 150,
                                 "savefig.bbox": "tight", "pdf.fonttype": 42,
-                                "legend.frameon": True})
+                                "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11,
+                                "legend.fontsize": 10, "legend.frameon": True,
+                                "axes.edgecolor": "0.7", "axes.linewidth": 1.0})
 
 
 def save_figure(fig, name: str, figures) -> list[Path]:

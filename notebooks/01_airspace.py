@@ -127,7 +127,7 @@ if not summary.empty:
 
 # %% [markdown]
 # The same numbers against the take-off rate: ours solid with error bars (s.e. over seeds),
-# the paper's dashed with hollow markers.
+# the paper's dashed with hollow markers (route length on a log scale).
 
 # %%
 if not summary.empty:
@@ -139,14 +139,14 @@ if not summary.empty:
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     for ax, (m, ylabel) in zip(axes, panels, strict=True):
         scale = 100.0 if m == "d_tv" else 1.0
-        for _cas, label in report.ordered(summary):
+        for cas, label in report.ordered(summary):
             g = summary[summary["label"] == label].sort_values("rate")
-            if m not in g or g[m].notna().sum() == 0:
+            if m not in g or g[m].notna().sum() == 0 or (m == "d_tv" and cas == "nocas"):
                 continue
             ax.errorbar(g["rate"], g[m] * scale, yerr=g[f"{m}_se"].fillna(0) * scale,
                         color=colors[label], marker="o", lw=2, capsize=3, label=label)
         for cas in paper.CAS_ORDER:
-            if cas not in set(summary["cas"]):
+            if cas not in set(summary["cas"]) or (m == "d_tv" and cas == "nocas"):
                 continue
             p = ref[ref["cas"] == cas].sort_values("rate")
             if p[m].notna().sum() == 0:
@@ -158,6 +158,9 @@ if not summary.empty:
         ax.set_xticks(sorted(set(summary["rate"]) | set(paper.RATES)))
         if m == "route_len_norm":
             ax.set_yscale("log")
+            lo, hi = ax.get_ylim()
+            ticks = [t for t in (1.0, 1.1, 1.2, 1.3, 1.5, 2, 3, 5, 8, 10, 20) if lo <= t <= hi]
+            ax.yaxis.set_major_locator(FixedLocator(ticks))
             ax.yaxis.set_major_formatter(ScalarFormatter())
             ax.yaxis.set_minor_formatter(NullFormatter())
     handles, labels = axes[0].get_legend_handles_labels()

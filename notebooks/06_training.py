@@ -41,11 +41,14 @@ from dac import report
 report.setup_plots()
 if TRAINING_LOGS:
     search = [TRAINING_LOGS]
-else:  # the results folder, the artifacts beside it, and the default artifacts folder
+else:  # the first of: the results folder, the artifacts beside it, the default artifacts
     res = report.resolve(RESULTS)
     search = [res, res.parent.parent / "artifacts" / "correction",
               Path(os.environ.get("DAC_OUTPUTS", "outputs")) / "artifacts" / "correction"]
-logs = report.training_logs(*search)
+for folder in search:
+    logs = report.training_logs(folder)
+    if not logs.empty:
+        break
 if logs.empty:
     report.skip("no correction training logs (*.log.csv) found in "
                 f"{[str(report.resolve(s)) for s in search]}: training curves skipped "

@@ -203,3 +203,44 @@ def test_missing_data_skips_without_failing(tmp_path):
     for name in ("03_stress", "04_policy_slices", "06_training"):
         assert summary[name]["ok"] and summary[name]["skipped"], summary[name]
     assert summary["01_airspace"]["ok"] and (figures / "pareto.png").exists()
+
+
+# ---------------------------------------------------------------- helpers of dac.report ----
+
+def test_kind_of_by_sim_column_and_by_columns():
+    assert report.kind_of(pd.DataFrame({"sim": ["stress"], "x": [1]})) == "stress"
+    assert report.kind_of(pd.DataFrame(columns=["cas", "rate", "nmac_paper",
+                                                "route_len_norm"])) == "airspace"
+    assert report.kind_of(pd.DataFrame(columns=["cas", "aircraft", "t", "x", "y",
+                                                "advisory"])) == "trajectories"
+    assert report.kind_of(pd.DataFrame(columns=["cas", "x", "y", "advisory"])) == "slices"
+    assert report.kind_of(pd.DataFrame(columns=["step", "episode_return"])) == "training"
+    assert report.kind_of(pd.DataFrame(columns=["foo"])) is None
+
+
+def test_d_tv_against_nocas_same_rate_and_seed():
+    enc = dict(zip(report.ENCOUNTER_BINS, np.eye(6)[0], strict=True))
+    enc2 = dict(zip(report.ENCOUNTER_BINS, [0.5, 0.5, 0, 0, 0, 0], strict=True))
+    df = pd.DataFrame([dict(cas="nocas", rate=5, seed=0, **enc),
+                       dict(cas="vicas_multi", rate=5, seed=0, **enc2),
+                       dict(cas="vicas_multi", rate=10, seed=0, **enc2)])
+    out = report.add_d_tv(report.add_labels(df, verbose=False))
+    assert out["d_tv"].iloc[0] == 0.0
+    assert out["d_tv"].iloc[1] == pytest.approx(0.5)
+    assert np.isnan(out["d_tv"].iloc[2])  # no No CAS run at rate 10
+
+
+def test_variants_and_repeats(tmp_path):
+    base = dict(cas="corrected_closest", rate=5, seed=0, nmac_paper=1.0, route_len_norm=1.1)
+    rows = [("a", "sim=airspace cas=corrected_closest rate=5 seed=0 cas.w_c=0.01", 1.0),
+            ("b", "sim=airspace cas=corrected_closest rate=5 seed=0 cas.w_c=0.05", 2.0),
+            ("c", "sim=airspace cas=corrected_closest rate=5 seed=0 cas.w_c=0.05", 3.0)]
+    for i, (name, over, v) in enumerate(rows):
+        p = tmp_path / name / "airspace.parquet"
+        _write(pd.DataFrame([{**base, "nmac_paper": v, "overrides": over}]), p)
+        os.utime(p, (1e9 + i, 1e9 + i))
+    df = report.load_kind(tmp_path, "airspace", verbose=False)
+    assert sorted(df["label"]) == ["CorrectedClosest [cas.w_c=0.01]",
+                                   "CorrectedClosest [cas.w_c=0.05]"]
+    # the repeated w_c=0.05 cell keeps the newest file's row
+    assert df.set_index("variant").loc["cas.w_c=0.05", "nmac_paper"] == 3.0
