@@ -429,10 +429,10 @@ def save_figure(fig, name: str, figures) -> list[Path]:
         print(f"[wrote] {p}", flush=True)
     try:
         from IPython import get_ipython
-        from IPython.display import display
+        from IPython.display import Image, display
 
-        if get_ipython() is not None:
-            display(fig)
+        if get_ipython() is not None:  # the saved PNG, whatever the matplotlib backend
+            display(Image(filename=str(paths[0])))
     except ImportError:
         pass
     plt.close(fig)
