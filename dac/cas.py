@@ -94,8 +94,12 @@ class TableCAS:
         """(has, q): the fused Q row (k, 6) of each aircraft that senses an intruder."""
         if self.fusion == "closest":
             has, rows = closest_rows(obs)
-            return has, self.table.q_values(obs.states[rows]) if rows.size else np.empty((0, N_ACTIONS))
-        q = self.table.q_values(obs.states) if obs.states.shape[0] else np.empty((0, N_ACTIONS))
+            states = obs.states[rows]
+        else:
+            states = obs.states
+        q = self.table.q_values(states) if states.shape[0] else np.empty((0, N_ACTIONS))
+        if self.fusion == "closest":
+            return has, q
         ufunc = np.minimum if self.fusion == "min" else np.add
         return segment_reduce(obs, q, ufunc)
 

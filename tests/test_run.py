@@ -77,7 +77,6 @@ def test_cli_writes_one_parquet_with_columns_and_config(tmp_path, artifacts):
 def test_bad_input_fails_clearly_and_writes_nothing(tmp_path, args, message):
     out = run_cli(args, tmp_path)
     assert out.returncode != 0
-    import re
 
     assert re.search(message, out.stderr), out.stderr
     assert "Traceback" not in out.stderr
@@ -107,8 +106,8 @@ def test_d_tv_table_pairs_rows_with_nocas():
     alt = np.array([0.4, 0.2, 0.1, 0.1, 0.1, 0.1])
     rows = []
     for seed in (0, 1):
-        rows.append(dict(cas="nocas", rate=5.0, seed=seed, **dict(zip(bins, ref))))
-        rows.append(dict(cas="vicas_multi", rate=5.0, seed=seed, **dict(zip(bins, alt))))
+        for cas, dist in (("nocas", ref), ("vicas_multi", alt)):
+            rows.append(dict(cas=cas, rate=5.0, seed=seed, **dict(zip(bins, dist, strict=True))))
     df = results.add_d_tv(pd.DataFrame(rows))
     np.testing.assert_allclose(df.loc[df.cas == "nocas", "d_tv"], 0.0)
     np.testing.assert_allclose(df.loc[df.cas == "vicas_multi", "d_tv"], 0.1)
