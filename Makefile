@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test test-all solve bench lint clean
+.PHONY: venv test test-all solve study smoke figures bench lint clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -20,6 +20,16 @@ test-all: venv
 
 solve: venv
 	$(BIN)/python -m dac.solve
+
+# the whole study, end to end (solve, train, sweep, figures); reruns resume
+study: venv
+	$(BIN)/python -m dac.study experiment=paper
+
+smoke: venv
+	$(BIN)/python -m dac.study experiment=smoke
+
+figures: venv
+	$(BIN)/python -m dac.report
 
 bench: venv
 	$(BIN)/python benchmarks/bench_vi.py
