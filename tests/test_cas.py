@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dac.cas import CAS_FACTORIES, NoCAS, TableCAS, cas_names, make_cas
-from dac.config import ConfigError, compose
+from dac.config import ConfigError, compose, group_options
 from dac.mdp import ACTION_NAMES, COC
 from dac.sim.traffic import observe
 
@@ -112,8 +112,11 @@ def test_registry_lists_valid_names_and_accepts_new_cas():
         del CAS_FACTORIES["always_sl"]
 
 
-def test_every_table_cas_config_is_registered():
-    for name in ("nocas", "vicas_closest", "vicas_multi", "vicas_sum"):
+def test_every_cas_config_option_is_registered():
+    """`cas=all` / `cas=glob(*)` sweep the config group: each option needs a factory."""
+    options = group_options("cas")
+    assert {"nocas", "vicas_closest", "vicas_multi", "vicas_sum"} <= set(options)
+    for name in options:
         assert compose([f"cas={name}"]).cas.name in CAS_FACTORIES
 
 
