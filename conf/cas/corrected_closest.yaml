@@ -17,3 +17,5 @@ cas:
   train_if_missing: true
   # an aircraft that senses no intruder gets COC (the CAS interface), whatever the network
   coc_when_clear: true
+  # torch threads for the network's forward pass (1: faster than more for this small net)
+  threads: 1

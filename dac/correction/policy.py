@@ -140,6 +140,9 @@ def corrected_cas(cfg) -> CorrectedCAS:
             f"cas={cas.name} flies the {cas.encoding} encoding but correction="
             f"{cfg.correction.name} uses {cfg.correction.encoding}; drop the correction= "
             f"override (cas={cas.name} selects correction={cas.encoding})")
+    # a forward pass of this small net is per-op overhead: extra intra-op threads only
+    # contend (12.9 ms vs 1.1 ms per airspace step with 155 aircraft on 2 busy cores)
+    torch.set_num_threads(int(cas.get("threads", 1)))
     train_cfg = copy.deepcopy(cfg)
     OmegaConf.set_struct(train_cfg, False)
     train_cfg.seed = int(cas.get("train_seed", cfg.seed))
