@@ -65,7 +65,7 @@ def main():
     ap.add_argument("--duration", type=float, default=5000.0)
     ap.add_argument("--mdp", default="mid3")
     ap.add_argument("--scale", nargs="+", type=int, default=[100, 1000, 10000])
-    ap.add_argument("--scale-cas", nargs="+", default=["nocas", "vicas_multi"])
+    ap.add_argument("--scale-cas", nargs="*", default=["nocas", "vicas_multi"])
     ap.add_argument("--density", type=float, default=1.8,
                     help="aircraft per km^2 (No CAS at rate 60 on 10 km: ~180 airborne)")
     ap.add_argument("--scale-steps", type=int, default=30)
