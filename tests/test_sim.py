@@ -263,3 +263,16 @@ def test_common_random_numbers_traffic_ignores_the_cas(cfg):
     # a different seed draws different traffic
     other = draw_traffic(c.sim, c.rate, 6, a.n_steps)
     assert other.n != a.traffic.n or not np.array_equal(other.origin, a.traffic.origin)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rate, paper_mean, paper_se", [(5, 12.07, 0.82), (60, 85.52, 0.85)])
+def test_nocas_full_runs_reproduce_the_papers_no_cas_row(rate, paper_mean, paper_se):
+    """Full 5000 s runs, 3 seeds: the paper's No CAS NMAC rate ("geometry alone")."""
+    from dac.metrics import mean_se
+    from dac.sim import run_experiment
+
+    vals = [run_experiment(compose(["cas=nocas", f"rate={rate}", f"seed={s}"]))
+            ["nmac_paper"].iloc[0] for s in range(3)]
+    mean, se = mean_se(vals)
+    assert abs(mean - paper_mean) < 3 * np.hypot(se, paper_se), (mean, se)
