@@ -147,4 +147,5 @@ def test_trajectories_nocas_three_way_nmac():
     assert df["nmac"].all() and df["min_sep"].iloc[0] < 150
     last = df[df["t"] == df["t"].max()]
     assert last["arrived"].all()
-    assert (df.loc[df["t"] > 0, "action"] == "COC").all()
+    flown = df[(df["t"] > 0) & (df["advisory"] >= 0)]  # steps an aircraft was still flying
+    assert len(flown) > 200 and (flown["action"] == "COC").all()
