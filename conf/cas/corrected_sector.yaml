@@ -9,8 +9,9 @@ cas:
   name: corrected_sector
   encoding: sector
   # correction weight at evaluation, separate from correction.w_c (training): the policy is
-  # argmax_a (1 - w_c) Q_lo + w_c delta. The paper's authors flew 0.005 to 0.09.
-  w_c: ${correction.w_c}
+  # argmax_a (1 - w_c) Q_lo + w_c delta. The paper's authors flew 0.005 to 0.09; our sweep
+  # (0.02, 0.05, 0.1, 0.25 at rates 40, 60) found 0.02-0.05 safest, 0.25 the shortest routes.
+  w_c: 0.05
   # seed of the training run whose network is flown (the top-level seed is the traffic's)
   train_seed: 0
   # train the network now if its artifact is missing (false: fail, naming the command)

@@ -23,8 +23,15 @@ import gymnasium as gym
 import numpy as np
 
 from dac.config import require
-from dac.encoding import DEST_DIM, N_SLOTS, OBS_DIM, SLOT_DIM, Encoder, destination_features, \
-    slot_q_lo
+from dac.encoding import (
+    DEST_DIM,
+    N_SLOTS,
+    OBS_DIM,
+    SLOT_DIM,
+    Encoder,
+    destination_features,
+    slot_q_lo,
+)
 from dac.geometry import relative_state, wrap_2pi, wrap_pi
 from dac.mdp import COC, N_ACTIONS
 
