@@ -157,11 +157,42 @@ class QTable:
     def q_values(self, states: np.ndarray) -> np.ndarray:
         """Q rows (n, 6) at continuous states (n, 5) [m, rad, rad, m/s, m/s]."""
         states = np.asarray(states, dtype=float).reshape(-1, 5)
-        idx, w = self.grid.interpolants(states)
-        out = np.einsum("mk,mka->ma", w, self.q[idx])
+        sub = self._speed_slice(states)
+        if sub is not None:
+            # every state flies the same node speeds: interpolate over (rho, theta, psi) in
+            # the small contiguous sub-table of those speeds (cache-resident, 4x fewer bytes)
+            grid3, q3 = sub
+            idx, w = grid3.interpolants(states[:, :3], prune=True)
+            out = np.einsum("mk,mka->ma", w, q3[idx])
+        else:
+            # pruned: axes every state sits on a node of add no vertices
+            idx, w = self.grid.interpolants(states, prune=True)
+            out = np.einsum("mk,mka->ma", w, self.q[idx])
         beyond = states[:, 0] > self.grid.rho_max
         out[beyond] = self.q_terminal
         return out
+
+    def _speed_slice(self, states: np.ndarray):
+        """(grid over rho, theta, psi; its Q (k, 6)) when all states share speeds that sit
+        on grid nodes, else None. Sub-tables are cached per speed pair."""
+        if states.shape[0] == 0:
+            return None
+        v = states[:, 3:5]
+        v0 = v[0]
+        if not (v == v0).all():
+            return None
+        nodes = []
+        for axis, speed in zip(self.grid.axes[3:], v0, strict=True):
+            lower, _, frac = axis.bracket(np.array([speed]))
+            if frac[0] != 0.0:
+                return None
+            nodes.append(int(lower[0]))
+        key = tuple(nodes)
+        cache = self.__dict__.setdefault("_speed_cache", {})
+        if key not in cache:
+            q3 = self.q.reshape(self.grid.shape + (N_ACTIONS,))[:, :, :, key[0], key[1], :]
+            cache[key] = (Grid(list(self.grid.axes[:3])), np.ascontiguousarray(q3).reshape(-1, N_ACTIONS))
+        return cache[key]
 
     def advisories(self, states: np.ndarray) -> np.ndarray:
         """Greedy action index (n,) at each state (ties go to the lowest index)."""

@@ -75,3 +75,27 @@ def test_values_bounded(small_table):
     gamma = small_table.model.discount
     assert small_table.q.max() <= 0
     assert small_table.q.min() >= -1 / (1 - gamma) - 1e-9
+
+
+def test_constant_speed_fast_path_matches_general_lookup(small_cfg):
+    # a table over a 3 x 3 speed grid with arbitrary values: a batch whose speeds all sit on
+    # one node pair takes the sub-table path; the same states with one odd speed appended take
+    # the general path; both must agree with the grid's own interpolation
+    from dac.config import compose
+    from dac.grid import Grid
+    from dac.mdp import PairwiseModel
+    from dac.vi import QTable
+
+    cfg = compose(["mdp.grid.rho.n=9", "mdp.grid.theta.n=7", "mdp.grid.psi.n=5"])
+    grid = Grid.from_config(cfg.mdp.grid)
+    model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
+    rng = np.random.default_rng(3)
+    table = QTable(grid, model, -rng.random((grid.n_states, 6)))
+    m = 200
+    s = np.column_stack([rng.uniform(0, 1800, m), rng.uniform(-7, 7, m), rng.uniform(0, 7, m),
+                         np.full(m, 60.0), np.full(m, 40.0)])
+    fast = table.q_values(s)
+    mixed = table.q_values(np.vstack([s, [[100.0, 0.0, 0.0, 45.0, 55.0]]]))[:m]
+    reference = grid.interpolate(table.q, s)
+    assert np.allclose(fast, reference, atol=1e-12)
+    assert np.allclose(mixed, reference, atol=1e-12)
