@@ -107,3 +107,13 @@ def test_study_commands_cover_every_stage():
         assert any(f"sim={sim}" in s for s in sweeps)
     assert all("experiment=smoke" in s for s in sweeps)
     assert len(commands["train"]) == 2
+
+
+@pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
+def test_sweep_runs_under_hydra_launchers(launcher, tmp_path):
+    # the cluster launchers run the same jobs; submitit's local executor stands in for SLURM
+    res = run_cli(["dac.run", "-m", "cas=nocas,vicas_closest", "rate=5", *TINY,
+                   f"hydra/launcher={launcher}", f"paths.outputs={tmp_path}", "sweep_id=l"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    df = load_results(tmp_path / "multirun" / "l")
+    assert sorted(df.cas) == ["nocas", "vicas_closest"]
