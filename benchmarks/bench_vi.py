@@ -9,6 +9,7 @@ memory, bytes a sweep moves, this machine's measured memory bandwidth, and their
 from __future__ import annotations
 
 import json
+import os
 import platform
 import resource
 import sys
@@ -56,7 +57,7 @@ def main(overrides: list[str]) -> dict:
     bandwidth = stream_bandwidth()
     achieved = sweep_bytes / stats.sweep_s
     out = {
-        "machine": f"{platform.machine()} {platform.processor() or ''} cores={__import__('os').cpu_count()}",
+        "machine": f"{platform.machine()} cores={os.cpu_count()}",
         "mdp": cfg.mdp.name, "states": n, "nnz": nnz, "build_s": round(build_s, 2),
         "sweep_s": round(stats.sweep_s, 4), "sweeps": stats.sweeps,
         "solve_s": round(stats.solve_s, 2), "build_plus_solve_s": round(build_s + stats.solve_s, 2),

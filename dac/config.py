@@ -90,7 +90,8 @@ def check_overrides(overrides: list[str]) -> None:
         try:
             values = _sweep_values(value)
         except ValueError:
-            raise ConfigError(f"{key}={value!r}: not a valid value or range; expected {what}") from None
+            raise ConfigError(
+                f"{key}={value!r}: not a valid value or range; expected {what}") from None
         for v in values:
             try:
                 number = kind(v) if kind is float else int(v)

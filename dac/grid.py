@@ -8,6 +8,7 @@ bounded axis is clamped to its end points; a periodic axis wraps.
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import numpy as np
 
 from dac.config import require

@@ -109,8 +109,9 @@ class PairwiseModel:
         v_int = s[..., 4] + off[..., 4]
         turn_angle = turn * self.dt
         # ownship turns, then moves along its new heading; the intruder flies straight
-        dx = rho * np.cos(theta) + v_int * self.dt * np.cos(psi) - v_own * self.dt * np.cos(turn_angle)
-        dy = rho * np.sin(theta) + v_int * self.dt * np.sin(psi) - v_own * self.dt * np.sin(turn_angle)
+        step_own, step_int = v_own * self.dt, v_int * self.dt
+        dx = rho * np.cos(theta) + step_int * np.cos(psi) - step_own * np.cos(turn_angle)
+        dy = rho * np.sin(theta) + step_int * np.sin(psi) - step_own * np.sin(turn_angle)
         next_rho = np.hypot(dx, dy)
         next_theta = wrap_2pi(np.arctan2(dy, dx) - turn_angle)
         next_psi = wrap_2pi(psi - turn_angle)

@@ -62,8 +62,8 @@ def stage_commands(overrides: list[str]) -> dict[str, list[list[str]]]:
         sweeps.append(py + ["dac.run", "--multirun", *args, f"sweep_id={study.name}/{sim}",
                             *launcher, *overrides])
     commands["sweep"] = sweeps
-    commands["figures"] = [py + ["dac.report", "--results", str(root),
-                                 "--figures", str(Path(cfg.paths.outputs) / "figures" / str(study.name))]]
+    figures = Path(cfg.paths.outputs) / "figures" / str(study.name)
+    commands["figures"] = [py + ["dac.report", "--results", str(root), "--figures", str(figures)]]
     return commands
 
 
@@ -82,7 +82,8 @@ def run_stage(name: str, commands: list[list[str]], parallel: int) -> float:
         if proc.wait() != 0:
             for other, _ in running:
                 other.terminate()
-            raise SystemExit(f"error: stage {name} failed ({proc.returncode}): {shlex.join(cmd[1:])}")
+            raise SystemExit(
+                f"error: stage {name} failed ({proc.returncode}): {shlex.join(cmd[1:])}")
     elapsed = time.perf_counter() - t0
     print(f"=== {name}: done in {elapsed:.1f} s", flush=True)
     return elapsed

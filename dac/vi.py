@@ -191,7 +191,8 @@ class QTable:
         cache = self.__dict__.setdefault("_speed_cache", {})
         if key not in cache:
             q3 = self.q.reshape(self.grid.shape + (N_ACTIONS,))[:, :, :, key[0], key[1], :]
-            cache[key] = (Grid(list(self.grid.axes[:3])), np.ascontiguousarray(q3).reshape(-1, N_ACTIONS))
+            q3 = np.ascontiguousarray(q3).reshape(-1, N_ACTIONS)
+            cache[key] = (Grid(list(self.grid.axes[:3])), q3)
         return cache[key]
 
     def advisories(self, states: np.ndarray) -> np.ndarray:

@@ -1,10 +1,9 @@
-"""The study's command surface: configs compose, every CAS runs, sweeps, races, resume, bad input."""
+"""The study's commands: configs compose, every CAS flies, sweeps, races, resume, bad input."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 

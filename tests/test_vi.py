@@ -1,7 +1,6 @@
 """The solved small table: Bellman residual, mirror symmetry, sanity of advisories."""
 
 import numpy as np
-import pytest
 
 from dac.geometry import wrap_2pi
 from dac.mdp import ACTION_NAMES, COC
