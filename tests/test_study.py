@@ -116,3 +116,13 @@ def test_sweep_runs_under_hydra_launchers(launcher, tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     df = load_results(tmp_path / "multirun" / "l")
     assert sorted(df.cas) == ["nocas", "vicas_closest"]
+
+
+@pytest.mark.slow
+def test_glob_sweeps_every_cas(tmp_path):
+    # Hydra's own glob over the cas group sweeps the same options as cas=all
+    res = run_cli(["dac.run", "-m", "cas=glob(*)", "rate=20", *TINY,
+                   f"paths.outputs={tmp_path}", "sweep_id=g"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    df = load_results(tmp_path / "multirun" / "g")
+    assert sorted(df.choice_cas) == group_options("cas")
