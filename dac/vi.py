@@ -146,8 +146,10 @@ class QTable:
         self.grid = grid
         self.model = model
         self.q = q                      # (n_states, 6)
-        self.q_terminal = model.terminal_reward() / (1.0 - 0.0)  # value of the absorbing state
+        # the absorbing state is worth 0 (COC is free there), so its Q is its one-step reward
+        self.q_terminal = model.terminal_reward()
         self.meta = meta or {}
+        self._speed_cache: dict = {}  # (v_own node, v_int node) -> (3-axis grid, its Q)
 
     @property
     def turn_rates(self) -> np.ndarray:
@@ -188,7 +190,7 @@ class QTable:
                 return None
             nodes.append(int(lower[0]))
         key = tuple(nodes)
-        cache = self.__dict__.setdefault("_speed_cache", {})
+        cache = self._speed_cache
         if key not in cache:
             q3 = self.q.reshape(self.grid.shape + (N_ACTIONS,))[:, :, :, key[0], key[1], :]
             q3 = np.ascontiguousarray(q3).reshape(-1, N_ACTIONS)
