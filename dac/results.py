@@ -25,8 +25,10 @@ from dac.artifacts import atomic_write
 
 CONFIG_KEY = b"dac.config"
 
-AIRSPACE_COLUMNS = ("cas", "rate", "seed", "duration_s", "nmac_paper", "nmac_events_per_fh",
-                    "route_len_norm", "alert_frac", "flight_hours", "flights_created",
+AIRSPACE_COLUMNS = ("cas", "rate", "seed", "casim_shared_sensor",
+                    "casim_unwrapped_heading_error", "duration_s", "nmac_paper",
+                    "nmac_events_per_fh", "route_len_norm", "alert_frac", "alerts_dropped_frac",
+                    "flight_hours", "flights_created",
                     "flights_arrived", "mean_airborne", *metrics.ENCOUNTER_BINS, "wall_s")
 STRESS_COLUMNS = ("cas", "n_aircraft", "seed", "episodes", "p_nmac", "p_nmac_se",
                   "severity_mean", "v_closing_ratio", "resolution_time_s", "wall_s")

@@ -27,7 +27,7 @@ from dac.sim import run_experiment
 
 SUMMARY = {
     "airspace": ("nmac_paper", "nmac_events_per_fh", "route_len_norm", "alert_frac",
-                 "mean_airborne", "wall_s"),
+                 "alerts_dropped_frac", "mean_airborne", "wall_s"),
     "stress": ("n_aircraft", "p_nmac", "severity_mean", "v_closing_ratio", "wall_s"),
     "alerts": ("n_intruders", "alert_freq"),
 }

@@ -96,5 +96,5 @@ def test_interpolant_recovers_coordinates(rho, theta, psi):
 
 def test_default_grid_sizes():
     grid = Grid.from_config(compose().mdp.grid)
-    assert grid.shape == (65, 25, 25, 3, 3)
-    assert grid.n_states == 365_625
+    assert grid.shape == (65, 24, 24, 3, 3)   # the authors' mid3 (VICAS mid3_disc.jl)
+    assert grid.n_states == 336_960

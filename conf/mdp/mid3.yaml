@@ -1,12 +1,15 @@
-# Pairwise collision-avoidance MDP (SPEC section 1), default "mid3" grid.
+# Pairwise collision-avoidance MDP (SPEC section 1), default "mid3" grid:
+# 65 x 24 x 24 x 3 x 3 = 336,960 states.
 name: mid3
 grid:
   # range to intruder, metres; points evenly from min to max inclusive
   rho: {min: 0.0, max: 1800.0, n: 65}
   # bearing of the intruder relative to ownship heading, and intruder heading relative to
-  # ownship heading: n points evenly over [0, 2pi), periodic
-  theta: {n: 25}
-  psi: {n: 25}
+  # ownship heading: n points evenly over [0, 2pi), periodic. The authors' grid
+  # (VICAS/src/discretizations/mid3_disc.jl: linspace(0, 2pi, 25), 0 and 2pi the same
+  # angle): 24 periodic nodes of 15 deg, so pi and pi/2 are nodes
+  theta: {n: 24}
+  psi: {n: 24}
   # speeds, m/s
   v_own: {min: 40.0, max: 60.0, n: 3}
   v_int: {min: 40.0, max: 60.0, n: 3}

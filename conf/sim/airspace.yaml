@@ -14,3 +14,13 @@ n_initial: 100
 arrival_radius: 150.0
 # initial heading: "uniform" (SPEC) or "destination" (pointing at it)
 initial_heading: uniform
+# The authors' simulator behaviours (CASIM, parachutel/DeepCorrectionCAS), off by default;
+# experiment=paper_casim turns both on. Each is a column of the parquet rows (casim_<key>).
+casim:
+  # one sensor object shared by every aircraft (Airspace_Control_module.jl create_ac):
+  # every advisory of a step is dropped when the newest airborne flight senses nobody
+  # (update_dynamics.jl update_all_dynamics)
+  shared_sensor: false
+  # COC snaps onto the destination bearing by the unwrapped |bearing - heading|
+  # (update_dynamics.jl go_to_dest)
+  unwrapped_heading_error: false

@@ -6,6 +6,17 @@ senses the others within the sensing range (k-d tree); the metrics of the step a
 aircraft an advisory from these observations; all turn and move at once; those within the
 arrival radius of their destination are removed.
 
+The authors' simulator behaviours (CASIM, `parachutel/DeepCorrectionCAS`), off by default,
+under `sim.casim`:
+- `shared_sensor`: CASIM `create_ac(::Uniform_CAS, ::Uniform_Sensor, t)`
+  (src/Airspace_Control_module.jl) gives every aircraft the same sensor object, and
+  `update_all_dynamics` (src/update_dynamics.jl) moves every aircraft by COC when
+  `isempty(ac.sensor.obs)`, i.e. when the LAST aircraft of the list (the newest airborne
+  flight) senses nobody: every advisory of such a step is dropped. Our arrays keep CASIM's
+  order (take-offs appended, arrivals removed in place), so that aircraft is the last row.
+- `unwrapped_heading_error`: CASIM `go_to_dest` snaps onto the destination bearing by the
+  unwrapped |bearing - heading| (see `Kinematics`).
+
 Common random numbers: the whole traffic (take-off counts, origins, destinations, initial
 headings) is drawn up front from a generator seeded by `seed` alone, so every CAS flies the
 same traffic for the same seed.
@@ -79,6 +90,9 @@ def validate(cfg) -> None:
             f"must be <= sim.sensing_range ({sim.sensing_range})", sim.nmac_radius)
     require(sim.initial_heading in ("uniform", "destination"), "sim.initial_heading",
             "must be 'uniform' or 'destination'", sim.initial_heading)
+    for key in ("shared_sensor", "unwrapped_heading_error"):
+        value = sim.casim[key]
+        require(isinstance(value, bool), f"sim.casim.{key}", "must be true or false", value)
 
 
 @dataclass
@@ -89,7 +103,8 @@ class StepInfo:
     airborne: int
     nmac_pairs: int
     nmac_new: int
-    alerts: int
+    alerts: int          # advisories flown (non-COC)
+    dropped: int = 0     # non-COC advisories dropped by the shared sensor
 
 
 class Airspace:
@@ -104,7 +119,9 @@ class Airspace:
         self.sensing_range = float(sim.sensing_range)
         self.nmac_radius = float(sim.nmac_radius)
         self.arrival_radius = float(sim.arrival_radius)
-        self.kin = Kinematics.from_config(cfg)
+        self.shared_sensor = bool(sim.casim.shared_sensor)
+        self.kin = Kinematics.from_config(
+            cfg, unwrapped_error=bool(sim.casim.unwrapped_heading_error))
         self.n_steps = int(round(sim.duration_s / sim.dt))
         self.traffic = traffic or draw_traffic(sim, cfg.rate, cfg.seed, self.n_steps)
         self.t = 0
@@ -117,7 +134,8 @@ class Airspace:
         self.prev_dist = np.empty(0)
         # tallies
         self.aircraft_steps = 0
-        self.alert_steps = 0
+        self.alert_steps = 0      # advisories flown (non-COC), aircraft-steps
+        self.issued_steps = 0     # advisories the CAS gave (non-COC), before any drop
         self.enc_counts = np.zeros(len(metrics.ENCOUNTER_BINS), dtype=np.int64)
         self.nmac = metrics.NmacEventCounter()
         self.arrived_flown: list[np.ndarray] = []
@@ -163,7 +181,14 @@ class Airspace:
                                                       self.ids[close[:, 1]]))
         # decide, then everyone moves
         advisory = self.cas.advise(obs)
-        alerts = int(np.count_nonzero(advisory != COC))
+        issued = int(np.count_nonzero(advisory != COC))
+        dropped = 0
+        if self.shared_sensor and issued and obs.counts[-1] == 0:
+            # CASIM's shared sensor holds the newest flight's (empty) observations
+            advisory = np.full_like(advisory, COC)
+            dropped = issued
+        alerts = issued - dropped
+        self.issued_steps += issued
         self.alert_steps += alerts
         dist_now = obs.dest_dist
         self.heading = kin.new_headings(self.xy, self.heading, dest, advisory)
@@ -177,7 +202,7 @@ class Airspace:
             keep = ~arrived
             self.ids, self.xy, self.heading = self.ids[keep], self.xy[keep], self.heading[keep]
             self.flown, self.prev_dist = self.flown[keep], self.prev_dist[keep]
-        info = StepInfo(self.t, n, int(close.shape[0]), new_nmac, alerts)
+        info = StepInfo(self.t, n, int(close.shape[0]), new_nmac, alerts, dropped)
         self.t += 1
         return info
 
@@ -208,6 +233,8 @@ class Airspace:
             "route_len_norm": metrics.route_length_norm(flown, straight, sim.arrival_radius),
             "alert_frac": self.alert_steps / self.aircraft_steps if self.aircraft_steps
             else float("nan"),
+            "alerts_dropped_frac": 1.0 - self.alert_steps / self.issued_steps
+            if self.issued_steps else 0.0,
             "flight_hours": aircraft_s / 3600.0,
             "flights_created": int(self._next),
             "flights_arrived": int(ids.size),
@@ -228,6 +255,7 @@ def run(cfg, cas) -> pd.DataFrame:
     t0 = time.perf_counter()
     sim = Airspace(cfg, cas).run(progress=show_progress(cfg))
     row = {"cas": cas.name, "rate": float(cfg.rate), "seed": int(cfg.seed)}
+    row.update({f"casim_{k}": bool(v) for k, v in cfg.sim.casim.items()})
     row.update(sim.summary())
     row["wall_s"] = time.perf_counter() - t0
     return pd.DataFrame([row])

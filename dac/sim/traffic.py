@@ -28,9 +28,12 @@ class Kinematics:
     turn_rates: np.ndarray   # (5,) rad/s of the advisories SR..SL
     max_turn: float          # rad/s, COC's turn rate towards the destination
     snap: float              # rad, below this heading error COC points straight at it
+    # the authors' snap test (CASIM go_to_dest): |bearing - heading| with both in [-pi, pi],
+    # not wrapped, so near +/-pi an aircraft turns a step past its destination bearing
+    unwrapped_error: bool = False
 
     @classmethod
-    def from_config(cls, cfg) -> Kinematics:
+    def from_config(cls, cfg, unwrapped_error: bool = False) -> Kinematics:
         sim = cfg.sim
         require(sim.dt > 0, "sim.dt", "must be > 0", sim.dt)
         rates = np.deg2rad(np.asarray(cfg.mdp.turn_rates_deg_s, dtype=float))
@@ -39,21 +42,23 @@ class Kinematics:
         require(sim.steering.snap_deg >= 0, "sim.steering.snap_deg", "must be >= 0",
                 sim.steering.snap_deg)
         return cls(float(sim.dt), rates, float(np.deg2rad(sim.steering.max_turn_deg_s)),
-                   float(np.deg2rad(sim.steering.snap_deg)))
+                   float(np.deg2rad(sim.steering.snap_deg)), bool(unwrapped_error))
 
     def new_headings(self, xy, heading, dest, advisory) -> np.ndarray:
         """Headings after one step's turn.
 
         Under COC an aircraft turns towards its destination at `max_turn` until its heading
         error falls below `snap`, and then points straight at it; under an advisory it turns
-        at the advisory's rate.
+        at the advisory's rate. With `unwrapped_error` the snap test takes the authors'
+        unwrapped error (the turn direction is the shorter side either way).
         """
         advisory = np.asarray(advisory)
         to_dest = np.arctan2(dest[:, 1] - xy[:, 1], dest[:, 0] - xy[:, 0])
         err = wrap_pi(to_dest - heading)
         coc = advisory == COC
         step = self.max_turn * self.dt
-        steered = np.where(np.abs(err) < self.snap, to_dest, heading + np.sign(err) * step)
+        snap_err = np.abs(to_dest - wrap_pi(heading)) if self.unwrapped_error else np.abs(err)
+        steered = np.where(snap_err < self.snap, to_dest, heading + np.sign(err) * step)
         rate = self.turn_rates[np.where(coc, 0, advisory)]
         turned = heading + rate * self.dt
         return wrap_2pi(np.where(coc, steered, turned))
