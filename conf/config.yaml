@@ -25,6 +25,14 @@ study:
   sims: [airspace, stress, alerts, slices, trajectories]
   encodings: [sector, closest]
   jobs: 2
+  # simulator modes of the airspace sweep: "default" (ours) into <study.name>/airspace,
+  # any other mode into <study.name>/airspace_<mode>, with that mode's overrides below
+  # (the other experiments do not depend on them and run once, in the first mode)
+  modes: [default]
+  mode_overrides:
+    default: []
+    # the authors' simulator behaviours (conf/sim/airspace.yaml, casim)
+    casim: [sim.casim.shared_sensor=true, sim.casim.unwrapped_heading_error=true]
 
 # Name of a multirun sweep: its folder is outputs/multirun/<sweep_id>; running the same sweep
 # again with the same sweep_id skips the cells whose parquet is complete.

@@ -194,9 +194,22 @@ def _variant_tokens(overrides: str) -> tuple[str, ...]:
     out = []
     for tok in str(overrides or "").split():
         key = tok.split("=", 1)[0].lstrip("+~")
-        if key not in _CELL_KEYS and not key.startswith("hydra"):
+        # the simulator mode (sim.casim.*) is read from the rows' casim_* columns instead
+        if key not in _CELL_KEYS and not key.startswith(("hydra", "sim.casim.")):
             out.append(tok)
     return tuple(sorted(out))
+
+
+CASIM_MODE = "casim"   # rows flown with any of the authors' simulator behaviours on
+
+
+def sim_mode(df: pd.DataFrame) -> pd.Series:
+    """Per row: "casim" where any `casim_*` flag column is true, else "default"."""
+    cols = [c for c in df.columns if c.startswith("casim_")]
+    if not cols:
+        return pd.Series("default", index=df.index)
+    on = df[cols].fillna(False).astype(bool).any(axis=1)
+    return on.map({True: CASIM_MODE, False: "default"})
 
 
 def add_labels(df: pd.DataFrame, verbose: bool = True) -> pd.DataFrame:
@@ -217,6 +230,10 @@ def add_labels(df: pd.DataFrame, verbose: bool = True) -> pd.DataFrame:
             df["variant"] = ""
     else:
         df["variant"] = ""
+    # the authors' simulator mode is a variant of its own, marked CASIM in the label
+    df["mode"] = sim_mode(df)
+    casim = df["mode"] == CASIM_MODE
+    df.loc[casim, "variant"] = ("CASIM " + df.loc[casim, "variant"]).str.strip()
     df["label"] = [cas_label(c) + (f" [{v}]" if v else "") for c, v in
                    zip(df["cas"], df["variant"], strict=True)]
     return df
@@ -294,12 +311,38 @@ def palette(df: pd.DataFrame) -> dict[str, str]:
     colours for further variants."""
     colors, used, spare = {}, set(), iter(_EXTRA_COLORS * 4)
     for cas, label in ordered(df):
-        if cas in CAS_COLORS and cas not in used:
+        base = default_label(label)
+        if base in colors:            # the CASIM mode of a variant: its colour, own marker
+            colors[label] = colors[base]
+        elif cas in CAS_COLORS and cas not in used:
             colors[label] = CAS_COLORS[cas]
             used.add(cas)
         else:
             colors[label] = next(spare)
+        colors.setdefault(base, colors[label])
     return colors
+
+
+def is_casim_label(label: str) -> bool:
+    """Whether a label (`add_labels`) is of the authors' simulator mode."""
+    return "[CASIM" in str(label)
+
+
+def default_label(label: str) -> str:
+    """The label of the same CAS and variant in our simulator mode."""
+    label = str(label)
+    return label.replace(" [CASIM]", "").replace("[CASIM ", "[")
+
+
+def casim_label(label: str) -> str:
+    """The label of the same CAS and variant in the authors' simulator mode."""
+    label = default_label(label)
+    return label.replace(" [", " [CASIM ", 1) if " [" in label else f"{label} [CASIM]"
+
+
+def mode_marker(label: str) -> str:
+    """Plot marker: circles for our simulator mode, squares for the authors'."""
+    return "s" if is_casim_label(label) else "o"
 
 
 # ---------------------------------------------------------------- statistics -------------
@@ -352,7 +395,7 @@ def add_d_tv(df: pd.DataFrame, reference: str = "nocas") -> pd.DataFrame:
 
 
 AIRSPACE_VALUES = ("nmac_paper", "nmac_events_per_fh", "route_len_norm", "d_tv", "alert_frac",
-                   "mean_airborne", "flights_arrived")
+                   "alerts_dropped_frac", "mean_airborne", "flights_arrived")
 
 
 def airspace_summary(df: pd.DataFrame, values=AIRSPACE_VALUES) -> pd.DataFrame:
@@ -363,6 +406,8 @@ def airspace_summary(df: pd.DataFrame, values=AIRSPACE_VALUES) -> pd.DataFrame:
     rows = []
     for (cas, label, rate), g in df.groupby(["cas", "label", "rate"], sort=False):
         row = {"cas": cas, "label": label, "rate": rate, "seeds": g["seed"].nunique()}
+        if "mode" in g:
+            row["mode"] = g["mode"].iloc[0]
         for v in values:
             if v in g:
                 row[v], row[f"{v}_se"] = mean_se(g[v])

@@ -24,6 +24,9 @@ from dac.config import ConfigError, compose, group_options, require
 
 # experiments that depend on the take-off rate (the others run once per CAS and seed)
 RATE_SIMS = ("airspace",)
+# experiments whose results depend on the simulator mode (study.modes): the only ones run in
+# the modes after the first
+MODE_SIMS = ("airspace",)
 # experiments run for every seed (the others for the first seed only: their own sample
 # sizes give their standard errors)
 SEEDED_SIMS = ("airspace",)
@@ -53,14 +56,25 @@ def stage_commands(overrides: list[str]) -> dict[str, list[list[str]]]:
                          if any(c.endswith(enc) for c in uses_correction)]
     sweeps = []
     root = Path(cfg.paths.outputs) / "multirun" / str(study.name)
-    for sim in study.sims:
-        seeds = list(study.seeds) if sim in SEEDED_SIMS else list(study.seeds)[:1]
-        args = [f"sim={sim}", "cas=" + ",".join(cas), "seed=" + ",".join(map(str, seeds))]
-        if sim in RATE_SIMS:
-            args.append("rate=" + ",".join(f"{r:g}" for r in study.rates))
-        launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={study.jobs}"]
-        sweeps.append(py + ["dac.run", "--multirun", *args, f"sweep_id={study.name}/{sim}",
-                            *launcher, *overrides])
+    modes = list(study.modes)
+    require(len(modes) >= 1, "study.modes", "needs at least one mode", modes)
+    for mode in modes:
+        require(mode in study.mode_overrides, "study.modes",
+                f"unknown mode; valid: {', '.join(study.mode_overrides)}", mode)
+    for i, mode in enumerate(modes):
+        folder = "" if mode == "default" else f"_{mode}"
+        for sim in study.sims:
+            if i > 0 and sim not in MODE_SIMS:
+                continue
+            seeds = list(study.seeds) if sim in SEEDED_SIMS else list(study.seeds)[:1]
+            args = [f"sim={sim}", "cas=" + ",".join(cas), "seed=" + ",".join(map(str, seeds))]
+            if sim in RATE_SIMS:
+                args.append("rate=" + ",".join(f"{r:g}" for r in study.rates))
+            if sim in MODE_SIMS:
+                args += list(study.mode_overrides[mode])
+            launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={study.jobs}"]
+            sweeps.append(py + ["dac.run", "--multirun", *args,
+                                f"sweep_id={study.name}/{sim}{folder}", *launcher, *overrides])
     commands["sweep"] = sweeps
     figures = Path(cfg.paths.outputs) / "figures" / str(study.name)
     commands["figures"] = [py + ["dac.report", "--results", str(root), "--figures", str(figures)]]

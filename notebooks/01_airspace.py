@@ -98,19 +98,41 @@ if not summary.empty:
     md = [f"Ours: mean ± s.e. over {lo if lo == hi else f'{lo}–{hi}'} seed(s) per cell "
           "(s.e. needs 2 or more); the paper's value in brackets; `-`: not run. "
           "Take-off rates in flights / km²-h."]
+    # both simulator modes: one row per CAS, each cell "paper | ours | ours in the authors'
+    # simulator mode" (sim.casim flags on, README "Why the paper's low-density numbers
+    # differ")
+    three_way = bool(table["label"].map(report.is_casim_label).any())
+    if three_way:
+        md[0] += (" Each cell: **paper | ours | ours with the authors' simulator behaviour "
+                  "(CASIM: shared sensor, unwrapped heading error)**.")
     for m, (title, scale, dec, in_paper) in METRICS.items():
         t = table[table["metric"] == m]
         if t["ours"].notna().sum() == 0 and not in_paper:
             continue
         rates = sorted(t["rate"].unique())
         rows = []
-        for cas, label in report.ordered(t):
+        pairs = report.ordered(t)
+        if three_way:   # one row per CAS and variant, both modes in its cells
+            pairs = list(dict.fromkeys((cas, report.default_label(lab)) for cas, lab in pairs))
+        for cas, label in pairs:
             if m == "d_tv" and cas == "nocas":
                 rows.append({"CAS": f"{label} (ref)", **{f"{rate:g}": "-" for rate in rates}})
                 continue
             r = {"CAS": label}
             for rate in rates:
                 c = t[(t["label"] == label) & (t["rate"] == rate)]
+                if three_way:
+                    k = t[(t["label"] == report.casim_label(label)) & (t["rate"] == rate)]
+                    ref_row = c if len(c) else k
+                    p = (report.fmt_pm(ref_row["paper"].iloc[0] * scale, decimals=dec)
+                         if in_paper and len(ref_row) and np.isfinite(ref_row["paper"].iloc[0])
+                         else "-")
+                    parts = [p] + [report.fmt_pm(x["ours"].iloc[0] * scale,
+                                                 x["ours_se"].iloc[0] * scale, dec)
+                                   if len(x) and np.isfinite(x["ours"].iloc[0]) else "-"
+                                   for x in (c, k)]
+                    r[f"{rate:g}"] = " \\| ".join(parts)
+                    continue
                 if c.empty:
                     r[f"{rate:g}"] = ""
                     continue
@@ -144,7 +166,9 @@ if not summary.empty:
             if m not in g or g[m].notna().sum() == 0 or (m == "d_tv" and cas == "nocas"):
                 continue
             ax.errorbar(g["rate"], g[m] * scale, yerr=g[f"{m}_se"].fillna(0) * scale,
-                        color=colors[label], marker="o", lw=2, capsize=3, label=label)
+                        color=colors[label], marker=report.mode_marker(label), lw=2,
+                        capsize=3, label=label,
+                        ls=":" if report.is_casim_label(label) else "-")
         for cas in paper.CAS_ORDER:
             if cas not in set(summary["cas"]) or (m == "d_tv" and cas == "nocas"):
                 continue
@@ -194,12 +218,17 @@ if not summary.empty:
             ax.errorbar(r["route_len_norm"], r["nmac_paper"],
                         xerr=np.nan_to_num(r["route_len_norm_se"]),
                         yerr=np.nan_to_num(r["nmac_paper_se"]), color=colors[label],
-                        marker="o", ms=8, capsize=3, ls="none", zorder=3)
+                        marker=report.mode_marker(label), ms=8, capsize=3, ls="none", zorder=3)
         ok = g[["route_len_norm", "nmac_paper"]].notna().all(axis=1)
-        gg = g[ok]
-        front = gg[report.pareto_mask(gg["route_len_norm"], gg["nmac_paper"])]
-        front = front.sort_values("route_len_norm")
-        ax.plot(front["route_len_norm"], front["nmac_paper"], color="0.3", lw=1.5, zorder=2)
+        # a frontier per simulator mode: ours solid, the authors' (CASIM, squares) dotted
+        for casim, ls in ((False, "-"), (True, ":")):
+            gg = g[ok & (g["label"].map(report.is_casim_label) == casim)]
+            if gg.empty:
+                continue
+            front = gg[report.pareto_mask(gg["route_len_norm"], gg["nmac_paper"])]
+            front = front.sort_values("route_len_norm")
+            ax.plot(front["route_len_norm"], front["nmac_paper"], color="0.3", lw=1.5,
+                    ls=ls, zorder=2)
         p = ref[(ref["rate"] == rate) & ref["cas"].isin(set(g["cas"]))]
         for r in p.itertuples():
             ax.plot(r.route_len_norm, r.nmac_paper, marker="o", ms=8, mfc="white",
@@ -221,9 +250,11 @@ if not summary.empty:
         ax.set_ylabel("NMAC / flight hour (×10⁻³)")
     for ax in list(axes.flat)[len(rates):]:
         ax.set_visible(False)
-    handles = [Line2D([], [], color=colors[label], marker="o", ls="none", ms=8, label=label)
-               for _, label in report.ordered(summary)]
+    handles = [Line2D([], [], color=colors[label], marker=report.mode_marker(label), ls="none",
+                      ms=8, label=label) for _, label in report.ordered(summary)]
     handles += [Line2D([], [], color="0.3", marker="o", ms=8, lw=1.5, label="ours, frontier"),
+                Line2D([], [], color="0.3", marker="s", ms=8, lw=1.5, ls=":",
+                       label="ours with the authors' simulator (CASIM), frontier"),
                 Line2D([], [], color="0.5", marker="o", ms=8, mfc="white", ls="--", lw=1.2,
                        label="paper, frontier")]
     fig.legend(handles=handles, loc="center left", bbox_to_anchor=(1.0, 0.5))

@@ -184,3 +184,59 @@ def test_24_node_table_is_mirror_symmetric(table24):
     head_on = table24.q_values(np.array([[600.0, 0.0, np.pi, 50.0, 50.0]]))[0]
     assert head_on[SR] == pytest.approx(head_on[SL], abs=1e-10)
     assert ACTION_NAMES[int(np.argmax(head_on))] != "COC"
+
+
+# ---------------------------------------------------------------- study modes and the report
+
+def test_paper_study_sweeps_the_airspace_in_both_modes_into_separate_folders():
+    from dac.study import stage_commands
+
+    sweeps = [c for c in stage_commands(["experiment=paper"])["sweep"] if "sim=airspace" in c]
+    assert len(sweeps) == 2
+    ours, casim = sweeps
+    assert "sweep_id=paper/airspace" in ours and "sweep_id=paper/airspace_casim" in casim
+    assert not any(a.startswith("sim.casim.") for a in ours)
+    assert {"sim.casim.shared_sensor=true", "sim.casim.unwrapped_heading_error=true"} <= set(casim)
+    # the other experiments do not depend on the mode: they run once
+    others = [c for c in stage_commands(["experiment=paper"])["sweep"] if "sim=airspace" not in c]
+    assert not any("casim" in " ".join(c) for c in others)
+
+
+def test_paper_casim_preset_turns_both_flags_on_in_its_own_folder():
+    from dac.config import ConfigError
+    from dac.study import stage_commands
+
+    cfg = compose(["experiment=paper_casim"])
+    assert cfg.sim.casim.shared_sensor and cfg.sim.casim.unwrapped_heading_error
+    assert cfg.study.name == "paper_casim" and list(cfg.study.seeds) == list(range(10))
+    assert not compose(["experiment=paper"]).sim.casim.shared_sensor
+    (sweep,) = stage_commands(["experiment=paper_casim"])["sweep"]
+    assert "sweep_id=paper_casim/airspace" in sweep
+    with pytest.raises(ConfigError, match="study.modes"):
+        stage_commands(["study.modes=[default,bogus]"])
+
+
+def test_report_keeps_the_two_modes_apart():
+    import pandas as pd
+
+    from dac import report
+
+    rows = []
+    for flag in (False, True):
+        for cas in ("nocas", "vicas_multi"):
+            over = f"cas={cas} rate=5 seed=0"
+            if flag:
+                over += " sim.casim.shared_sensor=true sim.casim.unwrapped_heading_error=true"
+            rows.append({"cas": cas, "rate": 5.0, "seed": 0, "casim_shared_sensor": flag,
+                         "casim_unwrapped_heading_error": flag, "overrides": over,
+                         "nmac_paper": 1.0 + flag, "route_len_norm": 1.1})
+    df = report.add_labels(pd.DataFrame(rows), verbose=False)
+    assert list(df["mode"]) == ["default", "default", "casim", "casim"]
+    assert list(df["label"]) == ["No CAS", "VICASMulti", "No CAS [CASIM]", "VICASMulti [CASIM]"]
+    summary = report.airspace_summary(df, values=("nmac_paper",))
+    assert len(summary) == 4 and set(summary["mode"]) == {"default", "casim"}
+    colors = report.palette(df)
+    assert colors["VICASMulti"] == colors["VICASMulti [CASIM]"]
+    assert report.mode_marker("VICASMulti [CASIM]") != report.mode_marker("VICASMulti")
+    assert report.casim_label("VICASMulti [w_c=0.1]") == "VICASMulti [CASIM w_c=0.1]"
+    assert report.default_label("VICASMulti [CASIM w_c=0.1]") == "VICASMulti [w_c=0.1]"

@@ -1,9 +1,11 @@
 # @package _global_
 # The paper's settings: the mid3 table, full-length airspace runs, 10 seeds per cell. The
 # model, simulator and training defaults are already the paper's; only the study's extent
-# is set here.
+# is set here. Both simulator modes: ours (paper/airspace) and the authors' behaviours
+# (paper/airspace_casim, README "Why the paper's low-density numbers differ").
 study:
   name: paper
+  modes: [default, casim]
   seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   rates: [5, 10, 20, 40, 60]
   jobs: 2
