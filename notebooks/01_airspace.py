@@ -103,8 +103,9 @@ if not summary.empty:
     # differ")
     three_way = bool(table["label"].map(report.is_casim_label).any())
     if three_way:
-        md[0] += (" Each cell: **paper | ours | ours with the authors' simulator behaviour "
-                  "(CASIM: shared sensor, unwrapped heading error)**.")
+        md[0] = md[0].replace("the paper's value in brackets", "each cell: **paper | ours | "
+                              "ours with the authors' simulator behaviour (CASIM: shared "
+                              "sensor, unwrapped heading error)**")
     for m, (title, scale, dec, in_paper) in METRICS.items():
         t = table[table["metric"] == m]
         if t["ours"].notna().sum() == 0 and not in_paper:
