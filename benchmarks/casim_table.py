@@ -1,0 +1,89 @@
+"""Summarise `benchmarks/casim_cells.py` rows: mode x CAS x rate beside the paper.
+
+    python -m benchmarks.casim_table outputs/casim/cells.csv [--tag base]
+
+Prints a Markdown table per tag: seeds, NMAC rate (the paper's definition, also counted in
+CASIM's step order), route length, D_TV against No CAS (same tag, mode, rate and seed),
+alert fraction and `alerts_dropped_frac`, mean ± s.e. over seeds; and for each cell of the
+paper's table (NMAC, route, D_TV) whether ours is within 2 s.e. + 15 % of the paper's value
+(`ok`), or outside (`OUT`).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pandas as pd
+
+from dac import metrics, paper
+
+TOL_REL = 0.15   # the issue's tolerance: 2 s.e. + 15 % of the paper's value
+
+
+def mean_se(x) -> tuple[float, float]:
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return float("nan"), float("nan")
+    se = float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else float("nan")
+    return float(x.mean()), se
+
+
+def with_d_tv(df: pd.DataFrame) -> pd.DataFrame:
+    bins = list(metrics.ENCOUNTER_BINS)
+    ref = df[df["cas"] == "nocas"].set_index(["tag", "mode", "rate", "seed"])
+    d = []
+    for r in df.itertuples():
+        key = (r.tag, r.mode, r.rate, r.seed)
+        if r.cas == "nocas" or key not in ref.index:
+            d.append(np.nan)
+            continue
+        p = np.array([getattr(r, b) for b in bins], float)
+        q = ref.loc[key, bins].to_numpy(float)
+        d.append(metrics.total_variation(p / p.sum(), q / q.sum()))
+    return df.assign(d_tv=d)
+
+
+def fmt(m: float, se: float, dec: int) -> str:
+    if not np.isfinite(m):
+        return "-"
+    return f"{m:.{dec}f}" + (f" ± {se:.{dec}f}" if np.isfinite(se) else "")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("csv")
+    ap.add_argument("--tag", action="append", default=[])
+    args = ap.parse_args()
+    df = with_d_tv(pd.read_csv(args.csv))
+    if args.tag:
+        df = df[df["tag"].isin(args.tag)]
+    ref = paper.performance_wide().set_index(["cas", "rate"])
+    cols = ("nmac_paper", 2), ("nmac_casim_order", 2), ("route_len_norm", 3), ("d_tv", 3), \
+        ("alert_frac", 3), ("alerts_dropped_frac", 3)
+    for tag, t in df.groupby("tag", sort=False):
+        print(f"\n### {tag}\n")
+        head = ["mode", "CAS", "rate", "seeds", *(c for c, _ in cols), "paper NMAC / route / D_TV",
+                "within 2 s.e. + 15% (NMAC / route / D_TV)"]
+        print("| " + " | ".join(head) + " |\n|" + "---|" * len(head))
+        for (mode, cas, rate), g in t.groupby(["mode", "cas", "rate"], sort=True):
+            stats = {c: mean_se(g[c]) for c, _ in cols}
+            cells = [fmt(*stats[c], dec) for c, dec in cols]
+            key = (cas, int(rate))
+            verdict, pvals = [], []
+            for m in ("nmac_paper", "route_len_norm", "d_tv"):
+                pv = ref.loc[key, m] if key in ref.index else np.nan
+                pvals.append("-" if not np.isfinite(pv) else f"{pv:.3g}")
+                mean, se = stats[m]
+                if not np.isfinite(pv) or not np.isfinite(mean):
+                    verdict.append("-")
+                    continue
+                tol = 2 * (se if np.isfinite(se) else 0.0) + TOL_REL * abs(pv)
+                verdict.append("ok" if abs(mean - pv) <= tol else "OUT")
+            print(f"| {mode} | {cas} | {rate:g} | {g['seed'].nunique()} | " + " | ".join(cells)
+                  + f" | {' / '.join(pvals)} | {' / '.join(verdict)} |")
+
+
+if __name__ == "__main__":
+    main()
