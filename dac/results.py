@@ -95,15 +95,25 @@ def load_results(root, pattern: str = "**/*.parquet") -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
+# the simulator-mode columns (sim.casim flags): rows of different modes are kept apart
+MODE_COLUMNS = ("casim_shared_sensor", "casim_unwrapped_heading_error")
+
+
+def mode_columns(df: pd.DataFrame) -> list[str]:
+    return [c for c in MODE_COLUMNS if c in df]
+
+
 def add_d_tv(df: pd.DataFrame, reference: str = "nocas") -> pd.DataFrame:
     """Add `d_tv`: total variation between a row's encounter distribution and the reference
-    CAS's at the same rate and seed (common random numbers make the pairing meaningful)."""
+    CAS's at the same rate, seed and simulator mode (common random numbers make the pairing
+    meaningful)."""
     bins = list(metrics.ENCOUNTER_BINS)
-    ref = df[df["cas"] == reference].drop_duplicates(["rate", "seed"]).set_index(["rate", "seed"])
+    keys = ["rate", "seed", *mode_columns(df)]
+    ref = df[df["cas"] == reference].drop_duplicates(keys).set_index(keys)
     out = df.copy()
     d_tv = []
     for _, row in out.iterrows():
-        key = (row["rate"], row["seed"])
+        key = tuple(row[k] for k in keys)
         d_tv.append(metrics.total_variation(row[bins].to_numpy(float),
                                             ref.loc[key, bins].to_numpy(float))
                     if key in ref.index else np.nan)
@@ -113,13 +123,15 @@ def add_d_tv(df: pd.DataFrame, reference: str = "nocas") -> pd.DataFrame:
 
 def airspace_table(df: pd.DataFrame, values=("nmac_paper", "nmac_events_per_fh",
                                              "route_len_norm", "d_tv", "alert_frac")):
-    """Mean and standard error over seeds per (cas, rate): columns `<value>` and
-    `<value>_se`, plus `seeds`."""
+    """Mean and standard error over seeds per (cas, simulator mode, rate): columns `<value>`
+    and `<value>_se`, plus `seeds` (and the mode columns where the rows have them)."""
     if "d_tv" in values and "d_tv" not in df:
         df = add_d_tv(df)
     rows = []
-    for (cas, rate), g in df.groupby(["cas", "rate"], sort=True):
-        row = {"cas": cas, "rate": rate, "seeds": g["seed"].nunique()}
+    modes = mode_columns(df)
+    for key, g in df.groupby(["cas", *modes, "rate"], sort=True):
+        row = dict(zip(["cas", *modes, "rate"], key, strict=True))
+        row["seeds"] = g["seed"].nunique()
         for v in values:
             row[v], row[f"{v}_se"] = metrics.mean_se(g[v])
         rows.append(row)

@@ -240,3 +240,30 @@ def test_report_keeps_the_two_modes_apart():
     assert report.mode_marker("VICASMulti [CASIM]") != report.mode_marker("VICASMulti")
     assert report.casim_label("VICASMulti [w_c=0.1]") == "VICASMulti [CASIM w_c=0.1]"
     assert report.default_label("VICASMulti [CASIM w_c=0.1]") == "VICASMulti [w_c=0.1]"
+
+
+def test_results_table_keeps_the_two_modes_apart():
+    import pandas as pd
+
+    from dac import metrics, results
+
+    rows = []
+    for flag in (False, True):
+        for cas in ("nocas", "vicas_multi"):
+            for seed in (0, 1):
+                enc = np.full(6, 1.0)
+                enc[0] += 3.0 * flag + (cas == "nocas")
+                enc /= enc.sum()   # the rows carry the encounter distribution
+                rows.append({"cas": cas, "rate": 5.0, "seed": seed, "casim_shared_sensor": flag,
+                             "casim_unwrapped_heading_error": flag, "nmac_paper": 1.0 + 4 * flag,
+                             **dict(zip(metrics.ENCOUNTER_BINS, enc, strict=True))})
+    table = results.airspace_table(pd.DataFrame(rows), values=("nmac_paper", "d_tv"))
+    assert len(table) == 4
+    multi = table[table["cas"] == "vicas_multi"].set_index("casim_shared_sensor")
+    assert multi.loc[False, "nmac_paper"] == 1.0 and multi.loc[True, "nmac_paper"] == 5.0
+    # D_TV against No CAS of the same mode
+    want = {flag: metrics.total_variation(
+        np.r_[1 + 3 * flag, np.ones(5)] / (6 + 3 * flag), np.r_[2 + 3 * flag, np.ones(5)] /
+        (7 + 3 * flag)) for flag in (False, True)}
+    for flag in (False, True):
+        assert multi.loc[flag, "d_tv"] == pytest.approx(want[flag])
