@@ -55,7 +55,8 @@ def bench_updates(cfg, batch_size: int, threads: int, seconds: float) -> float:
             -rng.random((m, N_ACTIONS)), rng.random(m) < 0.01)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
-        gradient_step(buf.sample(batch_size), q_net, target, opt, dqn, 0.25)
+        gradient_step(buf.sample(batch_size), q_net, target, opt, 0.25, float(dqn.discount),
+                      bool(dqn.double_q), float(dqn.huber_delta), float(dqn.grad_clip))
         n += 1
     return n / (time.perf_counter() - t0)
 

@@ -82,11 +82,15 @@ class PairwiseModel:
         penalty = self.w_conflict + self.w_a * rate_deg**2
         return np.append(penalty, 0.0)
 
+    def closeness(self, rho: np.ndarray) -> np.ndarray:
+        """Unnormalised closeness and NMAC penalty at range `rho` (m), same shape as rho."""
+        rho = np.asarray(rho, dtype=float)
+        return (self.w_nmac * (rho < self.rho_nmac)
+                + self.w_rho * np.exp(-(rho - self.rho_nmac) / self.rho_nmac))
+
     def reward(self, states: np.ndarray) -> np.ndarray:
         """Normalised reward (m, 6) of every action in states (m, 5)."""
-        rho = np.asarray(states)[:, 0]
-        closeness = (self.w_nmac * (rho < self.rho_nmac)
-                     + self.w_rho * np.exp(-(rho - self.rho_nmac) / self.rho_nmac))
+        closeness = self.closeness(np.asarray(states)[:, 0])
         return -(closeness[:, None] + self.action_penalty()[None, :]) / self.normaliser
 
     def terminal_reward(self) -> np.ndarray:

@@ -89,8 +89,8 @@ def test_td_loss_on_fixed_batch_goes_down(smoke_cfg, small_table, prioritized):
     before = td_loss(fixed, q_net, target, 0.25, 0.95, True, 1.0)[0].item()
     for _ in range(300):
         batch = buf.sample(64)
-        _, _, td = gradient_step(batch, q_net, target, opt, dqn, 0.25)
-        buf.update_priorities(batch["index"], td.numpy())
+        _, _, td = gradient_step(batch, q_net, target, opt, 0.25, 0.95, True, 1.0, 10.0)
+        buf.update_priorities(batch["index"], td)
     after = td_loss(fixed, q_net, target, 0.25, 0.95, True, 1.0)[0].item()
     assert after < 0.5 * before
 

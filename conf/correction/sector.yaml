@@ -4,8 +4,8 @@ name: sector
 # slot encoding of the network input: sector (closest intruder per 90 deg quadrant of
 # relative bearing) | closest (4 nearest, nearest first)
 encoding: sector
-# intruders farther than this (m) are not in the network state (nor in Q_lo)
-sensing_range: 1000.0
+# intruders farther than this (m) are not in the network state (nor in Q_lo): the simulator's
+sensing_range: ${sim.sensing_range}
 # input scaling: rho / scale.rho, speeds / scale.speed, destination distances / scale.dest
 # (angles are divided by 2pi, the heading error by pi)
 scale: {rho: 1000.0, speed: 50.0, dest: 10000.0}
@@ -14,16 +14,18 @@ scale: {rho: 1000.0, speed: 50.0, dest: 10000.0}
 w_c: 0.25
 
 env:
-  # environments stepped together in one numpy pass (one Q-table lookup for all their pairs)
-  n_envs: 16
-  dt: ${mdp.dt}
-  own_speed: 50.0          # m/s
+  # environments stepped together in one numpy pass (one Q-table lookup for all their pairs);
+  # 32 halves the per-step Python overhead of 16 (benchmarks/bench_train.py)
+  n_envs: 32
+  # the step, advisory turn rates and COC steering are the simulator's (sim.dt,
+  # mdp.turn_rates_deg_s, sim.steering: dac.sim.traffic.Kinematics)
+  own_speed: ${sim.speed}  # m/s
   dest_range: 10000.0      # m, destination distance from the start, random direction
   arrival_radius: 120.0    # m, episode ends (terminated) on arrival
   max_steps: 1000          # episode truncated after this many steps
   # intruders appear on a ring around the ownship and fly to another point of it
   ring_radius: 1200.0      # m; an intruder leaves once beyond it (or at its goal)
-  intruder_speed: {min: 50.0, max: 50.0}   # m/s, uniform
+  intruder_speed: {min: '${sim.speed}', max: '${sim.speed}'}   # m/s, uniform
   goal_offset_deg: {min: 45.0, max: 315.0}  # goal angle = spawn angle + U(min, max)
   heading_noise_deg: 20.0  # initial heading = bearing to goal + N(0, this)
   intruder_arrival_radius: 120.0
@@ -36,23 +38,21 @@ env:
   # softmax temperature in normalised-Q units (Q rows of the table differ by ~0.005-0.05;
   # a temperature of 1 would make intruders' advisories almost uniformly random)
   softmax_temperature: 0.001
-  # under COC an aircraft steers to its destination at this rate until within the tolerance,
-  # then points straight at it
-  coc_turn_deg_s: 10.0
-  coc_heading_tolerance_deg: 10.0
   # encounter bearing distribution (relative to ownship heading): 30 bins of 12 deg centred
   # at 6, 18, ..., 354 deg; the first 15 probabilities, the other 15 mirror them
   bearing_bin_deg: 12.0
   bearing_probs_half: [0.0489, 0.0474, 0.0474, 0.0459, 0.0425, 0.0403, 0.0365, 0.0333, 0.0304,
                        0.0269, 0.0237, 0.0210, 0.0194, 0.0183, 0.0181]
 
-# correction reward, divided by the pairwise normaliser of mdp.reward
+# correction reward (SPEC 3): the pairwise MDP's terms (dac.mdp.PairwiseModel, with these
+# weights; the closeness and NMAC terms averaged over the 4 slots) plus the correction's own
+# destination terms, all divided by the pairwise normaliser of mdp.reward
 reward:
-  w_conflict: 50.0
-  w_a: 2.0                 # per (deg/s)^2
-  w_nmac: 7000.0           # averaged over the 4 slots
-  w_rho: 500.0             # averaged over the 4 slots
-  rho_nmac: 150.0          # m
+  w_conflict: ${mdp.reward.w_conflict}
+  w_a: 2.0                 # per (deg/s)^2 (SPEC: 2, the MDP's is 3)
+  w_nmac: ${mdp.reward.w_nmac}
+  w_rho: ${mdp.reward.w_rho}
+  rho_nmac: ${mdp.reward.rho_nmac}   # m
   w_deviation: 0.8         # per degree of heading error to the destination
   w_digression: 50.0       # per metre the distance to the destination grew this step
   w_dest: 0.0              # on arrival

@@ -21,6 +21,7 @@ import csv
 import math
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,7 +33,7 @@ from tqdm.auto import tqdm
 
 from dac.config import require
 from dac.correction.env import EnvParams, TrafficBatch
-from dac.correction.network import CorrectionNet, corrected_q, save_network
+from dac.correction.network import CorrectionNet, corrected_q
 from dac.correction.replay import make_buffer
 from dac.mdp import N_ACTIONS
 
@@ -93,15 +94,15 @@ def td_loss(batch: dict, q_net, target_net, w_c: float, gamma: float, double_q: 
     return loss, td.detach(), q_sa.detach()
 
 
-def gradient_step(batch, q_net, target_net, optimizer, dqn, w_c):
-    """One optimiser step on a batch; returns (loss, mean Q(s, a), td errors)."""
-    loss, td, q_sa = td_loss(batch, q_net, target_net, w_c, float(dqn.discount),
-                             bool(dqn.double_q), float(dqn.huber_delta))
+def gradient_step(batch, q_net, target_net, optimizer, w_c: float, gamma: float,
+                  double_q: bool, huber_delta: float, grad_clip: float):
+    """One optimiser step on a batch; returns (loss, mean Q(s, a), td errors as numpy)."""
+    loss, td, q_sa = td_loss(batch, q_net, target_net, w_c, gamma, double_q, huber_delta)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
-    torch.nn.utils.clip_grad_norm_(q_net.parameters(), float(dqn.grad_clip))
+    torch.nn.utils.clip_grad_norm_(q_net.parameters(), grad_clip, foreach=True)
     optimizer.step()
-    return loss.item(), q_sa.mean().item(), td
+    return loss.item(), q_sa.mean().item(), td.cpu().numpy()
 
 
 @dataclass
@@ -112,163 +113,224 @@ class TrainResult:
     updates: int
     wall_s: float
     buffer: object = None
+    resumed_from: int = 0      # environment step the run resumed at (0: a fresh start)
+
+
+class TrainLog:
+    """Episode and update statistics between log rows; one CSV row every `log_every` steps.
+
+    Resuming appends to the CSV after dropping any rows written past the checkpoint.
+    """
+
+    def __init__(self, path, resume_step: int = 0):
+        self.rows: list[dict] = []
+        self._file = self._writer = None
+        if path is not None:
+            path = Path(path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            if resume_step and path.exists():
+                old = pd.read_csv(path)
+                self.rows = old[old["step"] <= resume_step].to_dict("records")
+            self._file = open(path, "w", newline="")
+            self._writer = csv.DictWriter(self._file, fieldnames=LOG_COLUMNS)
+            self._writer.writeheader()
+            self._writer.writerows(self.rows)
+        self._reset()
+
+    def _reset(self) -> None:
+        self.episodes: list[np.ndarray] = []   # (k, 5) return, length, nmac, arrived, alerts
+        self.losses: list[float] = []
+        self.q_means: list[float] = []
+
+    def episode_ends(self, info: dict) -> None:
+        ep = info["episode"]
+        if ep["r"].size:
+            self.episodes.append(np.column_stack([ep["r"], ep["l"], ep["nmac"], ep["arrived"],
+                                                  ep["alerts"]]).astype(float))
+
+    def update(self, loss: float, q_mean: float) -> None:
+        self.losses.append(loss)
+        self.q_means.append(q_mean)
+
+    def write(self, step, updates, epsilon, steps_per_s, updates_per_s, wall_s) -> dict:
+        f = np.concatenate(self.episodes) if self.episodes else np.zeros((0, 5))
+        n, nan = f.shape[0], float("nan")
+        row = {
+            "step": int(step), "updates": int(updates), "episodes": int(n),
+            "episode_return": float(f[:, 0].mean()) if n else nan,
+            "episode_length": float(f[:, 1].mean()) if n else nan,
+            "nmac_per_episode": float(f[:, 2].mean()) if n else nan,
+            "arrival_rate": float(f[:, 3].mean()) if n else nan,
+            "alert_fraction": float(f[:, 4].sum() / f[:, 1].sum()) if n else nan,
+            "td_loss": float(np.mean(self.losses)) if self.losses else nan,
+            "q_mean": float(np.mean(self.q_means)) if self.q_means else nan,
+            "epsilon": float(epsilon), "steps_per_s": float(steps_per_s),
+            "updates_per_s": float(updates_per_s), "wall_s": float(wall_s),
+        }
+        self.rows.append(row)
+        if self._writer is not None:
+            self._writer.writerow(row)
+            self._file.flush()
+        self._reset()
+        return row
+
+    def frame(self) -> pd.DataFrame:
+        return pd.DataFrame(self.rows, columns=LOG_COLUMNS)
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
 
 
 def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None = None,
-          checkpoint_path: str | os.PathLike | None = None) -> TrainResult:
-    """Train the correction network of `cfg.correction` against the Q table `table`."""
+          checkpoint_path: str | os.PathLike | None = None,
+          on_step: Callable[[int], None] | None = None) -> TrainResult:
+    """Train the correction network of `cfg.correction` against the Q table `table`.
+
+    With `checkpoint_path`, the whole training state (networks, optimiser, replay buffer,
+    environments mid-episode, epsilon schedule position, step and every RNG) is written there
+    every `correction.dqn.checkpoint_every` environment steps, and a run that finds a
+    checkpoint of the same configuration resumes from it: the resumed run is step-for-step
+    the uninterrupted one. `on_step(step)` is called after every iteration (tests interrupt
+    a run from it).
+    """
     corr, dqn = cfg.correction, cfg.correction.dqn
     validate(dqn)
     w_c = float(corr.w_c)
     require(0.0 <= w_c <= 1.0, "correction.w_c", "must lie in [0, 1]", w_c)
     device = torch.device(str(cfg.device))
     torch.set_num_threads(int(dqn.threads))
-
-    # -- seeding: one master seed, independent streams for env, exploration and replay
-    seed = int(cfg.seed)
-    torch.manual_seed(seed)
-    env_rng, act_rng, buf_rng = (np.random.default_rng(s)
-                                 for s in np.random.SeedSequence(seed).spawn(3))
-
-    # -- environments, networks, replay
-    params = EnvParams.from_config(cfg)
+    gamma, double_q, huber = float(dqn.discount), bool(dqn.double_q), float(dqn.huber_delta)
     n_envs = int(corr.env.n_envs)
-    envs = TrafficBatch(params, table, n_envs, env_rng)
-    q_net, target_net, optimizer = make_networks(dqn, device)
-    buffer = make_buffer(dqn, buf_rng, str(device))
-
     total_steps = int(dqn.total_steps)
     n_iters = math.ceil(total_steps / n_envs)
     eps_steps = float(dqn.eps_fraction) * total_steps
     learning_starts, train_freq = int(dqn.learning_starts), int(dqn.train_freq)
     batch_size, target_update = int(dqn.batch_size), int(dqn.target_update)
     log_every = max(int(dqn.log_every), n_envs)
-    ckpt_every = int(dqn.checkpoint_every)
+    ckpt_every = int(dqn.checkpoint_every) if checkpoint_path is not None else 0
 
-    # -- episode bookkeeping
-    ep_return = np.zeros(n_envs)
-    ep_len = np.zeros(n_envs, dtype=np.int64)
-    ep_nmac = np.zeros(n_envs, dtype=np.int64)
-    ep_alert = np.zeros(n_envs, dtype=np.int64)
-    finished: list[tuple] = []     # (return, length, nmac, arrived, alerts) since last log
-    losses: list[float] = []
-    q_means: list[float] = []
-    rows: list[dict] = []
-    log_file, writer = None, None
-    if log_path is not None:
-        Path(log_path).parent.mkdir(parents=True, exist_ok=True)
-        log_file = open(log_path, "w", newline="")
-        writer = csv.DictWriter(log_file, fieldnames=LOG_COLUMNS)
-        writer.writeheader()
-
+    # -- seeding: one master seed, independent streams for env, exploration and replay
+    seed = int(cfg.seed)
+    torch.manual_seed(seed)
+    env_rng, act_rng, buf_rng = (np.random.default_rng(s)
+                                 for s in np.random.SeedSequence(seed).spawn(3))
+    envs = TrafficBatch(EnvParams.from_config(cfg), table, n_envs, env_rng)
+    q_net, target_net, optimizer = make_networks(dqn, device)
+    buffer = make_buffer(dqn, buf_rng, str(device))
+    it0, updates, update_credit = 0, 0, 0.0
     envs.reset()
-    obs, q_lo = envs.obs, envs.q_lo
-    updates, update_credit = 0, 0.0
+    resume = _load_checkpoint(checkpoint_path, _run_key(cfg)) if ckpt_every else None
+    if resume is not None:
+        q_net.load_state_dict(resume["q_net"])
+        target_net.load_state_dict(resume["target_net"])
+        optimizer.load_state_dict(resume["optimizer"])
+        buffer.load_state_dict(resume["buffer"])
+        envs = resume["envs"]
+        envs.table = table
+        act_rng.bit_generator.state = resume["act_rng"]
+        torch.set_rng_state(resume["torch_rng"])
+        it0, updates, update_credit = resume["iteration"], resume["updates"], resume["credit"]
+    resumed_from = it0 * n_envs
+    log = TrainLog(log_path, resumed_from)
+
     t0 = t_log = time.perf_counter()
-    step_log, upd_log = 0, 0
-    bar = tqdm(total=total_steps, desc=f"train {corr.name}", unit="step", unit_scale=True,
-               disable=not progress, mininterval=2.0)
+    step_log, upd_log = resumed_from, updates
+    bar = tqdm(total=n_iters * n_envs, initial=resumed_from, desc=f"train {corr.name}",
+               unit="step", unit_scale=True, disable=not progress, mininterval=2.0)
     try:
-        for it in range(n_iters):
-            step = it * n_envs
-            # 1. epsilon-greedy on the corrected value
+        for it in range(it0, n_iters):
+            step = it * n_envs                 # environment steps before this iteration
+            next_step = step + n_envs
+            # 1. act: epsilon-greedy on the corrected value
             epsilon = linear_schedule(float(dqn.eps_start), float(dqn.eps_end), eps_steps, step)
+            obs, q_lo = envs.obs, envs.q_lo
             with torch.no_grad():
-                q = corrected_q(q_net, torch.as_tensor(obs, device=device),
-                                torch.as_tensor(q_lo, dtype=torch.float32, device=device), w_c)
-                greedy = q.argmax(dim=1).cpu().numpy()
+                greedy = corrected_q(q_net, torch.as_tensor(obs, device=device),
+                                     torch.as_tensor(q_lo, dtype=torch.float32, device=device),
+                                     w_c).argmax(dim=1).cpu().numpy()
             explore = act_rng.random(n_envs) < epsilon
             actions = np.where(explore, act_rng.integers(0, N_ACTIONS, n_envs), greedy)
 
-            # 2. step every environment, store the transitions
+            # 2. step every environment, store the transitions, restart finished episodes
             reward, terminated, truncated, info = envs.step(actions)
             buffer.add(obs, q_lo, actions, reward, envs.obs, envs.q_lo, terminated)
+            log.episode_ends(info)
+            if info["_episode"].any():
+                envs.reset(info["_episode"])
 
-            # 3. episode statistics; reset finished episodes
-            ep_return += reward
-            ep_len += 1
-            ep_nmac += info["nmac"]
-            ep_alert += info["alert"]
-            done = terminated | truncated
-            if done.any():
-                for e in np.flatnonzero(done):
-                    finished.append((ep_return[e], ep_len[e], ep_nmac[e], terminated[e],
-                                     ep_alert[e]))
-                ep_return[done] = 0.0
-                ep_len[done] = 0
-                ep_nmac[done] = 0
-                ep_alert[done] = 0
-                envs.reset(done)
-            obs, q_lo = envs.obs, envs.q_lo
-
-            # 4. learn: one gradient step per `train_freq` environment steps
-            next_step = step + n_envs
+            # 3. learn: one gradient step per `train_freq` environment steps, and a target
+            #    copy every `target_update` steps
             if next_step > learning_starts and len(buffer) >= batch_size:
                 update_credit += n_envs / train_freq
                 while update_credit >= 1.0:
                     batch = buffer.sample(batch_size)
-                    loss, q_mean, td = gradient_step(batch, q_net, target_net, optimizer, dqn,
-                                                     w_c)
-                    buffer.update_priorities(batch["index"], td.cpu().numpy())
-                    losses.append(loss)
-                    q_means.append(q_mean)
+                    loss, q_mean, td = gradient_step(batch, q_net, target_net, optimizer, w_c,
+                                                     gamma, double_q, huber,
+                                                     float(dqn.grad_clip))
+                    buffer.update_priorities(batch["index"], td)
+                    log.update(loss, q_mean)
                     updates += 1
                     update_credit -= 1.0
                 if next_step // target_update > step // target_update:
                     target_net.load_state_dict(q_net.state_dict())
 
-            # 5. log and checkpoint
+            # 4. log, checkpoint
             bar.update(n_envs)
             if next_step // log_every > step // log_every or it == n_iters - 1:
                 now = time.perf_counter()
-                row = _log_row(next_step, updates, finished, losses, q_means, epsilon,
-                               (next_step - step_log) / max(now - t_log, 1e-9),
-                               (updates - upd_log) / max(now - t_log, 1e-9), now - t0)
-                rows.append(row)
-                if writer is not None:
-                    writer.writerow(row)
-                    log_file.flush()
+                dt = max(now - t_log, 1e-9)
+                row = log.write(next_step, updates, epsilon, (next_step - step_log) / dt,
+                                (updates - upd_log) / dt, now - t0)
                 bar.set_postfix(ret=f"{row['episode_return']:.2f}",
                                 nmac=f"{row['nmac_per_episode']:.3f}",
                                 loss=f"{row['td_loss']:.2e}", eps=f"{epsilon:.2f}",
                                 refresh=False)
-                finished, losses, q_means = [], [], []
                 t_log, step_log, upd_log = now, next_step, updates
-            if (ckpt_every > 0 and checkpoint_path is not None
-                    and next_step // ckpt_every > step // ckpt_every):
-                _checkpoint(q_net, checkpoint_path, {"steps": next_step, "updates": updates,
-                                                     "complete": False})
+            if ckpt_every and next_step // ckpt_every > step // ckpt_every and it < n_iters - 1:
+                _save_checkpoint(checkpoint_path, {
+                    "key": _run_key(cfg), "iteration": it + 1, "updates": updates,
+                    "credit": update_credit, "q_net": q_net.state_dict(),
+                    "target_net": target_net.state_dict(), "optimizer": optimizer.state_dict(),
+                    "buffer": buffer.state_dict(), "envs": envs,
+                    "act_rng": act_rng.bit_generator.state, "torch_rng": torch.get_rng_state()})
+            if on_step is not None:
+                on_step(next_step)
     finally:
         bar.close()
-        if log_file is not None:
-            log_file.close()
+        log.close()
     wall = time.perf_counter() - t0
     q_net.eval()
-    return TrainResult(q_net, pd.DataFrame(rows, columns=LOG_COLUMNS), n_iters * n_envs,
-                       updates, wall, buffer)
+    return TrainResult(q_net, log.frame(), n_iters * n_envs, updates, wall, buffer,
+                       resumed_from)
 
 
-def _log_row(step, updates, finished, losses, q_means, epsilon, sps, ups, wall) -> dict:
-    f = np.array(finished, dtype=float).reshape(-1, 5)
-    n = f.shape[0]
-    nan = float("nan")
-    return {
-        "step": int(step), "updates": int(updates), "episodes": int(n),
-        "episode_return": float(f[:, 0].mean()) if n else nan,
-        "episode_length": float(f[:, 1].mean()) if n else nan,
-        "nmac_per_episode": float(f[:, 2].mean()) if n else nan,
-        "arrival_rate": float(f[:, 3].mean()) if n else nan,
-        "alert_fraction": float(f[:, 4].sum() / f[:, 1].sum()) if n else nan,
-        "td_loss": float(np.mean(losses)) if losses else nan,
-        "q_mean": float(np.mean(q_means)) if q_means else nan,
-        "epsilon": float(epsilon), "steps_per_s": float(sps), "updates_per_s": float(ups),
-        "wall_s": float(wall),
-    }
+def _run_key(cfg) -> dict:
+    """What a checkpoint must match to be resumed: the correction and mdp configs, seed."""
+    from omegaconf import OmegaConf
+
+    corr = OmegaConf.to_container(cfg.correction, resolve=True)
+    corr["dqn"] = {k: v for k, v in corr["dqn"].items()
+                   if k not in ("threads", "log_every", "checkpoint_every")}
+    return {"correction": corr, "mdp": OmegaConf.to_container(cfg.mdp, resolve=True),
+            "seed": int(cfg.seed)}
 
 
-def _checkpoint(net, path, extra) -> None:
+def _save_checkpoint(path, state: dict) -> None:
+    """Atomic write of the training state (temp file + rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    save_network(net, tmp, extra)
+    torch.save(state, tmp)
     os.replace(tmp, path)
+
+
+def _load_checkpoint(path, key: dict) -> dict | None:
+    """The training state at `path` if it exists and was written by the same configuration."""
+    if path is None or not Path(path).exists():
+        return None
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception:
+        return None
+    return state if state.get("key") == key else None

@@ -17,7 +17,7 @@ Gymnasium wrapper (`reset(seed=...) -> (obs, info)`, 5-tuple `step`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import gymnasium as gym
 import numpy as np
@@ -32,18 +32,25 @@ from dac.encoding import (
     destination_features,
     slot_q_lo,
 )
-from dac.geometry import relative_state, wrap_2pi, wrap_pi
-from dac.mdp import COC, N_ACTIONS
+from dac.geometry import relative_state, wrap_2pi
+from dac.mdp import COC, N_ACTIONS, PairwiseModel
+from dac.sim.traffic import Kinematics
 
 
 @dataclass(frozen=True)
 class EnvParams:
-    """Numbers of the training environment (from `cfg.correction` and `cfg.mdp`)."""
+    """Numbers of the training environment (from `cfg.correction`, `cfg.sim`, `cfg.mdp`).
+
+    The dynamics are the simulator's (`kinematics`: advisory turn rates and the COC steering
+    law) and the reward's closeness, NMAC and manoeuvre terms are the pairwise MDP's
+    (`reward_model`, a `PairwiseModel` with the correction's weights), divided by the MDP's
+    own normaliser; the correction adds only its destination terms.
+    """
 
     encoder: Encoder
-    turn_rates: np.ndarray        # (5,) rad/s of SR..SL
-    normaliser: float             # pairwise reward normaliser of mdp.reward
-    dt: float
+    kinematics: Kinematics
+    reward_model: PairwiseModel       # the MDP's model with cfg.correction.reward's weights
+    normaliser: float                 # the MDP's pairwise reward normaliser (cfg.mdp.reward)
     own_speed: float
     dest_range: float
     arrival_radius: float
@@ -56,16 +63,9 @@ class EnvParams:
     n_intruders: tuple[int, int]
     softmax: bool
     temperature: float
-    coc_turn: float                    # rad/s
-    coc_tolerance: float               # rad
     bearing_centres: np.ndarray        # (30,) rad
     bearing_probs: np.ndarray          # (30,)
-    # reward weights
-    w_conflict: float
-    w_a: float
-    w_nmac: float
-    w_rho: float
-    rho_nmac: float
+    # the correction's own reward terms
     w_deviation: float
     w_digression: float
     w_dest: float
@@ -74,15 +74,25 @@ class EnvParams:
     def sensing_range(self) -> float:
         return self.encoder.sensing_range
 
+    @property
+    def dt(self) -> float:
+        return self.kinematics.dt
+
+    @property
+    def rho_nmac(self) -> float:
+        return self.reward_model.rho_nmac
+
     @classmethod
     def from_config(cls, cfg) -> EnvParams:
         c, e, r = cfg.correction, cfg.correction.env, cfg.correction.reward
-        m = cfg.mdp.reward
-        rates = np.deg2rad(np.asarray(cfg.mdp.turn_rates_deg_s, dtype=float))
-        require(rates.shape == (N_ACTIONS - 1,), "mdp.turn_rates_deg_s",
-                f"needs {N_ACTIONS - 1} rates", list(cfg.mdp.turn_rates_deg_s))
-        normaliser = (float(m.w_conflict) + float(m.w_a) * float(np.max(np.rad2deg(
-            np.abs(rates))))**2 + float(m.w_nmac) + np.e * float(m.w_rho))
+        mdp_model = PairwiseModel.from_config(cfg.mdp, float(cfg.mdp.grid.rho.max))
+        for key in ("w_conflict", "w_a", "w_nmac", "w_rho"):
+            require(float(r[key]) >= 0, f"correction.reward.{key}", "must be >= 0", r[key])
+        require(float(r.rho_nmac) > 0, "correction.reward.rho_nmac", "must be > 0",
+                r.rho_nmac)
+        reward_model = replace(mdp_model, w_conflict=float(r.w_conflict), w_a=float(r.w_a),
+                               w_nmac=float(r.w_nmac), w_rho=float(r.w_rho),
+                               rho_nmac=float(r.rho_nmac))
         half = np.asarray(e.bearing_probs_half, dtype=float)
         require(half.ndim == 1 and half.size > 0 and np.all(half >= 0),
                 "correction.env.bearing_probs_half", "must be non-negative numbers",
@@ -105,8 +115,9 @@ class EnvParams:
         require(float(e.softmax_temperature) > 0, "correction.env.softmax_temperature",
                 "must be > 0", e.softmax_temperature)
         return cls(
-            encoder=Encoder.from_config(c), turn_rates=rates, normaliser=normaliser,
-            dt=float(e.dt), own_speed=float(e.own_speed), dest_range=float(e.dest_range),
+            encoder=Encoder.from_config(c), kinematics=Kinematics.from_config(cfg),
+            reward_model=reward_model, normaliser=mdp_model.normaliser,
+            own_speed=float(e.own_speed), dest_range=float(e.dest_range),
             arrival_radius=float(e.arrival_radius), max_steps=int(e.max_steps),
             ring_radius=float(e.ring_radius),
             intruder_speed=(float(e.intruder_speed.min), float(e.intruder_speed.max)),
@@ -115,31 +126,32 @@ class EnvParams:
             heading_noise=np.deg2rad(float(e.heading_noise_deg)),
             intruder_arrival_radius=float(e.intruder_arrival_radius),
             n_intruders=(n_min, n_max), softmax=e.intruder_policy == "softmax",
-            temperature=float(e.softmax_temperature), coc_turn=np.deg2rad(float(e.coc_turn_deg_s)),
-            coc_tolerance=np.deg2rad(float(e.coc_heading_tolerance_deg)),
+            temperature=float(e.softmax_temperature),
             bearing_centres=centres, bearing_probs=probs,
-            w_conflict=float(r.w_conflict), w_a=float(r.w_a), w_nmac=float(r.w_nmac),
-            w_rho=float(r.w_rho), rho_nmac=float(r.rho_nmac), w_deviation=float(r.w_deviation),
-            w_digression=float(r.w_digression), w_dest=float(r.w_dest),
+            w_deviation=float(r.w_deviation), w_digression=float(r.w_digression),
+            w_dest=float(r.w_dest),
         )
 
 
-def steer_to(xy, heading, goal_xy, max_rate, tolerance, dt):
-    """COC steering: turn towards the goal at `max_rate` until the heading error is below
-    `tolerance`, then point straight at it. Returns the new heading."""
-    d = goal_xy - xy
-    bearing = np.arctan2(d[..., 1], d[..., 0])
-    err = wrap_pi(bearing - heading)
-    turned = heading + np.sign(err) * max_rate * dt
-    return wrap_2pi(np.where(np.abs(err) < tolerance, bearing, turned))
+def correction_reward(params: EnvParams, actions: np.ndarray, slots: np.ndarray,
+                      present: np.ndarray, dest_features: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised correction reward (E,) and arrival flags (E,) after one step.
 
-
-def advisory_heading(xy, heading, goal_xy, advisory, params: EnvParams):
-    """New heading after one step of `advisory` (COC: steer to the goal)."""
-    rate = params.turn_rates[np.minimum(advisory, N_ACTIONS - 2)]
-    turned = wrap_2pi(heading + rate * params.dt)
-    coc = steer_to(xy, heading, goal_xy, params.coc_turn, params.coc_tolerance, params.dt)
-    return np.where(advisory == COC, coc, turned)
+    The pairwise MDP's manoeuvre penalty of the action, plus its closeness and NMAC terms
+    averaged over the 4 slots (empty slots add nothing), plus the correction's own terms:
+    - w_deviation |heading error, deg| - w_digression (distance - previous distance, m)
+    + w_dest 1{arrived}; all divided by the MDP's normaliser.
+    """
+    p, m = params, params.reward_model
+    r = -m.action_penalty()[np.asarray(actions, dtype=np.int64)]
+    close = np.where(present, m.closeness(slots[..., 0]), 0.0)
+    r = r - close.sum(axis=1) / N_SLOTS
+    err, dist, prev = np.asarray(dest_features, dtype=float).T
+    arrived = dist < p.arrival_radius
+    r = r - p.w_deviation * np.abs(np.rad2deg(err)) - p.w_digression * (dist - prev)
+    r = r + p.w_dest * arrived
+    return r / p.normaliser, arrived
 
 
 class TrafficBatch:
@@ -157,6 +169,10 @@ class TrafficBatch:
         self.dest = np.zeros((E, 2))
         self.prev_dist = np.zeros(E)
         self.t = np.zeros(E, dtype=np.int64)
+        # running statistics of each environment's current episode (returned on its end)
+        self.ep_return = np.zeros(E)
+        self.ep_nmac = np.zeros(E, dtype=np.int64)
+        self.ep_alerts = np.zeros(E, dtype=np.int64)
         self.target_n = np.zeros(E, dtype=np.int64)
         self.int_xy = np.zeros((E, K, 2))
         self.int_h = np.zeros((E, K))
@@ -181,6 +197,9 @@ class TrafficBatch:
             self.dest[idx] = self.p.dest_range * np.column_stack([np.cos(angle), np.sin(angle)])
             self.prev_dist[idx] = self.p.dest_range
             self.t[idx] = 0
+            self.ep_return[idx] = 0.0
+            self.ep_nmac[idx] = 0
+            self.ep_alerts[idx] = 0
             lo, hi = self.p.n_intruders
             self.target_n[idx] = self.rng.integers(lo, hi + 1, n)
             self.alive[idx] = False
@@ -271,20 +290,24 @@ class TrafficBatch:
         """Advance every environment one step with the ownship `actions` (E,).
 
         Returns (reward, terminated, truncated, info); afterwards `obs`, `q_lo` hold the new
-        observation (environments are not reset here: call `reset(done)`).
+        observation (environments are not reset here: call `reset(done)`). `info["episode"]`
+        holds return, length, NMACs, alerts and arrival of the episodes ending now (the
+        environments of `info["_episode"]`, in index order).
         """
         p = self.p
         a = np.asarray(actions, dtype=np.int64).reshape(self.E)
         int_adv = self.intruder_advisories()
-        # every aircraft decides from the same observation, then all move
-        self.own_h = advisory_heading(self.own_xy, self.own_h, self.dest, a, p)
-        self.own_xy = self.own_xy + p.own_speed * p.dt * np.column_stack(
-            [np.cos(self.own_h), np.sin(self.own_h)])
-        new_h = advisory_heading(self.int_xy, self.int_h, self.int_goal, int_adv, p)
-        self.int_h = np.where(self.alive, new_h, self.int_h)
-        step_xy = (self.int_v * p.dt)[..., None] * np.stack([np.cos(self.int_h),
-                                                            np.sin(self.int_h)], axis=-1)
-        self.int_xy = np.where(self.alive[..., None], self.int_xy + step_xy, self.int_xy)
+        # every aircraft decides from the same observation, then all move (the simulator's
+        # kinematics: advisory turn rates, COC steering to the destination or goal)
+        kin, E, K = p.kinematics, self.E, self.K
+        self.own_h = kin.new_headings(self.own_xy, self.own_h, self.dest, a)
+        self.own_xy = kin.move(self.own_xy, self.own_h, np.full(E, p.own_speed))
+        flat_xy = self.int_xy.reshape(E * K, 2)
+        new_h = kin.new_headings(flat_xy, self.int_h.ravel(), self.int_goal.reshape(E * K, 2),
+                                 int_adv.ravel())
+        new_xy = kin.move(flat_xy, new_h, self.int_v.ravel()).reshape(E, K, 2)
+        self.int_h = np.where(self.alive, new_h.reshape(E, K), self.int_h)
+        self.int_xy = np.where(self.alive[..., None], new_xy, self.int_xy)
         self.t += 1
 
         # NMAC count: every live intruder closer than rho_nmac (pair-steps)
@@ -297,8 +320,25 @@ class TrafficBatch:
         reward, arrived = self._reward(a)
         terminated = arrived
         truncated = ~terminated & (self.t >= p.max_steps)
-        info = {"nmac": nmac, "arrived": arrived, "alert": a != COC}
+        alert = a != COC
+        self.ep_return += reward
+        self.ep_nmac += nmac
+        self.ep_alerts += alert
+        done = terminated | truncated
+        # statistics of the episodes that ended at this step (Gymnasium's
+        # RecordEpisodeStatistics: "episode" plus its "_episode" mask)
+        info = {"nmac": nmac, "arrived": arrived, "alert": alert, "_episode": done,
+                "episode": {"r": self.ep_return[done].copy(), "l": self.t[done].copy(),
+                            "nmac": self.ep_nmac[done].copy(),
+                            "alerts": self.ep_alerts[done].copy(),
+                            "arrived": arrived[done].copy()}}
         return reward, terminated, truncated, info
+
+    # -- checkpointing: everything but the (shared, rebuildable) Q table -----------------
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["table"] = None
+        return state
 
     def _observe_after_move(self, dist: np.ndarray) -> None:
         # intruders leave when beyond the ring or at their goal; replacements appear
@@ -309,19 +349,7 @@ class TrafficBatch:
         self._observe()
 
     def _reward(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        p = self.p
-        rate_deg = np.rad2deg(p.turn_rates[np.minimum(a, N_ACTIONS - 2)])
-        alert = a != COC
-        r = -np.where(alert, p.w_conflict + p.w_a * rate_deg**2, 0.0)
-        rho = self.slots[..., 0]
-        close = p.w_nmac * (rho < p.rho_nmac) + p.w_rho * np.exp(-(rho - p.rho_nmac) / p.rho_nmac)
-        r -= np.where(self.present, close, 0.0).sum(axis=1) / N_SLOTS
-        err, dist, prev = self.dest_feat.T
-        arrived = dist < p.arrival_radius
-        r -= p.w_deviation * np.abs(np.rad2deg(err))
-        r -= p.w_digression * (dist - prev)
-        r += p.w_dest * arrived
-        return r / p.normaliser, arrived
+        return correction_reward(self.p, a, self.slots, self.present, self.dest_feat)
 
 
 class CorrectionEnv(gym.Env):

@@ -10,7 +10,8 @@ The corrected policy (paper "Corrected Policy"):
 
     pi_c(s) = argmax_a (1 - w_c) Q_lo(s, a) + w_c delta(s, a)
 
-with Q_lo the max-min fusion of the slots' pairwise Q rows and w_c the evaluation weight
+with Q_lo the max-min fusion of the slots' pairwise Q rows (`cas.q_lo: slots`, as the authors) or
+of every sensed intruder's (`cas.q_lo: all`), and w_c the evaluation weight
 (`cas.w_c`, its own knob, separate from the training weight `correction.w_c`).
 """
 
@@ -26,7 +27,7 @@ from omegaconf import OmegaConf
 from dac.artifacts import artifact_path, get_or_build
 from dac.config import ConfigError, require, subtree
 from dac.correction.network import CorrectionNet, load_network, save_network
-from dac.encoding import Encoder, destination_features, slot_q_lo
+from dac.encoding import Encoder, destination_features, empty_q, slot_q_lo
 from dac.mdp import COC
 
 # correction keys that do not change the trained network
@@ -35,12 +36,16 @@ _DQN_NON_RESULT_KEYS = ("threads", "log_every", "checkpoint_every")
 
 
 def network_key(cfg) -> dict:
-    """What the trained network is keyed by: correction config, Q-table config, seed."""
+    """What the trained network is keyed by: correction config, Q-table config, the
+    simulator's kinematics the training environment flies (sim.dt, sim.steering), seed."""
     from dac.vi import table_key
 
     corr = {k: v for k, v in subtree(cfg, "correction").items() if k not in _NON_RESULT_KEYS}
     corr["dqn"] = {k: v for k, v in corr["dqn"].items() if k not in _DQN_NON_RESULT_KEYS}
-    return {"correction": corr, "mdp": table_key(subtree(cfg, "mdp")), "seed": int(cfg.seed)}
+    sim = subtree(cfg, "sim")
+    kinematics = {"dt": sim["dt"], "steering": sim["steering"]}
+    return {"correction": corr, "mdp": table_key(subtree(cfg, "mdp")),
+            "kinematics": kinematics, "seed": int(cfg.seed)}
 
 
 def network_path(cfg) -> Path:
@@ -84,7 +89,7 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
                        checkpoint_path=partial_path_of(path))
         save_network(result.net, tmp, {"complete": True, "steps": result.steps,
                                        "updates": result.updates, "wall_s": result.wall_s,
-                                       "key": key})
+                                       "resumed_from": result.resumed_from, "key": key})
 
     path, cached = get_or_build(path, build, _is_valid, key_cfg=key)
     partial = partial_path_of(path)
@@ -94,12 +99,33 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
     return net, path, cached
 
 
+def all_q_lo(table, pair_states, owner, n_own: int, sensing_range: float) -> np.ndarray:
+    """Q_lo (n_own, 6): min over every sensed intruder (rho <= sensing_range) of its
+    pairwise Q row (VICASMulti's fusion); the table's terminal values where none is sensed."""
+    s = np.asarray(pair_states, dtype=float).reshape(-1, 5)
+    own = np.asarray(owner, dtype=np.int64).reshape(-1)
+    keep = s[:, 0] <= sensing_range
+    s, own = s[keep], own[keep]
+    q_lo = np.tile(empty_q(table), (n_own, 1))
+    if s.shape[0]:
+        order = np.argsort(own, kind="stable")
+        own = own[order]
+        q = table.q_values(s[order])
+        first = np.flatnonzero(np.r_[True, own[1:] != own[:-1]])
+        q_lo[own[first]] = np.minimum.reduceat(q, first, axis=0)
+    return q_lo
+
+
 class CorrectedCAS:
     """VICASMulti plus the deep correction; `advise(obs)` follows the `dac.cas` interface."""
 
+    Q_LO = ("slots", "all")
+
     def __init__(self, name: str, table, encoder: Encoder, net: CorrectionNet, w_c: float,
-                 device: str = "cpu", coc_when_clear: bool = True):
+                 device: str = "cpu", coc_when_clear: bool = True, q_lo: str = "slots"):
         require(0.0 <= w_c <= 1.0, "cas.w_c", "must lie in [0, 1]", w_c)
+        require(q_lo in self.Q_LO, "cas.q_lo", f"must be one of {', '.join(self.Q_LO)}", q_lo)
+        self.q_lo = q_lo
         self.name = name
         self.table = table
         self.encoder = encoder
@@ -112,7 +138,10 @@ class CorrectedCAS:
                          ) -> tuple[np.ndarray, np.ndarray]:
         """(q (n_own, 6) corrected values, sensed (n_own,) whether any slot is filled)."""
         x, slots, present = self.encoder.encode(pair_states, owner, n_own, dest_features)
-        q_lo = slot_q_lo(self.table, slots, present)
+        if self.q_lo == "slots":
+            q_lo = slot_q_lo(self.table, slots, present)
+        else:
+            q_lo = all_q_lo(self.table, pair_states, owner, n_own, self.encoder.sensing_range)
         if self.w_c > 0.0 and n_own:
             with torch.no_grad():
                 delta = self.net(torch.as_tensor(x, device=self.device)).double().cpu().numpy()
@@ -150,4 +179,5 @@ def corrected_cas(cfg) -> CorrectedCAS:
     net, _, _ = load_or_train(train_cfg, table, progress=bool(cfg.get("sim", {}).get(
         "progress", True)), allow_train=bool(cas.get("train_if_missing", True)))
     return CorrectedCAS(str(cas.name), table, Encoder.from_config(cfg.correction), net,
-                        float(cas.w_c), str(cfg.device), bool(cas.get("coc_when_clear", True)))
+                        float(cas.w_c), str(cfg.device), bool(cas.get("coc_when_clear", True)),
+                        str(cas.get("q_lo", "slots")))

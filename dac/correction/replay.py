@@ -67,6 +67,24 @@ class ReplayBuffer:
     def update_priorities(self, idx: np.ndarray, td_error: np.ndarray) -> None:
         """Uniform replay ignores priorities."""
 
+    # -- checkpointing -------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """The stored transitions (the filled part only), write position and RNG state."""
+        state = {f: getattr(self, f)[:self.size].copy() for f in FIELDS}
+        state.update(pos=self.pos, size=self.size, capacity=self.capacity,
+                     rng=self.rng.bit_generator.state)
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        if int(state["capacity"]) != self.capacity:
+            raise ValueError(f"replay checkpoint holds capacity {state['capacity']}, "
+                             f"correction.dqn.buffer_size is {self.capacity}")
+        n = int(state["size"])
+        for f in FIELDS:
+            getattr(self, f)[:n] = state[f]
+        self.pos, self.size = int(state["pos"]), n
+        self.rng.bit_generator.state = state["rng"]
+
 
 class PrioritizedReplayBuffer(ReplayBuffer):
     """Proportional prioritized replay over a vectorised sum tree.
@@ -117,6 +135,16 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         p = np.abs(td_error) + self.eps
         self.max_priority = max(self.max_priority, float(p.max()))
         self._set(idx, p**self.alpha)
+
+    def state_dict(self) -> dict:
+        state = super().state_dict()
+        state.update(tree=self.tree.copy(), max_priority=self.max_priority)
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        super().load_state_dict(state)
+        self.tree[:] = state["tree"]
+        self.max_priority = float(state["max_priority"])
 
 
 def make_buffer(dqn_cfg, rng: np.random.Generator, device: str = "cpu") -> ReplayBuffer:

@@ -1,0 +1,23 @@
+# @package _global_
+# Shared base of the corrected CAS (corrected_sector, corrected_closest): VICASMulti (max-min)
+# plus the deep correction, SPEC section 3. Each option sets its name and encoding and selects
+# the matching correction config; the trained network (an artifact keyed by the correction,
+# mdp and steering configs and the training seed) is loaded, or trained once if missing.
+cas:
+  # correction weight at evaluation, separate from correction.w_c (training): the policy is
+  # argmax_a (1 - w_c) Q_lo + w_c delta. The paper's authors flew 0.005 to 0.09;
+  # `python -m dac.study` chooses it by a sweep on held-out traffic seeds
+  # (study.wc_selection) and passes the choice as cas.w_c.
+  w_c: 0.05
+  # seed of the training run whose network is flown (the top-level seed is the traffic's);
+  # the study sweeps it over study.train_seeds
+  train_seed: 0
+  # Q_lo fused over: slots (the 4 encoded intruders, as the authors' lowfi_values) | all
+  # (every sensed intruder, so that w_c = 0 is exactly VICASMulti)
+  q_lo: slots
+  # train the network now if its artifact is missing (false: fail, naming the command)
+  train_if_missing: true
+  # an aircraft that senses no intruder gets COC (the CAS interface), whatever the network
+  coc_when_clear: true
+  # torch threads for the network's forward pass (1: faster than more for this small net)
+  threads: 1
