@@ -172,3 +172,280 @@ def test_corrected_cas_factory(small_outputs, smoke_cfg, small_table):
                        "cas.train_if_missing=false", f"paths.outputs={small_outputs}"])
     with pytest.raises(ConfigError, match="python -m dac.train"):
         corrected_cas(missing)
+
+
+# -- the correction reward on hand-placed intruders -------------------------------------------
+
+def _placed(params, table, intruders, heading_deg=30.0, dest=(5000.0, 0.0), prev=5010.0):
+    """A one-environment batch with the ownship at the origin heading `heading_deg`, its
+    destination `dest` (m) and previous distance `prev`, and intruders at `intruders` (x, y)."""
+    env = TrafficBatch(params, table, 1, np.random.default_rng(0))
+    env.reset()
+    env.own_xy[:] = 0.0
+    env.own_h[:] = np.deg2rad(heading_deg)
+    env.dest[:] = dest
+    env.prev_dist[:] = prev
+    env.alive[:] = False
+    for k, xy in enumerate(intruders):
+        env.int_xy[0, k] = xy
+        env.int_h[0, k] = np.pi
+        env.int_v[0, k] = 50.0
+        env.alive[0, k] = True
+    env._observe()
+    return env
+
+
+NORM = 50 + 3 * 10**2 + 7000 + np.e * 500      # the MDP's normaliser (w_a = 3 there)
+
+
+def test_correction_reward_hand_worked(smoke_cfg, small_table):
+    """Reward after a strong left with intruders at 100 m and 600 m, heading 30 deg off the
+    destination, 10 m closer than before, every term worked out by hand (SPEC 3)."""
+    params = EnvParams.from_config(smoke_cfg)
+    env = _placed(params, small_table, [(0.0, 100.0), (600.0, 0.0)])
+    r, arrived = env._reward(np.array([4]))                     # SL, 10 deg/s
+    manoeuvre = 50 + 2 * 10**2                                  # correction's w_a = 2
+    closeness = (7000 + 500 * np.exp(50 / 150) + 500 * np.exp(-450 / 150)) / 4
+    deviation = 0.8 * 30
+    progress = -50 * (5000 - 5010)
+    assert r[0] == pytest.approx((-manoeuvre - closeness - deviation + progress) / NORM,
+                                 rel=1e-9)
+    assert not arrived[0]
+    # clear of intruders, MAINTAIN: only the conflict term, the deviation and the progress
+    env = _placed(params, small_table, [])
+    assert env._reward(np.array([2]))[0][0] == pytest.approx((-50 - 24 + 500) / NORM, rel=1e-9)
+
+
+def test_correction_reward_nmac_step_and_slots(smoke_cfg, small_table):
+    """The NMAC term is paid at 149 m, not at 151 m; with five intruders the closest
+    encoding counts the four nearest (the 900 m one adds nothing)."""
+    params = EnvParams.from_config(smoke_cfg)
+    env = _placed(params, small_table, [(149.0, 0.0), (0.0, -151.0)], heading_deg=0.0,
+                  prev=5000.0)
+    r = env._reward(np.array([COC]))[0][0]
+    close = (7000 + 500 * np.exp(1 / 150) + 500 * np.exp(-1 / 150)) / 4
+    assert r == pytest.approx(-close / NORM, rel=1e-9)
+    ranges = [200.0, 300.0, 400.0, 500.0, 900.0]
+    env = _placed(params, small_table, [(x, 0.0) for x in ranges], heading_deg=0.0,
+                  prev=5000.0)
+    close = sum(500 * np.exp(-(x - 150) / 150) for x in ranges[:4]) / 4
+    assert env._reward(np.array([COC]))[0][0] == pytest.approx(-close / NORM, rel=1e-9)
+
+
+def test_arrival_reward_and_flag(smoke_cfg, small_table):
+    from dataclasses import replace
+
+    params = replace(EnvParams.from_config(smoke_cfg), w_dest=100.0)
+    env = _placed(params, small_table, [], heading_deg=0.0, dest=(100.0, 0.0), prev=150.0)
+    r, arrived = env._reward(np.array([COC]))
+    assert arrived[0]
+    assert r[0] == pytest.approx((-50 * (100 - 150) + 100) / NORM, rel=1e-9)
+
+
+def test_env_flies_the_simulator_kinematics(smoke_cfg, small_table):
+    """One env step turns and moves the ownship and the intruders exactly as the simulator's
+    Kinematics does (greedy intruders, so their advisories can be read before the step)."""
+    from dataclasses import replace
+
+    from dac.sim.traffic import Kinematics
+
+    params = replace(EnvParams.from_config(smoke_cfg), softmax=False)
+    kin = Kinematics.from_config(smoke_cfg)
+    env = TrafficBatch(params, small_table, 6, np.random.default_rng(3))
+    env.reset()
+    for a in [COC, 0, 1, 2, 3, 4, COC, COC]:
+        actions = np.full(6, a)
+        own_xy, own_h, dest = env.own_xy.copy(), env.own_h.copy(), env.dest.copy()
+        alive = env.alive.copy()
+        xy, h, v, goal = (env.int_xy[alive], env.int_h[alive], env.int_v[alive],
+                          env.int_goal[alive])
+        adv = env.intruder_advisories()[alive]
+        env.step(actions)
+        new_h = kin.new_headings(own_xy, own_h, dest, actions)
+        np.testing.assert_allclose(env.own_h, new_h)
+        np.testing.assert_allclose(env.own_xy, kin.move(own_xy, new_h, np.full(6, 50.0)))
+        hi = kin.new_headings(xy, h, goal, adv)
+        xi = kin.move(xy, hi, v)
+        # intruders that left this step were replaced elsewhere: compare the ones that stay
+        e = np.nonzero(alive)[0]
+        stays = ((np.hypot(*(xi - env.own_xy[e]).T) <= params.ring_radius)
+                 & (np.hypot(*(goal - xi).T) >= params.intruder_arrival_radius))
+        assert stays.sum() > 0
+        np.testing.assert_allclose(env.int_h[alive][stays], hi[stays])
+        np.testing.assert_allclose(env.int_xy[alive][stays], xi[stays])
+
+
+# -- the TD target and a learning run with a known answer ------------------------------------
+
+class _Lookup(torch.nn.Module):
+    """A 'network' whose output row is chosen by obs[:, 0] (a state id): exact values."""
+
+    def __init__(self, rows):
+        super().__init__()
+        self.rows = torch.tensor(rows, dtype=torch.float32)
+
+    def forward(self, obs):
+        return self.rows[obs[:, 0].long()]
+
+
+def _two_transitions():
+    obs = torch.zeros(2, 23)
+    obs[:, 0] = torch.tensor([0.0, 1.0])
+    next_obs = torch.zeros(2, 23)
+    next_obs[:, 0] = torch.tensor([2.0, 3.0])
+    return {
+        "obs": obs, "next_obs": next_obs,
+        "q_lo": torch.tensor([[-0.2, -0.2, -0.6, -0.2, -0.2, -0.2],
+                              [0.0, 0.0, 0.0, 0.0, 0.0, -0.1]]),
+        "next_q_lo": torch.tensor([[-0.1, -0.3, -0.2, -0.4, -0.5, -0.05],
+                                   [-0.1, -0.1, -0.1, -0.1, -0.1, -0.1]]),
+        "action": torch.tensor([2, 5]), "reward": torch.tensor([0.5, -0.25]),
+        "terminated": torch.tensor([0.0, 1.0]), "weight": torch.ones(2),
+    }
+
+
+ONLINE = [[0, 0, 0.4, 0, 0, 0], [0, 0, 0, 0, 0, 0.2], [0, 1.6, 0, 0, 0, 0], [1, 0, 0, 0, 0, 0]]
+TARGET = [[0] * 6, [0] * 6, [0, 0.2, 0, 0, 0, 0.8], [0.5, 0, 0, 0, 0, 0]]
+
+
+@pytest.mark.parametrize("double_q", [True, False])
+def test_td_target_by_hand(double_q):
+    """y = r + gamma (1 - terminated) Qc(s', a*; target), Qc = 0.75 Q_lo(s') + 0.25 delta(s'),
+    on two transitions, the second terminal, worked out by hand (w_c = 0.25, gamma = 0.95).
+
+    Transition 0: the online Qc(s') = [-0.075, 0.175, -0.15, -0.3, -0.375, -0.0375] picks
+    a* = 1 (double Q), where the target's Qc(s') = [-0.075, -0.175, -0.15, -0.3, -0.375,
+    0.1625] is -0.175 (its own argmax, a = 5, gives 0.1625). Q(s, a=2) = 0.75 (-0.6) + 0.25
+    (0.4) = -0.35. Transition 1 is terminal: y = r = -0.25; Q(s, 5) = -0.075 + 0.05."""
+    batch = _two_transitions()
+    loss, td, q_sa = td_loss(batch, _Lookup(ONLINE), _Lookup(TARGET), 0.25, 0.95, double_q,
+                             1.0)
+    bootstrap = -0.175 if double_q else 0.1625
+    y = np.array([0.5 + 0.95 * bootstrap, -0.25])
+    q = np.array([-0.35, -0.025])
+    np.testing.assert_allclose(q_sa.numpy(), q, atol=1e-6)
+    np.testing.assert_allclose(td.numpy(), y - q, atol=1e-6)
+    e = np.abs(y - q)
+    huber = np.where(e < 1.0, 0.5 * e**2, e - 0.5)    # delta = 1 (non-double: |td| > 1)
+    assert loss.item() == pytest.approx(huber.mean(), abs=1e-6)
+
+
+def test_learning_reaches_the_known_values():
+    """A tiny network learns a two-step chain by the DQN update with the correction: every
+    action of s0 leads to s1, every action of s1 ends the episode; the corrected values reach
+    Q*(s1, a) = R1(a) and Q*(s0, a) = R0(a) + 0.95 max R1 within 0.02. Q_lo differs between
+    s0, s1 and the terminal successor, so a target that takes Q_lo from the wrong state, or
+    bootstraps through the terminal, converges elsewhere."""
+    from omegaconf import OmegaConf
+
+    torch.manual_seed(0)
+    torch.set_num_threads(1)       # a tiny net: more threads only contend
+    rng = np.random.default_rng(0)
+    r0 = np.array([0.0, 0.05, -0.1, 0.0, 0.0, -0.05])
+    r1 = np.array([-0.2, -0.1, 0.0, -0.1, -0.2, 0.1])
+    q_lo = {0: np.zeros(6), 1: -np.ones(6), 2: np.full(6, 2.0)}
+    obs = {s: np.eye(23, dtype=np.float32)[s] for s in (0, 1, 2)}
+    buf = ReplayBuffer(64, rng)
+    for a in range(6):
+        buf.add(obs[0][None], q_lo[0][None], [a], [r0[a]], obs[1][None], q_lo[1][None], [0.0])
+        buf.add(obs[1][None], q_lo[1][None], [a], [r1[a]], obs[2][None], q_lo[2][None], [1.0])
+    dqn = OmegaConf.create({"hidden": [16], "dueling": True, "lr": 3e-3, "adam_eps": 1e-8})
+    q_net, target, opt = make_networks(dqn, "cpu")
+    for i in range(1500):
+        gradient_step(buf.sample(32), q_net, target, opt, 0.25, 0.95, True, 1.0, 10.0)
+        if i % 50 == 49:
+            target.load_state_dict(q_net.state_dict())
+    x = torch.from_numpy(np.stack([obs[0], obs[1]]))
+    lo = torch.tensor(np.stack([q_lo[0], q_lo[1]]), dtype=torch.float32)
+    from dac.correction.network import corrected_q
+
+    with torch.no_grad():
+        q = corrected_q(q_net, x, lo, 0.25).numpy()
+    np.testing.assert_allclose(q[1], r1, atol=0.02)
+    np.testing.assert_allclose(q[0], r0 + 0.95 * r1.max(), atol=0.02)
+
+
+# -- resuming an interrupted training ---------------------------------------------------------
+
+class _Interrupt(Exception):
+    pass
+
+
+def test_interrupted_training_resumes(tmp_path, small_table):
+    """A smoke training stopped at step 1300 resumes from its step-1000 checkpoint, finishes
+    the same 2000 steps with a valid artifact and a log without repeated rows, and ends with
+    the same weights as an uninterrupted run (the checkpoint holds the whole state)."""
+    import pandas as pd
+
+    over = ["experiment=correction_smoke", "correction.dqn.total_steps=2000",
+            "correction.dqn.checkpoint_every=500"]
+    cfg = compose(over + [f"paths.outputs={tmp_path / 'a'}"])
+
+    def stop(step):
+        if step >= 1300:
+            raise _Interrupt
+
+    with pytest.raises(_Interrupt):
+        load_or_train(cfg, small_table, progress=False, on_step=stop)
+    path = network_path(cfg)
+    assert not path.exists() and path.with_suffix(".partial.pt").exists()
+    net, path, cached = load_or_train(cfg, small_table, progress=False)
+    assert not cached
+    _, extra = load_network(path)
+    assert extra["complete"] and extra["steps"] == 2000 and extra["resumed_from"] == 1000
+    assert not path.with_suffix(".partial.pt").exists()
+    log = pd.read_csv(path.with_suffix(".log.csv"))
+    assert log["step"].is_monotonic_increasing and log["step"].is_unique
+    assert log["step"].iloc[-1] == 2000
+    # the uninterrupted run
+    ref = compose(over + [f"paths.outputs={tmp_path / 'b'}"])
+    ref_net, _, _ = load_or_train(ref, small_table, progress=False)
+    for p, q in zip(net.parameters(), ref_net.parameters(), strict=True):
+        torch.testing.assert_close(p, q, rtol=0, atol=0)
+    ref_log = pd.read_csv(network_path(ref).with_suffix(".log.csv"))
+    cols = ["step", "updates", "episodes", "episode_return", "td_loss"]
+    pd.testing.assert_frame_equal(log[cols], ref_log[cols])
+
+
+# -- Q_lo over every sensed intruder ----------------------------------------------------------
+
+@pytest.mark.parametrize("encoding", ["sector", "closest"])
+def test_q_lo_all_at_zero_weight_is_vicas_multi(small_table, encoding):
+    """With cas.q_lo = all and w_c = 0 the corrected CAS issues VICASMulti's advisories,
+    with many random intruders per aircraft (some beyond the sensing range); with the
+    authors' slots (4 intruders) some advisories differ."""
+    from dac.cas import TableCAS
+    from dac.sim.traffic import observe, sense_pairs
+
+    rng = np.random.default_rng(5)
+    n = 400
+    xy = rng.uniform(0, 4000, (n, 2))
+    heading = rng.uniform(0, 2 * np.pi, n)
+    speed = np.full(n, 50.0)
+    dest = rng.uniform(0, 4000, (n, 2))
+    obs = observe(xy, heading, speed, dest, sense_pairs(xy, 1200.0), sensing_range=1200.0)
+    assert obs.counts.max() > 6
+    cas = CorrectedCAS("c", small_table, Encoder(encoding, 1000.0), CorrectionNet(), w_c=0.0,
+                       q_lo="all")
+    np.testing.assert_array_equal(cas.advise(obs), _vicas_within(obs, small_table, 1000.0))
+    # the sensing ranges agree in the simulator (1000 m): exactly VICASMulti
+    obs = observe(xy, heading, speed, dest, sense_pairs(xy, 1000.0), sensing_range=1000.0)
+    vicas = TableCAS("vicas_multi", small_table, "min").advise(obs)
+    np.testing.assert_array_equal(cas.advise(obs), vicas)
+    slots = CorrectedCAS("c", small_table, Encoder(encoding, 1000.0), CorrectionNet(),
+                         w_c=0.0, q_lo="slots")
+    assert np.any(slots.advise(obs) != vicas)
+    with pytest.raises(ConfigError, match="cas.q_lo"):
+        CorrectedCAS("c", small_table, Encoder(encoding, 1000.0), CorrectionNet(), w_c=0.0,
+                     q_lo="every")
+
+
+def _vicas_within(obs, table, sensing_range):
+    """Brute-force max-min VICAS over the intruders within `sensing_range` (COC if none)."""
+    q = table.q_values(obs.states)
+    adv = np.full(obs.n, COC)
+    for i in range(obs.n):
+        rows = q[(obs.own == i) & (obs.states[:, 0] <= sensing_range)]
+        if rows.shape[0]:
+            adv[i] = np.argmax(rows.min(axis=0))
+    return adv

@@ -74,7 +74,6 @@ def test_reward_range_and_terms(model):
     norm = 50 + 100 * 3 + 7000 + np.e * 500
     assert r[3, COC] == pytest.approx(-500 * np.exp(-(1000 - 150) / 150) / norm)
     assert r[3, 1] - r[3, COC] == pytest.approx(-(50 + 3 * 25) / norm)
-    assert r[1, COC] - r[2, COC] < -7000 / norm + 1  # NMAC term only below 150 m
     assert np.allclose(model.terminal_reward(), [-(50 + 300) / norm, -(50 + 75) / norm,
                                                  -50 / norm, -(50 + 75) / norm,
                                                  -(50 + 300) / norm, 0.0])
@@ -98,3 +97,16 @@ def test_transition_rows_are_distributions():
     # close-in states never leave: their rows sum to exactly 1
     near = states[:, 0] < 1000
     assert np.allclose(sums[:n][near], 1.0)
+
+
+def test_nmac_step_at_the_radius(model):
+    """Closeness at 149 m and 151 m, worked out by hand: the 7000 NMAC term is paid inside
+    150 m only; the exponential term is continuous across it."""
+    s = np.array([[149.0, 0.0, 0.0, 50.0, 50.0], [151.0, 0.0, 0.0, 50.0, 50.0]])
+    r = model.reward(s)
+    norm = 50 + 100 * 3 + 7000 + np.e * 500
+    assert r[0, COC] == pytest.approx(-(7000 + 500 * np.exp(1 / 150)) / norm, rel=1e-12)
+    assert r[1, COC] == pytest.approx(-500 * np.exp(-1 / 150) / norm, rel=1e-12)
+    # an advisory adds only its manoeuvre terms (SR: 50 + 3 * 10^2) on both sides
+    assert r[0, 0] - r[0, COC] == pytest.approx(-(50 + 300) / norm, rel=1e-12)
+    assert r[1, 0] - r[1, COC] == pytest.approx(-(50 + 300) / norm, rel=1e-12)

@@ -69,9 +69,12 @@ def _is_valid(path) -> bool:
         return False
 
 
-def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = True
-                  ) -> tuple[CorrectionNet, Path, bool]:
-    """(network on cfg.device, artifact path, cached) for the correction of `cfg`."""
+def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = True,
+                  on_step=None) -> tuple[CorrectionNet, Path, bool]:
+    """(network on cfg.device, artifact path, cached) for the correction of `cfg`.
+
+    An interrupted training resumes from `<hash>.partial.pt` (its last checkpoint, written
+    every correction.dqn.checkpoint_every steps); `on_step` is passed to `train`."""
     from dac.correction.dqn import train
     from dac.vi import table_from_config
 
@@ -86,7 +89,7 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
     def build(tmp):
         tab = table if table is not None else table_from_config(cfg, progress=progress)
         result = train(cfg, tab, progress=progress, log_path=log_path_of(path),
-                       checkpoint_path=partial_path_of(path))
+                       checkpoint_path=partial_path_of(path), on_step=on_step)
         save_network(result.net, tmp, {"complete": True, "steps": result.steps,
                                        "updates": result.updates, "wall_s": result.wall_s,
                                        "resumed_from": result.resumed_from, "key": key})
