@@ -24,6 +24,18 @@ study:
   cas: all
   sims: [airspace, stress, alerts, slices, trajectories]
   encodings: [sector, closest]
+  # correction networks trained per encoding (training seeds 0..train_seeds-1); every
+  # corrected CAS flies with each (cas.train_seed is a sweep axis), so its rows are
+  # mean +/- s.e. over networks x traffic seeds
+  train_seeds: 1
+  # the evaluation weight cas.w_c of each corrected CAS, chosen by an airspace sweep on
+  # traffic seeds held out from study.seeds: the value with the lowest mean `metric` over
+  # `rates`, seeds and networks (written to outputs/multirun/<study.name>/wc_selection.json)
+  wc_selection:
+    values: [0.02, 0.05, 0.1]
+    seeds: [100, 101]
+    rates: [20, 60]
+    metric: nmac_paper
   jobs: 2
 
 # Name of a multirun sweep: its folder is outputs/multirun/<sweep_id>; running the same sweep

@@ -72,7 +72,9 @@ CAS_COLORS = {
 _EXTRA_COLORS = ("#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#ff7f0e", "#9467bd")
 # override keys that name a sweep cell rather than a variant of the study
 _CELL_KEYS = {"cas", "rate", "seed", "sim", "sweep_id", "paths.outputs", "paths.artifacts",
-              "hydra.launcher.n_jobs", "hydra/launcher", "device"}
+              "hydra.launcher.n_jobs", "hydra/launcher", "device",
+              # a corrected CAS's network (a sample, like seed) and its study-chosen w_c
+              "cas.train_seed", "cas.w_c"}
 
 
 # ---------------------------------------------------------------- paths ------------------
@@ -161,9 +163,10 @@ def load_kind(path, kind: str, query: str | None = None, verbose: bool = True
 
 
 # what identifies one result row of each kind (with `cas` and `variant`)
-CELL_KEYS = {"airspace": ("rate", "seed"), "stress": ("n_aircraft", "seed"),
-             "alerts": ("n_intruders", "seed"), "slices": ("x", "y"),
-             "trajectories": ("aircraft", "t")}
+CELL_KEYS = {"airspace": ("rate", "seed", "train_seed"),
+             "stress": ("n_aircraft", "seed", "train_seed"),
+             "alerts": ("n_intruders", "seed", "train_seed"), "slices": ("x", "y", "train_seed"),
+             "trajectories": ("aircraft", "t", "train_seed")}
 
 
 def drop_repeats(df: pd.DataFrame, kind: str, verbose: bool = True) -> pd.DataFrame:

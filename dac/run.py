@@ -74,6 +74,9 @@ def main(cfg: DictConfig) -> None:
     except ConfigError as err:
         sys.exit(f"error: {err}")
     df = results.with_config_columns(df, dict(hc.runtime.choices), list(hc.overrides.task))
+    if "train_seed" in cfg.cas:      # corrected CAS: which network flew, at which weight
+        df["train_seed"] = int(cfg.cas.train_seed)
+        df["w_c"] = float(cfg.cas.w_c)
     results.write_parquet(df, path, cfg)
     print(summary_line(cfg, df, path), flush=True)
 

@@ -4,8 +4,12 @@
     python -m dac.study experiment=paper     # the paper's settings
 
 Stages, each the command a user would type, run as a subprocess with the same overrides:
-solve the table (`dac.solve`), train each correction (`dac.train`, in parallel when
-`study.jobs` > 1), sweep every experiment (`dac.run -m ...` with the joblib launcher) into
+solve the table (`dac.solve`), train each correction network (`dac.train`, one per
+encoding and training seed 0..study.train_seeds-1, in parallel when `study.jobs` > 1),
+choose each corrected CAS's evaluation w_c by an airspace sweep on traffic seeds held out
+from the reported ones (`study.wc_selection`; the choice is written to
+`outputs/multirun/<study.name>/wc_selection.json`), sweep every experiment (the corrected CAS
+with every training seed as the `cas.train_seed` axis; `dac.run -m ...`, joblib launcher) into
 `outputs/multirun/<study.name>/<sim>`, render the figures (`dac.report`). A rerun resumes:
 artifacts come from the cache and finished sweep cells are skipped. The wall time of each
 stage is printed and written to `outputs/multirun/<study.name>/timings.json`.
@@ -20,6 +24,8 @@ import sys
 import time
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
 from dac.config import ConfigError, compose, group_options, require
 
 # experiments that depend on the take-off rate (the others run once per CAS and seed)
@@ -27,6 +33,8 @@ RATE_SIMS = ("airspace",)
 # experiments run for every seed (the others for the first seed only: their own sample
 # sizes give their standard errors)
 SEEDED_SIMS = ("airspace",)
+# illustrations (one picture each): the corrected CAS fly their first network only
+ILLUSTRATION_SIMS = ("slices", "trajectories")
 
 
 def _cas_list(study) -> list[str]:
@@ -39,29 +47,85 @@ def _cas_list(study) -> list[str]:
     return names
 
 
-def stage_commands(overrides: list[str]) -> dict[str, list[list[str]]]:
-    """The commands of each stage, for the study configured by `overrides`."""
+def train_seeds(study) -> list[int]:
+    """The training seeds of the study's correction networks: 0 .. study.train_seeds - 1."""
+    n = study.get("train_seeds", 1)
+    require(isinstance(n, int) and n >= 1, "study.train_seeds",
+            "must be a positive integer (networks per encoding)", n)
+    return list(range(n))
+
+
+def _csv(values) -> str:
+    return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in values)
+
+
+def wc_selection_root(cfg) -> Path:
+    return Path(cfg.paths.outputs) / "multirun" / str(cfg.study.name) / "wc_selection"
+
+
+def choose_wc(root, metric: str) -> dict[str, float]:
+    """{cas: w_c} with the lowest mean `metric` over the selection sweep's rows under `root`
+    (rates, held-out seeds and networks pooled; ties go to the smaller w_c)."""
+    from dac.results import load_results
+
+    df = load_results(root)
+    require(not df.empty and "w_c" in df, "study.wc_selection",
+            f"no selection results under {root}", str(root))
+    require(metric in df, "study.wc_selection.metric",
+            f"not a result column; valid: {', '.join(sorted(df.columns))}", metric)
+    means = df.groupby(["cas", "w_c"])[metric].mean().reset_index()
+    means = means.sort_values(["cas", metric, "w_c"], kind="stable")
+    return {c: float(g["w_c"].iloc[0]) for c, g in means.groupby("cas")}
+
+
+def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = None
+                   ) -> dict[str, list[list[str]]]:
+    """The commands of each stage, for the study configured by `overrides`.
+
+    The corrected CAS fly every training seed (`cas.train_seed` a sweep axis) at the w_c of
+    `wc_choice` (the selection stage's result; the config's cas.w_c where absent).
+    """
     cfg = compose(overrides)
     study = cfg.study
     require(study.jobs >= 1, "study.jobs", "must be >= 1", study.jobs)
     py = [sys.executable, "-m"]
     cas = _cas_list(study)
+    nets = train_seeds(study)
     commands: dict[str, list[list[str]]] = {"solve": [py + ["dac.solve", *overrides]]}
     uses_correction = [c for c in cas if c.startswith("corrected_")]
-    commands["train"] = [py + ["dac.train", f"correction={enc}", *overrides]
+    plain = [c for c in cas if c not in uses_correction]
+    commands["train"] = [py + ["dac.train", f"correction={enc}", *overrides, f"seed={k}"]
                          for enc in study.encodings
-                         if any(c.endswith(enc) for c in uses_correction)]
+                         if any(c.endswith(enc) for c in uses_correction) for k in nets]
+    launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={study.jobs}"]
+    sel = study.wc_selection
+    commands["select_wc"] = []
+    if uses_correction and len(sel["values"]):
+        held_out = set(sel.seeds) & set(study.seeds)
+        require(not held_out, "study.wc_selection.seeds",
+                "must be held out from study.seeds (the reported ones)", sorted(held_out))
+        for c in uses_correction:
+            commands["select_wc"].append(py + [
+                "dac.run", "--multirun", "sim=airspace", f"cas={c}",
+                "cas.w_c=" + _csv(sel["values"]), "seed=" + _csv(sel.seeds),
+                "rate=" + _csv(sel.rates), "cas.train_seed=" + _csv(nets),
+                f"sweep_id={study.name}/wc_selection", *launcher, *overrides])
     sweeps = []
-    root = Path(cfg.paths.outputs) / "multirun" / str(study.name)
     for sim in study.sims:
         seeds = list(study.seeds) if sim in SEEDED_SIMS else list(study.seeds)[:1]
-        args = [f"sim={sim}", "cas=" + ",".join(cas), "seed=" + ",".join(map(str, seeds))]
+        args = [f"sim={sim}", "seed=" + ",".join(map(str, seeds))]
         if sim in RATE_SIMS:
             args.append("rate=" + ",".join(f"{r:g}" for r in study.rates))
-        launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={study.jobs}"]
-        sweeps.append(py + ["dac.run", "--multirun", *args, f"sweep_id={study.name}/{sim}",
-                            *launcher, *overrides])
+        tail = [f"sweep_id={study.name}/{sim}", *launcher, *overrides]
+        if plain:
+            sweeps.append(py + ["dac.run", "--multirun", *args, "cas=" + ",".join(plain), *tail])
+        for c in uses_correction:
+            wc = [] if wc_choice is None or c not in wc_choice else [f"cas.w_c={wc_choice[c]:g}"]
+            flown = nets[:1] if sim in ILLUSTRATION_SIMS else nets
+            sweeps.append(py + ["dac.run", "--multirun", *args, f"cas={c}", *wc,
+                                "cas.train_seed=" + _csv(flown), *tail])
     commands["sweep"] = sweeps
+    root = Path(cfg.paths.outputs) / "multirun" / str(study.name)
     figures = Path(cfg.paths.outputs) / "figures" / str(study.name)
     commands["figures"] = [py + ["dac.report", "--results", str(root), "--figures", str(figures)]]
     return commands
@@ -97,10 +161,19 @@ def main(argv: list[str]) -> dict:
         raise SystemExit(f"error: {err}") from None
     timings = {}
     t0 = time.perf_counter()
-    for stage, cmds in commands.items():
-        # training runs one process per encoding, each single-threaded: run them side by side
+    for stage in list(commands):
+        if stage == "sweep" and commands["select_wc"]:
+            # the held-out selection decides each corrected CAS's w_c; record it
+            choice = choose_wc(wc_selection_root(cfg), str(cfg.study.wc_selection.metric))
+            out = wc_selection_root(cfg).parent / "wc_selection.json"
+            out.write_text(json.dumps({"chosen_w_c": choice,
+                                       "selection": OmegaConf.to_container(
+                                           cfg.study.wc_selection)}, indent=2))
+            print(f"=== select_wc: chose {choice} (written to {out})", flush=True)
+            commands["sweep"] = stage_commands(argv, choice)["sweep"]
+        # training runs one process per network, each single-threaded: run them side by side
         parallel = int(cfg.study.jobs) if stage == "train" else 1
-        timings[f"{stage}_s"] = round(run_stage(stage, cmds, parallel), 1)
+        timings[f"{stage}_s"] = round(run_stage(stage, commands[stage], parallel), 1)
     timings["total_s"] = round(time.perf_counter() - t0, 1)
     out = Path(cfg.paths.outputs) / "multirun" / str(cfg.study.name) / "timings.json"
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -33,4 +33,9 @@ study:
   name: smoke
   seeds: [0, 1]
   rates: [5, 60]
+  train_seeds: 1
+  wc_selection:
+    values: [0.05, 0.25]
+    seeds: [100]
+    rates: [60]
   jobs: 2
