@@ -1,17 +1,26 @@
 """DQN with a deep correction (paper eq. "modified update rule"; SPEC section 3).
 
-Read `train` top to bottom: seed, build the batch of environments, the networks and the
-replay buffer, then loop: epsilon-greedy on the corrected value, step every environment,
-store transitions, reset finished episodes, and every `train_freq` environment steps one
-gradient step on the Huber TD loss
+Read `train` top to bottom (CleanRL's dqn.py is the model): seed, build the batch of
+environments, the networks and the replay buffer (or load them all from the last checkpoint),
+then one loop of numbered steps: 1. epsilon-greedy on the corrected value, 2. step every
+environment, store the transitions, restart finished episodes (their statistics come out of
+the environment's `info["episode"]`), 3. every `train_freq` environment steps one gradient
+step on the Huber TD loss
 
     y = r + gamma * (1 - terminated) * Qc(s', a*; theta_-),   a* = argmax_a Qc(s', a; theta)
     Qc(s, a; theta) = (1 - w_c) Q_lo(s, a) + w_c delta(s, a; theta)
 
 (double Q: the online network picks a*, the target network values it), Adam, global
 gradient-norm clipping, and a target-network copy every `target_update` environment steps.
-Logged scalars (one row every `log_every` environment steps): episode return, length,
-NMACs and arrivals per episode, alert fraction, TD loss, mean Q, epsilon, steps/s, updates/s.
+4. log (`TrainLog`: one CSV row every `log_every` environment steps: episode return, length,
+NMACs and arrivals per episode, alert fraction, TD loss, mean Q, epsilon, steps/s, updates/s)
+and checkpoint. A checkpoint (every `checkpoint_every` steps) holds networks, target,
+optimiser, replay buffer, the environments mid-episode, step, update credit and every RNG
+state, so a resumed run is step for step the uninterrupted one (tests/test_correction.py).
+
+Speed (benchmarks/bench_train.py): the loop reads every config number once, outside the
+loop (an OmegaConf attribute with an interpolation costs ~1 ms to resolve, and the old loop
+read six per gradient step); one torch thread (more only contend on 2 shared cores).
 """
 
 from __future__ import annotations
