@@ -7,7 +7,12 @@
 2. gradient updates/s of `gradient_step` per batch size and torch thread count;
 3. end-to-end training steps/s (acting + stepping + learning at the configured train_freq)
    over a short run with learning from the start, per (n_envs, batch_size, train_freq).
-From (3) it prints the wall time the configured `total_steps` would take.
+From (3) it prints the wall time the configured `total_steps` would take (the first setting
+is the default: 32 environments, batch 256 every 8 steps).
+
+Run it with the worktree on the path (`PYTHONPATH=. python benchmarks/bench_train.py`) so
+that it times this checkout's `dac`. To compare learning curves of two trainings, see
+benchmarks/training_curves.py.
 """
 
 from __future__ import annotations
@@ -78,7 +83,7 @@ def main() -> None:
     ap.add_argument("--envs", default="1,8,16,32")
     ap.add_argument("--batches", default="64,256")
     ap.add_argument("--threads", default="1,2")
-    ap.add_argument("--train", default="16:64:2,16:256:8,32:256:8",
+    ap.add_argument("--train", default="32:256:8,16:256:8,16:64:2",
                     help="n_envs:batch_size:train_freq settings of the end-to-end run")
     ap.add_argument("--train-steps", type=int, default=20000)
     ap.add_argument("--seconds", type=float, default=3.0)

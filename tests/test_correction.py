@@ -449,3 +449,27 @@ def _vicas_within(obs, table, sensing_range):
         if rows.shape[0]:
             adv[i] = np.argmax(rows.min(axis=0))
     return adv
+
+
+@pytest.mark.parametrize("experiment", ["null", "smoke", "paper", "correction_smoke"])
+@pytest.mark.parametrize("sim", ["airspace", "stress", "alerts", "slices", "trajectories"])
+def test_correction_config_resolves_everywhere(experiment, sim):
+    """The correction's interpolations of the simulator's and the MDP's numbers resolve in
+    every experiment and sim, and equal what they stand for."""
+    from omegaconf import OmegaConf
+
+    from dac.sim.traffic import Kinematics
+
+    for cas in ("corrected_sector", "corrected_closest"):
+        exp = [] if experiment == "null" else [f"experiment={experiment}"]
+        cfg = compose([*exp, f"sim={sim}", f"cas={cas}"])
+        OmegaConf.resolve(cfg)
+        c, m = cfg.correction, cfg.mdp.reward
+        assert c.encoding == cfg.cas.encoding
+        assert c.sensing_range == cfg.sim.sensing_range
+        assert c.env.own_speed == c.env.intruder_speed.min == cfg.sim.speed
+        assert (c.reward.w_nmac, c.reward.w_rho, c.reward.rho_nmac) == (m.w_nmac, m.w_rho,
+                                                                        m.rho_nmac)
+        kin, ref = EnvParams.from_config(cfg).kinematics, Kinematics.from_config(cfg)
+        assert (kin.dt, kin.max_turn, kin.snap) == (ref.dt, ref.max_turn, ref.snap)
+        np.testing.assert_array_equal(kin.turn_rates, ref.turn_rates)
