@@ -33,8 +33,10 @@ def thirds(logs: dict[str, pd.DataFrame], column: str) -> pd.DataFrame:
     for label, log in logs.items():
         for lo, hi in zip(edges[:-1], edges[1:], strict=True):
             part = log[(log["step"] > lo) & (log["step"] <= hi)][column]
-            rows.append({"log": label, "steps": f"{lo:.0f}-{hi:.0f}", column: part.mean()})
-    return pd.DataFrame(rows).pivot(index="steps", columns="log", values=column)
+            rows.append({"log": label, "from": lo, "steps": f"{lo:.0f}-{hi:.0f}",
+                         column: part.mean()})
+    df = pd.DataFrame(rows).sort_values("from", kind="stable")
+    return df.pivot(index="steps", columns="log", values=column).loc[df["steps"].unique()]
 
 
 def main() -> None:

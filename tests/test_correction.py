@@ -70,6 +70,7 @@ def test_network_roundtrip(tmp_path):
 @pytest.mark.parametrize("prioritized", [False, True])
 def test_td_loss_on_fixed_batch_goes_down(smoke_cfg, small_table, prioritized):
     torch.manual_seed(0)
+    torch.set_num_threads(1)       # a tiny net: more threads only contend
     rng = np.random.default_rng(0)
     params = EnvParams.from_config(smoke_cfg)
     env = TrafficBatch(params, small_table, 8, rng)
