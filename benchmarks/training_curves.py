@@ -1,4 +1,4 @@
-"""Compare two training logs (the CSV written beside a trained network) and plot them.
+"""Compare training logs (the CSV written beside a trained network) and plot them.
 
     python benchmarks/training_curves.py OLD.log.csv NEW.log.csv --labels "old code" "new code" \
         --out docs/figures/training_speed
@@ -41,8 +41,8 @@ def thirds(logs: dict[str, pd.DataFrame], column: str) -> pd.DataFrame:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("logs", nargs=2)
-    ap.add_argument("--labels", nargs=2, default=["old", "new"])
+    ap.add_argument("logs", nargs="+")
+    ap.add_argument("--labels", nargs="+", default=["old", "new"])
     ap.add_argument("--out", default="docs/figures/training_speed")
     ap.add_argument("--smooth", type=int, default=5, help="rolling mean over this many rows")
     args = ap.parse_args()

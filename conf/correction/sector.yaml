@@ -73,11 +73,12 @@ dqn:
   per_eps: 1.0e-6
   total_steps: 2000000     # environment steps (summed over the n_envs environments)
   learning_starts: 100000
-  # SPEC/authors: batch 64 every 2 steps. On 2 CPU cores an update costs about as much at
-  # 256 as at 64 (per-op overhead), so the default replays the same 32 samples per
-  # environment step as 256 every 8 steps: ~2.5x faster end to end (benchmarks/bench_train.py)
-  batch_size: 256
-  train_freq: 8            # one gradient update per this many environment steps
+  # SPEC/authors: batch 64 every 2 steps. On 2 CPU cores an update is mostly per-op
+  # overhead (3.5-3.9 ms CPU at 512 vs 2.6-3.0 ms at 256, under load), so the default replays
+  # the same 32 samples per environment step as 512 every 16 steps; the learning curve is the
+  # same as 256 every 8 and the old code's (docs/figures/training_speed.png)
+  batch_size: 512
+  train_freq: 16           # one gradient update per this many environment steps
   target_update: 5000      # environment steps between target-network copies
   eps_start: 1.0
   eps_end: 0.01
