@@ -73,8 +73,8 @@ _EXTRA_COLORS = ("#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#ff7f0e", "#9467bd
 # override keys that name a sweep cell rather than a variant of the study
 _CELL_KEYS = {"cas", "rate", "seed", "sim", "sweep_id", "paths.outputs", "paths.artifacts",
               "hydra.launcher.n_jobs", "hydra/launcher", "device",
-              # a corrected CAS's network (a sample, like seed) and its study-chosen w_c
-              "cas.train_seed", "cas.w_c"}
+              # a corrected CAS's trained network: a sample, like the traffic seed
+              "cas.train_seed"}
 
 
 # ---------------------------------------------------------------- paths ------------------
