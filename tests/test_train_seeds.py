@@ -77,3 +77,20 @@ def test_network_spread_recovers_known_components():
     assert out.se_networks == pytest.approx(a.std(ddof=1) / np.sqrt(3))
     assert out["mean"] == pytest.approx(a.mean() + b.mean())
     assert out.dominant == "networks"
+
+
+def test_networks_are_samples_in_the_report(tmp_path):
+    """Rows of the same corrected cell flown by two networks keep one label (not two
+    variants) and both count (neither is dropped as a repeat); the summary pools them."""
+    from dac import report
+
+    for k, v in ((0, 1.0), (1, 3.0)):
+        row = {"cas": "corrected_closest", "rate": 5, "seed": 0, "train_seed": k, "w_c": 0.05,
+               "nmac_paper": v, "route_len_norm": 1.1,
+               "overrides": f"sim=airspace cas=corrected_closest rate=5 seed=0 "
+                            f"cas.train_seed={k}"}
+        write_parquet(pd.DataFrame([row]), tmp_path / f"n{k}" / "airspace.parquet")
+    df = report.load_kind(tmp_path, "airspace", verbose=False)
+    assert len(df) == 2 and set(df["label"]) == {"CorrectedClosest"}
+    summary = report.airspace_summary(df)
+    assert summary["nmac_paper"].iloc[0] == pytest.approx(2.0)
