@@ -100,7 +100,7 @@ def test_study_commands_cover_every_stage():
     from dac.study import stage_commands
 
     commands = stage_commands(["experiment=smoke"])
-    assert list(commands) == ["solve", "train", "sweep", "figures"]
+    assert list(commands) == ["solve", "train", "select_wc", "sweep", "figures"]
     sweeps = [" ".join(c) for c in commands["sweep"]]
     for sim in ("airspace", "stress", "alerts", "slices", "trajectories"):
         assert any(f"sim={sim}" in s for s in sweeps)
