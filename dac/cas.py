@@ -6,7 +6,9 @@ ownship) to one advisory per aircraft: an action index into `dac.mdp.ACTION_NAME
 
 The table-based CAS look up the Q rows of all pairs in ONE vectorised call and fuse them per
 ownship with a segmented reduction (`np.minimum.reduceat` / `np.add.reduceat`); there is no
-per-aircraft Python loop.
+per-aircraft Python loop. With the table's `backend: numba` (the default) `advise` runs the
+compiled kernel `dac.kernels.fused_advice` instead (lookup, fusion and argmax in one pass);
+the numpy path stays as the reference (`backend=numpy`).
 
 Adding a CAS: write a factory `f(cfg) -> object with .name and .advise(obs)` and add it to
 `CAS_FACTORIES` under its config name (the `cas.name` of its `conf/cas/<name>.yaml`), e.g.
@@ -104,6 +106,10 @@ class TableCAS:
         return segment_reduce(obs, q, ufunc)
 
     def advise(self, obs) -> np.ndarray:
+        if getattr(self.table, "backend", "numpy") == "numba":
+            if obs.states.shape[0] == 0:
+                return np.full(obs.n, COC, dtype=np.int64)
+            return self.table.fused_advice(obs.states, obs.starts, obs.counts, self.fusion)[1]
         return greedy(*self.fused_q(obs))
 
 

@@ -19,15 +19,25 @@ import scipy.sparse as sp
 from tqdm.auto import tqdm
 
 from dac.artifacts import artifact_path, get_or_build
-from dac.config import compose, require, subtree
+from dac.config import ConfigError, compose, require, subtree
 from dac.grid import Grid
-from dac.mdp import N_ACTIONS, PairwiseModel
+from dac.mdp import COC, N_ACTIONS, PairwiseModel
 
 # keys of the mdp config that do not change the solved table
 _NON_MODEL_KEYS = ("name",)
 _SOLVER_NON_MODEL_KEYS = ("chunk_states", "threads")
 # bump when a change to the model's code changes the solved table, so old caches are not reused
 MODEL_VERSION = 2
+
+
+BACKENDS = ("numba", "numpy")
+
+
+def check_backend(backend: str) -> str:
+    """`backend` config key: "numba" (compiled kernels, `dac.kernels`) or "numpy" (reference)."""
+    if backend not in BACKENDS:
+        raise ConfigError(f"backend={backend!r}: must be one of {', '.join(BACKENDS)}")
+    return backend
 
 
 def table_key(mdp_cfg: dict) -> dict:
@@ -39,8 +49,58 @@ def table_key(mdp_cfg: dict) -> dict:
 
 
 def build_transition(grid: Grid, model: PairwiseModel, chunk_states: int = 16384,
-                     progress: bool = True) -> sp.csr_matrix:
-    """Sparse transition (6 * n, n): row `a * n + s` holds P(s' | s, a) over grid states."""
+                     progress: bool = True, backend: str = "numba", threads: int = 1
+                     ) -> sp.csr_matrix:
+    """Sparse transition (6 * n, n): row `a * n + s` holds P(s' | s, a) over grid states.
+
+    backend "numba": the compiled `dac.kernels.transition_rows` (successors, weights and the
+    merged rows in one pass per state; chunks on `threads` threads); "numpy": the reference.
+    """
+    check_backend(backend)
+    if backend == "numpy":
+        return _build_transition_numpy(grid, model, chunk_states, progress)
+    from dac.kernels import axis_arrays, transition_rows
+
+    n = grid.n_states
+    states = grid.states()
+    axes = axis_arrays(grid)
+    off = model.sigma_offsets
+    tasks = []
+    for action in range(N_ACTIONS):
+        if action == COC:
+            turn = np.sign(off[:, 0]) * model.coc_turn
+        else:
+            turn = model.turn_rates[action] + off[:, 0]
+        for start in range(0, n, chunk_states):
+            tasks.append((turn, start))
+
+    def run(task):
+        turn, start = task
+        return transition_rows(states[start:start + chunk_states], turn, off,
+                               model.sigma_weights, model.dt, model.rho_max, *axes, n)
+
+    bar = tqdm(total=len(tasks), desc="build T", unit="chunk", disable=not progress, leave=False)
+    parts = []
+    with ThreadPoolExecutor(max(1, threads)) as pool:
+        for part in pool.map(run, tasks):   # in task order: rows stay a * n + s
+            parts.append(part)
+            bar.update(1)
+    bar.close()
+    sizes = np.array([p[1].shape[0] for p in parts], dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    indptr = np.concatenate([p[0][:-1] + o for p, o in zip(parts, offsets[:-1], strict=True)]
+                            + [offsets[-1:]])
+    # one array at a time, freeing the pieces, so the peak is the matrix plus one array
+    indices = np.concatenate([p[1] for p in parts])
+    parts = [(None, None, p[2]) for p in parts]
+    data = np.concatenate([p[2] for p in parts])
+    del parts
+    return sp.csr_matrix((data, indices, indptr), shape=(N_ACTIONS * n, n), copy=False)
+
+
+def _build_transition_numpy(grid: Grid, model: PairwiseModel, chunk_states: int,
+                            progress: bool) -> sp.csr_matrix:
+    """The reference build: numpy successors and `Grid.interpolants`, scipy merges rows."""
     n = grid.n_states
     states = grid.states()
     starts = range(0, n, chunk_states)
@@ -138,11 +198,18 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
 
 
 class QTable:
-    """A solved pairwise Q table with vectorised lookups at continuous states."""
+    """A solved pairwise Q table with vectorised lookups at continuous states.
 
-    def __init__(self, grid: Grid, model: PairwiseModel, q: np.ndarray, meta: dict | None = None):
+    `backend` picks how lookups are computed: "numba" (one compiled pass per state, no
+    (states x vertices x actions) temporary) or "numpy" (the reference: `Grid.interpolants`,
+    a gather and an einsum). Both give the same rows up to float rounding.
+    """
+
+    def __init__(self, grid: Grid, model: PairwiseModel, q: np.ndarray, meta: dict | None = None,
+                 backend: str = "numba"):
         require(q.shape == (grid.n_states, N_ACTIONS), "q", "table shape does not match the grid",
                 q.shape)
+        self.backend = check_backend(backend)
         self.grid = grid
         self.model = model
         self.q = q                      # (n_states, 6)
@@ -150,6 +217,7 @@ class QTable:
         self.q_terminal = model.terminal_reward()
         self.meta = meta or {}
         self._speed_cache: dict = {}  # (v_own node, v_int node) -> (3-axis grid, its Q)
+        self._axes_cache: dict = {}   # grid shape -> the kernels' per-axis arrays
 
     @property
     def turn_rates(self) -> np.ndarray:
@@ -160,6 +228,12 @@ class QTable:
         """Q rows (n, 6) at continuous states (n, 5) [m, rad, rad, m/s, m/s]."""
         states = np.asarray(states, dtype=float).reshape(-1, 5)
         sub = self._speed_slice(states)
+        if self.backend == "numba":
+            from dac.kernels import q_rows
+
+            grid, q = sub if sub is not None else (self.grid, self.q)
+            return q_rows(np.ascontiguousarray(states), q, *self._axes(grid),
+                          self.grid.rho_max, self.q_terminal)
         if sub is not None:
             # every state flies the same node speeds: interpolate over (rho, theta, psi) in
             # the small contiguous sub-table of those speeds (cache-resident, 4x fewer bytes)
@@ -173,6 +247,30 @@ class QTable:
         beyond = states[:, 0] > self.grid.rho_max
         out[beyond] = self.q_terminal
         return out
+
+    def _axes(self, grid: Grid) -> tuple:
+        from dac.kernels import axis_arrays
+
+        key = grid.shape
+        if key not in self._axes_cache:
+            self._axes_cache[key] = axis_arrays(grid)
+        return self._axes_cache[key]
+
+    def fused_advice(self, states: np.ndarray, starts: np.ndarray, counts: np.ndarray,
+                     fusion: str) -> tuple[np.ndarray, np.ndarray]:
+        """Compiled lookup + per-ownship fusion + argmax: (fused Q (n, 6), advisory (n,)).
+
+        The pairs of aircraft i are rows starts[i]:starts[i] + counts[i] of `states` (m, 5);
+        `fusion` is "min", "sum" or "closest" (see `dac.cas.TableCAS`).
+        """
+        from dac.kernels import FUSION_CODES, fused_advice
+
+        states = np.ascontiguousarray(states, dtype=float).reshape(-1, 5)
+        sub = self._speed_slice(states)
+        grid, q = sub if sub is not None else (self.grid, self.q)
+        return fused_advice(states, np.asarray(starts, dtype=np.int64),
+                            np.asarray(counts, dtype=np.int64), q, *self._axes(grid),
+                            self.grid.rho_max, self.q_terminal, FUSION_CODES[fusion], COC)
 
     def _speed_slice(self, states: np.ndarray):
         """(grid over rho, theta, psi; its Q (k, 6)) when all states share speeds that sit
@@ -202,8 +300,10 @@ class QTable:
         return np.argmax(self.q_values(states), axis=1)
 
 
-def solve(mdp_cfg, progress: bool = True) -> tuple[QTable, dict]:
-    """Build the transition and run value iteration for an `mdp` config."""
+def solve(mdp_cfg, progress: bool = True, backend: str = "numba") -> tuple[QTable, dict]:
+    """Build the transition and run value iteration for an `mdp` config.
+
+    `backend` ("numba" or "numpy") picks the transition build and the table's lookups."""
     grid = Grid.from_config(mdp_cfg.grid)
     model = PairwiseModel.from_config(mdp_cfg, grid.rho_max)
     solver = mdp_cfg.solver
@@ -212,7 +312,9 @@ def solve(mdp_cfg, progress: bool = True) -> tuple[QTable, dict]:
             "must be a positive integer", solver.max_sweeps)
     require(solver.chunk_states > 0, "mdp.solver.chunk_states", "must be > 0", solver.chunk_states)
     t0 = time.perf_counter()
-    T = build_transition(grid, model, int(solver.chunk_states), progress)
+    require(solver.threads >= 1, "mdp.solver.threads", "must be >= 1", solver.threads)
+    T = build_transition(grid, model, int(solver.chunk_states), progress, backend,
+                         int(solver.threads))
     build_s = time.perf_counter() - t0
     R = model.reward(grid.states()).T.copy()
     require(solver.threads >= 1, "mdp.solver.threads", "must be >= 1", solver.threads)
@@ -224,7 +326,7 @@ def solve(mdp_cfg, progress: bool = True) -> tuple[QTable, dict]:
         "sweep_s": stats.sweep_s,
         "transition_bytes": int(T.data.nbytes + T.indices.nbytes + T.indptr.nbytes),
     }
-    return QTable(grid, model, np.ascontiguousarray(Q.T), info), info
+    return QTable(grid, model, np.ascontiguousarray(Q.T), info, backend), info
 
 
 def _save(table: QTable, info: dict, path) -> None:
@@ -249,10 +351,11 @@ def table_from_config(cfg, progress: bool = True) -> QTable:
     grid = Grid.from_config(cfg.mdp.grid)
     model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
     path = artifact_path(cfg.paths.artifacts, "qtable", key, "npz")
+    backend = check_backend(str(cfg.get("backend", "numba")))
     solved = {}
 
     def build(tmp):
-        table, info = solve(cfg.mdp, progress)
+        table, info = solve(cfg.mdp, progress, backend)
         solved["info"] = info
         _save(table, info, tmp)
 
@@ -261,7 +364,7 @@ def table_from_config(cfg, progress: bool = True) -> QTable:
         q = data["q"]
         info = json.loads(str(data["info"]))
     info.update(cached=cached, path=str(path))
-    return QTable(grid, model, q, info)
+    return QTable(grid, model, q, info, backend)
 
 
 def load_table(overrides: list[str] | None = None, progress: bool = True) -> QTable:

@@ -1,0 +1,245 @@
+"""Compiled (numba) hot paths: Q-table lookups, their per-ownship fusion, the transition build.
+
+Each kernel does what a plain numpy path elsewhere does (the reference, kept selectable with
+the top-level `backend: numpy` config key), one state at a time, so that no
+(pairs x vertices x actions) temporary is ever materialised:
+
+- `q_rows`: multilinear interpolation of the Q table at continuous states (`QTable.q_values`);
+- `fused_advice`: interpolation -> per-ownship fusion (min, sum or closest) -> argmax
+  (`TableCAS.advise`);
+- `transition_rows`: the sigma-point successors of a chunk of grid states, their interpolation
+  weights and the merged sparse rows (`vi.build_transition`).
+
+Grids are passed as flat per-axis arrays (lo, hi, spacing, n, periodic, stride); the
+arithmetic of a bracket (clamp or wrap, snap onto a node, lower node, fraction) follows
+`dac.grid.Axis.bracket` operation for operation, and corners are visited in the order of
+`Grid.interpolants` (a corner of zero weight adds nothing and is skipped, as pruning does).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from dac.geometry import TWO_PI
+from dac.grid import _SNAP
+
+FUSION_CODES = {"min": 0, "sum": 1, "closest": 2}
+MAX_DIMS = 5
+MAX_CORNERS = 1 << MAX_DIMS
+
+
+def axis_arrays(grid) -> tuple:
+    """The flat per-axis arrays of a `dac.grid.Grid` that the kernels take."""
+    axes = grid.axes
+    return (np.array([a.lo for a in axes], dtype=np.float64),
+            np.array([a.hi for a in axes], dtype=np.float64),
+            np.array([a.spacing for a in axes], dtype=np.float64),
+            np.array([a.n for a in axes], dtype=np.int64),
+            np.array([a.periodic for a in axes], dtype=np.bool_),
+            np.asarray(grid.strides, dtype=np.int64))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _corners(x, lo, hi, sp, nn, per, strides, idx, w):
+    """Vertices (idx) and weights (w) of the point x (d,); returns how many."""
+    k = 1
+    idx[0] = 0
+    w[0] = 1.0
+    for i in range(lo.shape[0]):
+        n = nn[i]
+        stride = strides[i]
+        if n == 1:
+            continue
+        if per[i]:
+            u = (x[i] % TWO_PI) / sp[i]
+        else:
+            u = (min(max(x[i], lo[i]), hi[i]) - lo[i]) / sp[i]
+        nearest = np.rint(u)
+        if abs(u - nearest) < _SNAP:
+            u = nearest
+        if per[i]:
+            base = math.floor(u)
+            frac = u - base
+            lower = int(base) % n
+            upper = (lower + 1) % n
+        else:
+            lower = min(max(int(math.floor(u)), 0), n - 2)
+            frac = min(max(u - lower, 0.0), 1.0)
+            upper = lower + 1
+        if frac == 0.0:
+            for j in range(k):
+                idx[j] += lower * stride
+        elif frac == 1.0:
+            for j in range(k):
+                idx[j] += upper * stride
+        else:
+            # each axis doubles the corners: lower ones first, then the upper ones
+            for j in range(k):
+                idx[k + j] = idx[j] + upper * stride
+                w[k + j] = w[j] * frac
+                idx[j] += lower * stride
+                w[j] = w[j] * (1.0 - frac)
+            k *= 2
+    return k
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _interp(x, q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w, out):
+    """out (6,) = the interpolated Q row at state x (terminal row beyond rho_max)."""
+    na = q.shape[1]
+    if x[0] > rho_max:
+        for a in range(na):
+            out[a] = q_term[a]
+        return
+    k = _corners(x, lo, hi, sp, nn, per, strides, idx, w)
+    for a in range(na):
+        out[a] = 0.0
+    for j in range(k):
+        wj = w[j]
+        row = idx[j]
+        for a in range(na):
+            out[a] += wj * q[row, a]
+
+
+@njit(cache=True, nogil=True)
+def q_rows(states, q, lo, hi, sp, nn, per, strides, rho_max, q_term):
+    """Q rows (m, 6) at states (m, >=d); the first d = len(lo) columns index the grid."""
+    m = states.shape[0]
+    out = np.empty((m, q.shape[1]))
+    idx = np.empty(MAX_CORNERS, dtype=np.int64)
+    w = np.empty(MAX_CORNERS)
+    for p in range(m):
+        _interp(states[p], q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w, out[p])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def fused_advice(states, starts, counts, q, lo, hi, sp, nn, per, strides, rho_max, q_term,
+                 fusion, coc):
+    """Per aircraft: the fused Q row (n, 6) and the advisory (n,).
+
+    The pairs of aircraft i are rows starts[i]:starts[i] + counts[i] of `states`; fusion
+    0 = min over its intruders, 1 = sum, 2 = the row of its nearest intruder (first on a
+    tie in range). Advisory: argmax of the fused row (first on ties), `coc` with no pair.
+    """
+    n = starts.shape[0]
+    na = q.shape[1]
+    fused = np.zeros((n, na))
+    adv = np.full(n, coc, dtype=np.int64)
+    idx = np.empty(MAX_CORNERS, dtype=np.int64)
+    w = np.empty(MAX_CORNERS)
+    row = np.empty(na)
+    for i in range(n):
+        c = counts[i]
+        if c == 0:
+            continue
+        s0 = starts[i]
+        acc = fused[i]
+        if fusion == 2:
+            best = s0
+            for p in range(s0 + 1, s0 + c):
+                if states[p, 0] < states[best, 0]:
+                    best = p
+            _interp(states[best], q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w, acc)
+        else:
+            _interp(states[s0], q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w, acc)
+            for p in range(s0 + 1, s0 + c):
+                _interp(states[p], q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w,
+                        row)
+                if fusion == 0:
+                    for a in range(na):
+                        if row[a] < acc[a]:
+                            acc[a] = row[a]
+                else:
+                    for a in range(na):
+                        acc[a] += row[a]
+        best_a = 0
+        for a in range(1, na):
+            if acc[a] > acc[best_a]:
+                best_a = a
+        adv[i] = best_a
+    return fused, adv
+
+
+@njit(cache=True, nogil=True)
+def _wrap_2pi(a):
+    r = a % TWO_PI
+    return 0.0 if r >= TWO_PI else r
+
+
+@njit(cache=True, nogil=True)
+def transition_rows(states, turn, offsets, sigma_w, dt, rho_max, lo, hi, sp, nn, per, strides,
+                    n_states):
+    """Sparse rows (CSR pieces) of P(s' | s, a) for grid states (m, 5) under one action.
+
+    `turn` (11,) is the turn rate of each sigma point (rad/s; the action's rate plus its
+    offset, or COC's law), `offsets` (11, 5) the sigma offsets, `sigma_w` (11,) their
+    weights. Successors beyond rho_max (relative tolerance 1e-9) are terminal and dropped.
+    Returns (indptr (m+1,), indices int32, data): per row the merged vertices in ascending
+    order, exact zeros dropped (what scipy's sum_duplicates + eliminate_zeros leave).
+    """
+    m = states.shape[0]
+    n_sigma = offsets.shape[0]
+    cap = m * n_sigma * MAX_CORNERS
+    cols = np.empty(cap, dtype=np.int32)
+    vals = np.empty(cap)
+    indptr = np.zeros(m + 1, dtype=np.int64)
+    slot = np.full(n_states, -1, dtype=np.int64)   # position of a column in the current row
+    idx = np.empty(MAX_CORNERS, dtype=np.int64)
+    w = np.empty(MAX_CORNERS)
+    x = np.empty(5)
+    limit = rho_max * (1.0 + 1e-9)
+    ptr = 0
+    for r in range(m):
+        row_start = ptr
+        rho = states[r, 0]
+        for k in range(n_sigma):
+            theta = states[r, 1] + offsets[k, 1]
+            psi = states[r, 2] + offsets[k, 2]
+            v_own = states[r, 3] + offsets[k, 3]
+            v_int = states[r, 4] + offsets[k, 4]
+            ta = turn[k] * dt
+            step_own = v_own * dt
+            step_int = v_int * dt
+            dx = rho * math.cos(theta) + step_int * math.cos(psi) - step_own * math.cos(ta)
+            dy = rho * math.sin(theta) + step_int * math.sin(psi) - step_own * math.sin(ta)
+            nrho = math.hypot(dx, dy)
+            if nrho > limit:
+                continue
+            x[0] = nrho
+            x[1] = _wrap_2pi(math.atan2(dy, dx) - ta)
+            x[2] = _wrap_2pi(psi - ta)
+            x[3] = v_own
+            x[4] = v_int
+            nc = _corners(x, lo, hi, sp, nn, per, strides, idx, w)
+            for j in range(nc):
+                wj = w[j] * sigma_w[k]
+                if wj == 0.0:
+                    continue
+                col = idx[j]
+                pos = slot[col]
+                if pos < 0:
+                    slot[col] = ptr
+                    cols[ptr] = col
+                    vals[ptr] = wj
+                    ptr += 1
+                else:
+                    vals[pos] += wj
+        # ascending columns within the row (a short insertion sort keeps cols and vals paired)
+        for a in range(row_start + 1, ptr):
+            c = cols[a]
+            v = vals[a]
+            b = a - 1
+            while b >= row_start and cols[b] > c:
+                cols[b + 1] = cols[b]
+                vals[b + 1] = vals[b]
+                b -= 1
+            cols[b + 1] = c
+            vals[b + 1] = v
+        for a in range(row_start, ptr):
+            slot[cols[a]] = -1
+        indptr[r + 1] = ptr
+    return indptr, cols[:ptr].copy(), vals[:ptr].copy()
