@@ -37,17 +37,21 @@ def timed_step(sim: Airspace, cas: TableCAS, backend: str, acc: dict) -> int:
     n = sim.n
     dest = sim.dest
     speed = np.full(n, sim.speed)
-    t1 = tick(); acc["take-off"] += t1 - t
+    t1 = tick()
+    acc["take-off"] += t1 - t
     pairs = sense_pairs(sim.xy, sim.sensing_range)
-    t2 = tick(); acc["pair search"] += t2 - t1
+    t2 = tick()
+    acc["pair search"] += t2 - t1
     obs = observe(sim.xy, sim.heading, speed, dest, pairs, prev_dist=sim.prev_dist, ids=sim.ids)
-    t3 = tick(); acc["relative states"] += t3 - t2
+    t3 = tick()
+    acc["relative states"] += t3 - t2
     sim.aircraft_steps += n
     sim.enc_counts += metrics.encounter_counts(obs.counts)
     d = sim.xy[pairs[:, 1]] - sim.xy[pairs[:, 0]]
     close = pairs[np.hypot(d[:, 0], d[:, 1]) < sim.nmac_radius]
     sim.nmac.update(metrics.pair_keys(sim.ids[close[:, 0]], sim.ids[close[:, 1]]))
-    t4 = tick(); acc["metrics"] += t4 - t3
+    t4 = tick()
+    acc["metrics"] += t4 - t3
     table = cas.table
     if backend == "numba":
         advisory = cas.advise(obs)
@@ -58,24 +62,29 @@ def timed_step(sim: Airspace, cas: TableCAS, backend: str, acc: dict) -> int:
             states = obs.states[rows]
         else:
             states = obs.states
-        t5 = tick(); acc["fusion"] += t5 - t4
+        t5 = tick()
+        acc["fusion"] += t5 - t4
         if states.shape[0]:
             sub = table._speed_slice(states)
             grid, q = sub if sub is not None else (table.grid, table.q)
             idx, w = grid.interpolants(states if sub is None else states[:, :3], prune=True)
-            t6 = tick(); acc["interpolation weights"] += t6 - t5
+            t6 = tick()
+            acc["interpolation weights"] += t6 - t5
             g = q[idx]
-            t7 = tick(); acc["Q gather"] += t7 - t6
+            t7 = tick()
+            acc["Q gather"] += t7 - t6
             out = np.einsum("mk,mka->ma", w, g)
             out[states[:, 0] > table.grid.rho_max] = table.q_terminal
-            t8 = tick(); acc["weighted sum"] += t8 - t7
+            t8 = tick()
+            acc["weighted sum"] += t8 - t7
         else:
             out = np.empty((0, 6))
             t8 = tick()
         if cas.fusion != "closest":
             ufunc = np.minimum if cas.fusion == "min" else np.add
             has, out = segment_reduce(obs, out, ufunc)
-        t9 = tick(); acc["fusion"] += t9 - t8
+        t9 = tick()
+        acc["fusion"] += t9 - t8
         advisory = greedy(has, out)
         acc["argmax"] += tick() - t9
     t10 = tick()
@@ -129,7 +138,7 @@ def main():
           f"duration={args.duration:g}s wall={wall:.2f}s aircraft-steps={steps} "
           f"pairs/step mean={np.mean(pairs):.0f} max={np.max(pairs)} "
           f"airborne mean={np.mean(airborne):.0f} end={sim.n}")
-    print(f"| stage | s | share | us / aircraft-step |\n|---|---|---|---|")
+    print("| stage | s | share | us / aircraft-step |\n|---|---|---|---|")
     for stage, s in sorted(acc.items(), key=lambda kv: -kv[1]):
         print(f"| {stage} | {s:.2f} | {100 * s / total:.1f}% | {1e6 * s / steps:.2f} |")
     print(f"| total | {total:.2f} | 100% | {1e6 * total / steps:.2f} |")
