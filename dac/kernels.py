@@ -25,6 +25,7 @@ from numba import njit
 
 from dac.geometry import TWO_PI
 from dac.grid import _SNAP
+from dac.mdp import N_ACTIONS
 
 FUSION_CODES = {"min": 0, "sum": 1, "closest": 2}
 MAX_DIMS = 5
@@ -42,7 +43,7 @@ def axis_arrays(grid) -> tuple:
             np.asarray(grid.strides, dtype=np.int64))
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _corners(x, lo, hi, sp, nn, per, strides, idx, w):
     """Vertices (idx) and weights (w) of the point x (d,); returns how many."""
     k = 1
@@ -86,37 +87,39 @@ def _corners(x, lo, hi, sp, nn, per, strides, idx, w):
     return k
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _interp(x, q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w, out):
-    """out (6,) = the interpolated Q row at state x (terminal row beyond rho_max)."""
-    na = q.shape[1]
-    if x[0] > rho_max:
-        for a in range(na):
-            out[a] = q_term[a]
-        return
-    k = _corners(x, lo, hi, sp, nn, per, strides, idx, w)
-    for a in range(na):
-        out[a] = 0.0
-    for j in range(k):
-        wj = w[j]
-        row = idx[j]
-        for a in range(na):
-            out[a] += wj * q[row, a]
+# The interpolation body (corners, then six scalar accumulators) is written out inside each
+# kernel: a helper returning the row (or writing it into an array) measured twice as slow.
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def q_rows(states, q, lo, hi, sp, nn, per, strides, rho_max, q_term):
     """Q rows (m, 6) at states (m, >=d); the first d = len(lo) columns index the grid."""
     m = states.shape[0]
-    out = np.empty((m, q.shape[1]))
+    out = np.empty((m, N_ACTIONS))
     idx = np.empty(MAX_CORNERS, dtype=np.int64)
     w = np.empty(MAX_CORNERS)
     for p in range(m):
-        _interp(states[p], q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w, out[p])
+        if states[p, 0] > rho_max:
+            for a in range(N_ACTIONS):
+                out[p, a] = q_term[a]
+            continue
+        k = _corners(states[p], lo, hi, sp, nn, per, strides, idx, w)
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for j in range(k):
+            wj = w[j]
+            r = idx[j]
+            a0 += wj * q[r, 0]
+            a1 += wj * q[r, 1]
+            a2 += wj * q[r, 2]
+            a3 += wj * q[r, 3]
+            a4 += wj * q[r, 4]
+            a5 += wj * q[r, 5]
+        out[p, 0], out[p, 1], out[p, 2] = a0, a1, a2
+        out[p, 3], out[p, 4], out[p, 5] = a3, a4, a5
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def fused_advice(states, starts, counts, q, lo, hi, sp, nn, per, strides, rho_max, q_term,
                  fusion, coc):
     """Per aircraft: the fused Q row (n, 6) and the advisory (n,).
@@ -126,51 +129,71 @@ def fused_advice(states, starts, counts, q, lo, hi, sp, nn, per, strides, rho_ma
     tie in range). Advisory: argmax of the fused row (first on ties), `coc` with no pair.
     """
     n = starts.shape[0]
-    na = q.shape[1]
-    fused = np.zeros((n, na))
+    fused = np.zeros((n, N_ACTIONS))
     adv = np.full(n, coc, dtype=np.int64)
     idx = np.empty(MAX_CORNERS, dtype=np.int64)
     w = np.empty(MAX_CORNERS)
-    row = np.empty(na)
     for i in range(n):
         c = counts[i]
         if c == 0:
             continue
         s0 = starts[i]
-        acc = fused[i]
         if fusion == 2:
             best = s0
             for p in range(s0 + 1, s0 + c):
                 if states[p, 0] < states[best, 0]:
                     best = p
-            _interp(states[best], q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w, acc)
-        else:
-            _interp(states[s0], q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w, acc)
-            for p in range(s0 + 1, s0 + c):
-                _interp(states[p], q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w,
-                        row)
-                if fusion == 0:
-                    for a in range(na):
-                        if row[a] < acc[a]:
-                            acc[a] = row[a]
-                else:
-                    for a in range(na):
-                        acc[a] += row[a]
-        best_a = 0
-        for a in range(1, na):
-            if acc[a] > acc[best_a]:
-                best_a = a
+            s0 = best
+            c = 1
+        f0 = f1 = f2 = f3 = f4 = f5 = 0.0
+        for p in range(s0, s0 + c):
+            if states[p, 0] > rho_max:
+                a0, a1, a2 = q_term[0], q_term[1], q_term[2]
+                a3, a4, a5 = q_term[3], q_term[4], q_term[5]
+            else:
+                k = _corners(states[p], lo, hi, sp, nn, per, strides, idx, w)
+                a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+                for j in range(k):
+                    wj = w[j]
+                    r = idx[j]
+                    a0 += wj * q[r, 0]
+                    a1 += wj * q[r, 1]
+                    a2 += wj * q[r, 2]
+                    a3 += wj * q[r, 3]
+                    a4 += wj * q[r, 4]
+                    a5 += wj * q[r, 5]
+            if p == s0:
+                f0, f1, f2, f3, f4, f5 = a0, a1, a2, a3, a4, a5
+            elif fusion == 0:
+                f0, f1, f2 = min(f0, a0), min(f1, a1), min(f2, a2)
+                f3, f4, f5 = min(f3, a3), min(f4, a4), min(f5, a5)
+            else:
+                f0, f1, f2, f3, f4, f5 = f0 + a0, f1 + a1, f2 + a2, f3 + a3, f4 + a4, f5 + a5
+        fused[i, 0], fused[i, 1], fused[i, 2] = f0, f1, f2
+        fused[i, 3], fused[i, 4], fused[i, 5] = f3, f4, f5
+        # argmax, first on ties
+        best_a, best_v = 0, f0
+        if f1 > best_v:
+            best_a, best_v = 1, f1
+        if f2 > best_v:
+            best_a, best_v = 2, f2
+        if f3 > best_v:
+            best_a, best_v = 3, f3
+        if f4 > best_v:
+            best_a, best_v = 4, f4
+        if f5 > best_v:
+            best_a = 5
         adv[i] = best_a
     return fused, adv
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _wrap_2pi(a):
     r = a % TWO_PI
     return 0.0 if r >= TWO_PI else r
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def transition_rows(states, turn, offsets, sigma_w, dt, rho_max, lo, hi, sp, nn, per, strides,
                     n_states):
     """Sparse rows (CSR pieces) of P(s' | s, a) for grid states (m, 5) under one action.
