@@ -3,7 +3,9 @@
 Prints states, nnz, build time, time per sweep, sweeps to tolerance, total solve time, peak
 memory, bytes a sweep moves, this machine's measured memory bandwidth, and their ratio.
 
-    python benchmarks/bench_vi.py [hydra overrides, e.g. mdp=small]
+    python benchmarks/bench_vi.py [hydra overrides, e.g. mdp=small, mdp=fine, backend=numpy]
+
+Targets (2-core machine): mid3 build + solve < 15 s within 4 GB; fine < 3 min within 12 GB.
 """
 
 from __future__ import annotations
@@ -40,7 +42,8 @@ def main(overrides: list[str]) -> dict:
     grid = Grid.from_config(cfg.mdp.grid)
     model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
     t0 = time.perf_counter()
-    T = build_transition(grid, model, int(cfg.mdp.solver.chunk_states), progress=False)
+    T = build_transition(grid, model, int(cfg.mdp.solver.chunk_states), progress=False,
+                         backend=str(cfg.backend), threads=int(cfg.mdp.solver.threads))
     build_s = time.perf_counter() - t0
     R = model.reward(grid.states()).T.copy()
     _, stats = value_iteration(T, R, model.discount, float(cfg.mdp.solver.tolerance),
@@ -58,6 +61,7 @@ def main(overrides: list[str]) -> dict:
     achieved = sweep_bytes / stats.sweep_s
     out = {
         "machine": f"{platform.machine()} cores={os.cpu_count()}",
+        "load": os.getloadavg(), "backend": str(cfg.backend),
         "mdp": cfg.mdp.name, "states": n, "nnz": nnz, "build_s": round(build_s, 2),
         "sweep_s": round(stats.sweep_s, 4), "sweeps": stats.sweeps,
         "solve_s": round(stats.solve_s, 2), "build_plus_solve_s": round(build_s + stats.solve_s, 2),

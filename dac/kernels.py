@@ -54,18 +54,25 @@ def _corners(x, lo, hi, sp, nn, per, strides, idx, w):
         stride = strides[i]
         if n == 1:
             continue
+        xi = x[i]
         if per[i]:
-            u = (x[i] % TWO_PI) / sp[i]
+            # np.mod(x, 2pi) is x itself on [0, 2pi), where observed angles already lie
+            u = (xi if 0.0 <= xi < TWO_PI else xi % TWO_PI) / sp[i]
         else:
-            u = (min(max(x[i], lo[i]), hi[i]) - lo[i]) / sp[i]
-        nearest = np.rint(u)
+            u = (min(max(xi, lo[i]), hi[i]) - lo[i]) / sp[i]
+        # nearest node (np.rint differs only at half-integers, which are never within _SNAP)
+        nearest = math.floor(u + 0.5)
         if abs(u - nearest) < _SNAP:
             u = nearest
         if per[i]:
             base = math.floor(u)
             frac = u - base
-            lower = int(base) % n
-            upper = (lower + 1) % n
+            lower = int(base)
+            if lower < 0 or lower >= n:   # u lies in [0, n]: this is np.mod(lower, n)
+                lower %= n
+            upper = lower + 1
+            if upper == n:
+                upper = 0
         else:
             lower = min(max(int(math.floor(u)), 0), n - 2)
             frac = min(max(u - lower, 0.0), 1.0)

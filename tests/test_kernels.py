@@ -141,3 +141,18 @@ def test_transition_build_matches_reference(overrides):
 def test_bad_backend_names_the_key():
     with pytest.raises(ConfigError, match="backend='cuda'.*numba, numpy"):
         check_backend("cuda")
+
+
+@pytest.mark.parametrize("fusion", TableCAS.FUSIONS)
+def test_ties_go_to_the_lowest_action_like_argmax(fusion):
+    """A table whose rows tie between WR and WL (and a constant one): np.argmax's rule."""
+    cfg = compose(SPEED_GRID)
+    grid = Grid.from_config(cfg.mdp.grid)
+    model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
+    q = np.tile([0.0, 2.0, 1.0, 2.0, 0.0, -1.0], (grid.n_states, 1))
+    states = np.array([[500.0, 1.0, 2.0, 45.0, 55.0], [900.0, 3.0, 0.5, 50.0, 50.0]])
+    for table_q, expect in ((q, 1), (np.zeros_like(q), 0)):
+        fast = QTable(grid, model, table_q, backend="numba")
+        _, adv = fast.fused_advice(states, np.array([0]), np.array([2]), fusion)
+        ref = QTable(grid, model, table_q, backend="numpy")
+        assert adv[0] == expect == int(np.argmax(ref.q_values(states[:1])[0]))

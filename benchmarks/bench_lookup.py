@@ -1,0 +1,109 @@
+"""Cost of one pair lookup (Q-table interpolation + fusion) against a measured gather bound.
+
+    python benchmarks/bench_lookup.py [--aircraft 2000] [--repeats 30] [hydra overrides]
+
+The pairs are those of one dense airspace snapshot: `--aircraft` aircraft uniform in the
+10 km square, all at the cruise speed, every pair within the sensing range. Timed:
+CPU time of this thread, best of `--repeats` (wall clock also printed), ns per pair:
+
+- numba fused: `QTable.fused_advice` (interpolation -> min over intruders -> argmax);
+- numba rows: `QTable.q_values` on the compiled path (interpolated rows only);
+- numpy reference: `TableCAS.advise` with `backend=numpy`;
+- gather bound: a compiled loop that reads exactly the table rows a lookup reads (the same
+  vertex indices, precomputed) and forms the same weighted sums, with nothing else: the
+  memory traffic and arithmetic that any lookup of these states must do. The ratio
+  "fused / bound" is the figure of merit (target: within 3x).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+from numba import njit
+
+from dac.cas import TableCAS
+from dac.config import compose
+from dac.sim.traffic import observe, sense_pairs
+from dac.vi import QTable, table_from_config
+
+
+@njit(cache=True)
+def gather_bound(q, idx, w):
+    """Weighted sum of the rows q[idx[p, :]] for every pair p (the lookup's data movement)."""
+    m, k = idx.shape
+    out = np.empty((m, q.shape[1]))
+    for p in range(m):
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for j in range(k):
+            r = idx[p, j]
+            wj = w[p, j]
+            a0 += wj * q[r, 0]
+            a1 += wj * q[r, 1]
+            a2 += wj * q[r, 2]
+            a3 += wj * q[r, 3]
+            a4 += wj * q[r, 4]
+            a5 += wj * q[r, 5]
+        out[p, 0], out[p, 1], out[p, 2] = a0, a1, a2
+        out[p, 3], out[p, 4], out[p, 5] = a3, a4, a5
+    return out
+
+
+def best_ns(f, repeats: int, m: int) -> tuple[float, float]:
+    """(CPU, wall) ns per pair, each the best of `repeats` calls. CPU time (this thread's)
+    is the figure to compare on a loaded machine: a call longer than the scheduler's time
+    slice is preempted, which inflates its wall time but not its CPU time."""
+    f()  # compile / warm caches
+    cpu = wall = np.inf
+    for _ in range(repeats):
+        c0, t0 = time.thread_time(), time.perf_counter()
+        f()
+        cpu = min(cpu, time.thread_time() - c0)
+        wall = min(wall, time.perf_counter() - t0)
+    return 1e9 * cpu / m, 1e9 * wall / m
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--aircraft", type=int, default=2000)
+    ap.add_argument("--repeats", type=int, default=30)
+    ap.add_argument("overrides", nargs="*")
+    args = ap.parse_args()
+    cfg = compose(args.overrides)
+    table = table_from_config(cfg, progress=False)
+    ref = QTable(table.grid, table.model, table.q, backend="numpy")
+    fast = QTable(table.grid, table.model, table.q, backend="numba")
+    rng = np.random.default_rng(0)
+    n = args.aircraft
+    xy = rng.uniform(0.0, float(cfg.sim.square_m), size=(n, 2))
+    heading = rng.uniform(0.0, 2 * np.pi, n)
+    obs = observe(xy, heading, np.full(n, float(cfg.sim.speed)), xy,
+                  sense_pairs(xy, float(cfg.sim.sensing_range)))
+    m = obs.states.shape[0]
+    sub = fast._speed_slice(obs.states)
+    grid, q = sub if sub is not None else (fast.grid, fast.q)
+    pts = obs.states[:, :3] if sub is not None else obs.states
+    idx, w = grid.interpolants(pts, prune=True)
+    ref_cas = TableCAS("ref", ref, "min")
+    rows = {
+        "numba fused (lookup+min+argmax)": best_ns(
+            lambda: fast.fused_advice(obs.states, obs.starts, obs.counts, "min"),
+            args.repeats, m),
+        "numba rows (lookup only)": best_ns(lambda: fast.q_values(obs.states), args.repeats, m),
+        "numpy reference (advise)": best_ns(lambda: ref_cas.advise(obs),
+                                            max(3, args.repeats // 5), m),
+        "gather bound": best_ns(lambda: gather_bound(q, idx, w), args.repeats, m),
+    }
+    bound = rows["gather bound"][0]
+    print(f"mdp={cfg.mdp.name} pairs={m} vertices/pair={idx.shape[1]} "
+          f"sub-table={'yes' if sub is not None else 'no'} ({q.nbytes / 1e6:.1f} MB) "
+          f"load={os.getloadavg()}")
+    for name, (cpu, wall) in rows.items():
+        print(f"{name:>34}: {cpu:8.1f} ns/pair CPU ({cpu / bound:5.2f}x bound), "
+              f"{wall:8.1f} wall")
+
+
+if __name__ == "__main__":
+    main()
