@@ -14,6 +14,7 @@ pairs per step.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from collections import defaultdict
 
@@ -127,17 +128,18 @@ def main():
     sim = Airspace(cfg, cas)
     acc: dict = defaultdict(float)
     pairs, airborne = [], []
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     while sim.t < sim.n_steps:
         airborne.append(sim.n)
         pairs.append(timed_step(sim, cas, args.backend, acc))
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     total = sum(acc.values())
     steps = sim.aircraft_steps
     print(f"fusion={args.fusion} backend={args.backend} rate={args.rate:g} "
-          f"duration={args.duration:g}s wall={wall:.2f}s aircraft-steps={steps} "
+          f"duration={args.duration:g}s wall={wall:.2f}s cpu={cpu:.2f}s aircraft-steps={steps} "
           f"pairs/step mean={np.mean(pairs):.0f} max={np.max(pairs)} "
-          f"airborne mean={np.mean(airborne):.0f} end={sim.n}")
+          f"airborne mean={np.mean(airborne):.0f} end={sim.n} load={os.getloadavg()}")
     print("| stage | s | share | us / aircraft-step |\n|---|---|---|---|")
     for stage, s in sorted(acc.items(), key=lambda kv: -kv[1]):
         print(f"| {stage} | {s:.2f} | {100 * s / total:.1f}% | {1e6 * s / steps:.2f} |")
