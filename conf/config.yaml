@@ -11,6 +11,10 @@ defaults:
 rate: 20
 # Master seed of a run (traffic, episodes, training).
 seed: 0
+# Compute backend of the Q-table lookups (airspace, stress, training environments) and of the
+# table build: "numba" (compiled kernels in dac.kernels) or "numpy" (the plain reference path;
+# both give the same advisories and tables up to float rounding).
+backend: numba
 # torch device for networks: "cpu" or "cuda" (or "cuda:0"); CPU is the default.
 device: cpu
 
@@ -24,6 +28,18 @@ study:
   cas: all
   sims: [airspace, stress, alerts, slices, trajectories]
   encodings: [sector, closest]
+  # correction networks trained per encoding (training seeds 0..train_seeds-1); every
+  # corrected CAS flies with each (cas.train_seed is a sweep axis), so its rows are
+  # mean +/- s.e. over networks x traffic seeds
+  train_seeds: 1
+  # the evaluation weight cas.w_c of each corrected CAS, chosen by an airspace sweep on
+  # traffic seeds held out from study.seeds: the value with the lowest mean `metric` over
+  # `rates`, seeds and networks (written to outputs/multirun/<study.name>/wc_selection.json)
+  wc_selection:
+    values: [0.02, 0.05, 0.1]
+    seeds: [100, 101]
+    rates: [20, 60]
+    metric: nmac_paper
   jobs: 2
   # simulator modes of the airspace sweep: "default" (ours) into <study.name>/airspace,
   # any other mode into <study.name>/airspace_<mode>, with that mode's overrides below

@@ -191,15 +191,20 @@ def test_24_node_table_is_mirror_symmetric(table24):
 def test_paper_study_sweeps_the_airspace_in_both_modes_into_separate_folders():
     from dac.study import stage_commands
 
-    sweeps = [c for c in stage_commands(["experiment=paper"])["sweep"] if "sim=airspace" in c]
-    assert len(sweeps) == 2
-    ours, casim = sweeps
-    assert "sweep_id=paper/airspace" in ours and "sweep_id=paper/airspace_casim" in casim
-    assert not any(a.startswith("sim.casim.") for a in ours)
-    assert {"sim.casim.shared_sensor=true", "sim.casim.unwrapped_heading_error=true"} <= set(casim)
+    sweeps = stage_commands(["experiment=paper"])["sweep"]
+    ours = [c for c in sweeps if "sweep_id=paper/airspace" in c]
+    casim = [c for c in sweeps if "sweep_id=paper/airspace_casim" in c]
+    assert ours and len(ours) == len(casim)
+    flags = {"sim.casim.shared_sensor=true", "sim.casim.unwrapped_heading_error=true"}
+    for a, b in zip(ours, casim, strict=True):
+        assert not any(x.startswith("sim.casim.") for x in a)
+        assert flags <= set(b)
+        # the same cells, CAS and networks in both modes
+        assert [x for x in a if not x.startswith("sweep_id")] == \
+            [x for x in b if not x.startswith(("sweep_id", "sim.casim."))]
     # the other experiments do not depend on the mode: they run once
-    others = [c for c in stage_commands(["experiment=paper"])["sweep"] if "sim=airspace" not in c]
-    assert not any("casim" in " ".join(c) for c in others)
+    others = [c for c in sweeps if "sim=airspace" not in c]
+    assert others and not any("casim" in " ".join(c) for c in others)
 
 
 def test_paper_casim_preset_turns_both_flags_on_in_its_own_folder():
@@ -210,8 +215,8 @@ def test_paper_casim_preset_turns_both_flags_on_in_its_own_folder():
     assert cfg.sim.casim.shared_sensor and cfg.sim.casim.unwrapped_heading_error
     assert cfg.study.name == "paper_casim" and list(cfg.study.seeds) == list(range(10))
     assert not compose(["experiment=paper"]).sim.casim.shared_sensor
-    (sweep,) = stage_commands(["experiment=paper_casim"])["sweep"]
-    assert "sweep_id=paper_casim/airspace" in sweep
+    sweeps = stage_commands(["experiment=paper_casim"])["sweep"]
+    assert sweeps and all("sweep_id=paper_casim/airspace" in c for c in sweeps)
     with pytest.raises(ConfigError, match="study.modes"):
         stage_commands(["study.modes=[default,bogus]"])
 
