@@ -25,7 +25,9 @@ def test_paper_study_trains_and_flies_three_networks():
             assert sum(f"correction={enc}" in t and t.endswith(f"seed={k}") for t in train) == 1
     sweep = _args(cmds, "sweep")
     airspace = [c for c in sweep if "sim=airspace" in c and "cas=corrected_" in c]
-    assert len(airspace) == 2 and all("cas.train_seed=0,1,2" in c for c in airspace)
+    # experiment=paper sweeps the airspace in both simulator modes (study.modes)
+    assert len(airspace) == 4 and all("cas.train_seed=0,1,2" in c for c in airspace)
+    assert sum("sweep_id=paper/airspace_casim" in c for c in airspace) == 2
     assert any("cas=corrected_closest cas.w_c=0.02" in c for c in airspace)
     # the table CAS do not get the network axis
     assert all("train_seed" not in c for c in sweep if "vicas_multi" in c)
