@@ -136,6 +136,7 @@ CAS_FACTORIES: dict[str, Callable] = {
     # deep correction (dac.correction.policy): loads the trained network, or trains it once
     "corrected_sector": lazy("dac.correction.policy:corrected_cas"),
     "corrected_closest": lazy("dac.correction.policy:corrected_cas"),
+    "mvp": lazy("dac.mvp:mvp_cas"),   # geometric baseline: state-based detection + MVP
 }
 
 

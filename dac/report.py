@@ -59,6 +59,7 @@ CAS_LABELS = {
     "vicas_sum": "VICASSum",
     "corrected_sector": "CorrectedSector",
     "corrected_closest": "CorrectedClosest",
+    "mvp": "MVP",
 }
 # the paper's colours (black, blue, red, magenta, pink), a little darker so they print
 CAS_COLORS = {
@@ -68,6 +69,7 @@ CAS_COLORS = {
     "vicas_sum": "#2ca02c",
     "corrected_sector": "#c000c0",
     "corrected_closest": "#ff7fbf",
+    "mvp": "#e69f00",
 }
 _EXTRA_COLORS = ("#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#ff7f0e", "#9467bd")
 # override keys that name a sweep cell rather than a variant of the study

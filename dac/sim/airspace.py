@@ -24,7 +24,7 @@ from tqdm.auto import tqdm
 from dac import metrics
 from dac.config import require
 from dac.mdp import COC
-from dac.sim.traffic import Kinematics, observe, sense_pairs
+from dac.sim.traffic import Kinematics, decide, observe, sense_pairs
 
 # generator streams: [stream, seed] keeps the traffic independent of anything else drawn
 TRAFFIC_STREAM = 1
@@ -162,11 +162,11 @@ class Airspace:
         new_nmac = self.nmac.update(metrics.pair_keys(self.ids[close[:, 0]],
                                                       self.ids[close[:, 1]]))
         # decide, then everyone moves
-        advisory = self.cas.advise(obs)
+        advisory, turn_rate = decide(self.cas, obs)
         alerts = int(np.count_nonzero(advisory != COC))
         self.alert_steps += alerts
         dist_now = obs.dest_dist
-        self.heading = kin.new_headings(self.xy, self.heading, dest, advisory)
+        self.heading = kin.new_headings(self.xy, self.heading, dest, advisory, turn_rate)
         self.xy = kin.move(self.xy, self.heading, speed)
         self.flown = self.flown + speed * kin.dt
         self.prev_dist = dist_now

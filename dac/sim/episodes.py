@@ -17,7 +17,7 @@ import numpy as np
 
 from dac.geometry import wrap_pi
 from dac.mdp import COC
-from dac.sim.traffic import Kinematics, observe
+from dac.sim.traffic import Kinematics, decide, observe
 
 
 @dataclass
@@ -87,11 +87,11 @@ class EpisodeBatch:
         xy, heading, dest = self.xy[act], self.heading[act], self.dest[act]
         obs = observe(xy, heading, self.speed[act], dest, inv[sensed],
                       prev_dist=self.prev_dist[act], ids=act)
-        advisory = cas.advise(obs)
+        advisory, turn_rate = decide(cas, obs)
         self.last_advisory[:] = -1
         self.last_advisory[act] = advisory
         dist_now = obs.dest_dist
-        new_heading = kin.new_headings(xy, heading, dest, advisory)
+        new_heading = kin.new_headings(xy, heading, dest, advisory, turn_rate)
         to_dest = np.arctan2(dest[:, 1] - xy[:, 1], dest[:, 0] - xy[:, 0])
         ep = self.episode[act]
         res.closing_sum += np.bincount(ep, np.cos(wrap_pi(new_heading - to_dest)),

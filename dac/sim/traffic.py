@@ -41,12 +41,13 @@ class Kinematics:
         return cls(float(sim.dt), rates, float(np.deg2rad(sim.steering.max_turn_deg_s)),
                    float(np.deg2rad(sim.steering.snap_deg)))
 
-    def new_headings(self, xy, heading, dest, advisory) -> np.ndarray:
+    def new_headings(self, xy, heading, dest, advisory, turn_rate=None) -> np.ndarray:
         """Headings after one step's turn.
 
         Under COC an aircraft turns towards its destination at `max_turn` until its heading
         error falls below `snap`, and then points straight at it; under an advisory it turns
-        at the advisory's rate.
+        at the advisory's rate, or at `turn_rate` (n,) rad/s where that is given and not NaN
+        (a CAS with a continuous turn command, see `decide`).
         """
         advisory = np.asarray(advisory)
         to_dest = np.arctan2(dest[:, 1] - xy[:, 1], dest[:, 0] - xy[:, 0])
@@ -55,6 +56,8 @@ class Kinematics:
         step = self.max_turn * self.dt
         steered = np.where(np.abs(err) < self.snap, to_dest, heading + np.sign(err) * step)
         rate = self.turn_rates[np.where(coc, 0, advisory)]
+        if turn_rate is not None:
+            rate = np.where(np.isnan(turn_rate), rate, turn_rate)
         turned = heading + rate * self.dt
         return wrap_2pi(np.where(coc, steered, turned))
 
@@ -62,6 +65,19 @@ class Kinematics:
         """Positions after flying `speed * dt` along `heading`."""
         d = (speed * self.dt)[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
         return xy + d
+
+
+def decide(cas, obs) -> tuple[np.ndarray, np.ndarray | None]:
+    """(advisory (n,), turn rate (n,) rad/s or None) of a CAS for one step's observations.
+
+    A CAS with a continuous turn command (e.g. `dac.mvp.MVP`) has `command(obs)`, returning
+    its advisory indices and the turn rate it flies (NaN: the advisory's own rate); the
+    others have `advise(obs)` alone.
+    """
+    command = getattr(cas, "command", None)
+    if command is None:
+        return cas.advise(obs), None
+    return command(obs)
 
 
 def sense_pairs(xy: np.ndarray, sensing_range: float) -> np.ndarray:
