@@ -19,5 +19,6 @@ headon_dcpa_m: 10.0
 # the MVP displacement is spread over |t_cpa|, floored at this (one step), s
 tcpa_floor_s: ${sim.dt}
 # when conflict free: route_clear resumes to the destination only when its direct heading
-# is conflict free (else keeps the heading); no_conflict resumes at once
-resume: route_clear
+# is conflict free (else keeps the heading); no_conflict resumes at once (default: route_clear
+# runs away at rate 60, aircraft holding headings out of the square)
+resume: no_conflict
