@@ -181,3 +181,18 @@ def test_smoke_every_experiment(sim, overrides, variant):
         assert (df["alert_freq"] > 0).all()
     if sim == "stress":
         assert (df["alert_frac"] > 0).all()
+
+
+def test_kinematics_flies_a_given_turn_rate(cfg):
+    kin = Kinematics.from_config(cfg)
+    xy = np.zeros((3, 2))
+    hdg = np.array([0.0, 1.0, 2.0])
+    dest = np.array([[0.0, 5000.0]] * 3)
+    adv = np.array([2, 0, COC])            # MAINTAIN, SR, COC
+    rate = np.array([0.07, np.nan, np.nan])
+    new = kin.new_headings(xy, hdg, dest, adv, rate)
+    assert new[0] == pytest.approx(0.07 * kin.dt)                          # the given rate
+    assert new[1] == pytest.approx(1.0 + kin.turn_rates[0] * kin.dt)       # NaN: SR's rate
+    assert new[2] == pytest.approx(kin.new_headings(xy, hdg, dest, adv)[2])  # COC unchanged
+    assert np.array_equal(kin.new_headings(xy, hdg, dest, adv, None),
+                          kin.new_headings(xy, hdg, dest, adv))
