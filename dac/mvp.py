@@ -15,9 +15,15 @@ Hoekstra & Ellerbroek 2016; the default resolver of the BlueSky ATM simulator):
   for a head-on d_cpa ~ 0); the displacements of all the ownship's conflicts are summed.
   Our traffic flies at constant speed, so the new velocity gives a heading only: the turn
   rate that reaches it in one step, limited to the advisories' largest rate.
-- no conflict: COC (resume to the destination). With `resume: route_clear` an aircraft only
-  resumes when the direct heading to its destination is conflict free too, and keeps its
-  heading (MAINTAIN) until then (what BlueSky's resume-after-CPA rule does, without memory).
+- no conflict: COC (resume to the destination), by one of three rules (`resume`):
+  `past_cpa` is BlueSky's (`resolution.py` `resumenav`): an aircraft keeps its heading
+  (MAINTAIN) while any pair it has been in conflict with is still converging (d.u < 0), in a
+  loss of separation, or "bouncing" (headings within `bounce_deg`, closer than the enlarged
+  zone); this needs memory of the pairs, keyed by the persistent aircraft ids and dropped
+  when a pair is no longer sensed or either aircraft moved farther than one step's flight
+  (a new encounter, as between the calls of the alerts and slices experiments);
+  `route_clear` (memoryless) resumes only when the direct heading to the destination is
+  conflict free; `no_conflict` resumes at once.
 
 Everything is computed in each ownship's body frame from the pairwise states
 [rho, theta, psi, v_own, v_int] (`dac.sim.traffic.observe`), so the CAS works wherever the
@@ -39,7 +45,7 @@ from dac.config import require
 from dac.mdp import COC
 
 VARIANTS = ("continuous", "quantised")
-RESUMES = ("route_clear", "no_conflict")
+RESUMES = ("past_cpa", "route_clear", "no_conflict")
 
 
 @dataclass
@@ -133,6 +139,16 @@ class MVP:
     resume: str
     dt: float              # s, simulator step
     turn_rates: np.ndarray  # (5,) rad/s of the advisories SR..SL
+    bounce: float          # rad, past_cpa: a pair with headings this close "bounces"
+    continuity: float      # past_cpa: a remembered pair moved at most this many steps' flight
+
+    def __post_init__(self):
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the resolution pairs (the `past_cpa` memory)."""
+        self._keys = np.empty(0, dtype=np.int64)     # directed (own id, intruder id) keys
+        self._xy = np.empty((0, 4))                   # both positions when last seen
 
     @property
     def max_turn(self) -> float:
@@ -158,7 +174,10 @@ class MVP:
         turn = np.arctan2(dvy, obs.speed + dvx)
         rate = np.clip(turn / self.dt, -self.max_turn, self.max_turn)
         hold = np.zeros(n, dtype=bool)
-        if self.resume == "route_clear" and obs.own.size:
+        if self.resume == "past_cpa":
+            hold = ~active & self._resolving(obs, cpa, conf)
+            rate = np.where(hold, 0.0, rate)
+        elif self.resume == "route_clear" and obs.own.size:
             # resume only when the heading straight at the destination is conflict free
             _, conf_dest = self.detect(obs, heading_offset=obs.dest_heading_error)
             hold = ~active & (np.bincount(obs.own[conf_dest], minlength=n) > 0)
@@ -172,6 +191,37 @@ class MVP:
 
     def advise(self, obs) -> np.ndarray:
         return self.command(obs)[0]
+
+    def _resolving(self, obs, cpa: Cpa, conf: np.ndarray) -> np.ndarray:
+        """(n,) bool: aircraft with a remembered resolution pair not yet done (BlueSky's
+        resume-after-CPA rule); updates the memory."""
+        n = obs.n
+        ids = np.asarray(obs.ids, dtype=np.int64)
+        keys = (ids[obs.own] << 31) | ids[obs.intruder]
+        xy = np.concatenate([obs.xy[obs.own], obs.xy[obs.intruder]], axis=1)
+        # remembered pairs still sensed, flown by the same aircraft (moved <= one step)
+        order = np.argsort(keys, kind="stable")
+        found = np.zeros(self._keys.size, dtype=bool)
+        pos = np.zeros(self._keys.size, dtype=np.int64)
+        if keys.size and self._keys.size:
+            pos = np.minimum(np.searchsorted(keys[order], self._keys), keys.size - 1)
+            found = keys[order][pos] == self._keys
+        rows = order[pos[found]]
+        step = float(np.max(obs.speed)) * self.dt * self.continuity if n else 0.0
+        moved = np.abs(xy[rows] - self._xy[found])
+        same = np.hypot(moved[:, 0], moved[:, 1]) <= step
+        same &= np.hypot(moved[:, 2], moved[:, 3]) <= step
+        mem = np.zeros(keys.size, dtype=bool)
+        mem[rows[same]] = True
+        mem |= conf
+        # BlueSky keeps a pair while not past CPA, in a loss of separation, or bouncing
+        converging = np.einsum("ij,ij->i", cpa.d, cpa.u) < 0.0
+        rho = obs.states[:, 0]
+        psi = np.abs(np.mod(obs.states[:, 2] + np.pi, 2 * np.pi) - np.pi)
+        bouncing = (psi < self.bounce) & (rho < self.radius * self.factor)
+        keep = mem & (converging | (rho < self.radius) | bouncing)
+        self._keys, self._xy = keys[keep], xy[keep]
+        return np.bincount(obs.own[keep], minlength=n) > 0
 
 
 def mvp_cas(cfg) -> MVP:
@@ -188,7 +238,10 @@ def mvp_cas(cfg) -> MVP:
     require(c.headon_dcpa_m > 0, "cas.headon_dcpa_m", "must be > 0", c.headon_dcpa_m)
     require(c.tcpa_floor_s > 0, "cas.tcpa_floor_s", "must be > 0", c.tcpa_floor_s)
     require(cfg.sim.dt > 0, "sim.dt", "must be > 0", cfg.sim.dt)
+    require(0 <= c.bounce_deg <= 180, "cas.bounce_deg", "must lie in [0, 180]", c.bounce_deg)
+    require(c.continuity >= 1, "cas.continuity", "must be >= 1", c.continuity)
     return MVP(str(c.name), str(c.variant), float(c.nmac_radius_m) * float(c.pz_margin),
                float(c.lookahead_s), float(c.resolution_factor), float(c.headon_dcpa_m),
                float(c.tcpa_floor_s), str(c.resume), float(cfg.sim.dt),
-               np.deg2rad(np.asarray(cfg.mdp.turn_rates_deg_s, dtype=float)))
+               np.deg2rad(np.asarray(cfg.mdp.turn_rates_deg_s, dtype=float)),
+               float(np.deg2rad(c.bounce_deg)), float(c.continuity))

@@ -18,7 +18,13 @@ resolution_factor: 1.05
 headon_dcpa_m: 10.0
 # the MVP displacement is spread over |t_cpa|, floored at this (one step), s
 tcpa_floor_s: ${sim.dt}
-# when conflict free: route_clear resumes to the destination only when its direct heading
-# is conflict free (else keeps the heading); no_conflict resumes at once (default: route_clear
-# runs away at rate 60, aircraft holding headings out of the square)
-resume: no_conflict
+# when conflict free: past_cpa (BlueSky's rule) keeps the heading while a pair it was in
+# conflict with is converging, in a loss of separation or bouncing; route_clear resumes only
+# when the direct heading to the destination is conflict free; no_conflict resumes at once
+resume: past_cpa
+# past_cpa: a pair "bounces" when the headings differ by less than this and it is closer than
+# the enlarged zone (BlueSky's 30 deg), deg
+bounce_deg: 30.0
+# past_cpa: a remembered pair is the same encounter only if both aircraft moved at most this
+# many steps' flight since it was last seen (else a new encounter: forgotten)
+continuity: 1.5
