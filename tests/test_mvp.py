@@ -196,3 +196,35 @@ def test_kinematics_flies_a_given_turn_rate(cfg):
     assert new[2] == pytest.approx(kin.new_headings(xy, hdg, dest, adv)[2])  # COC unchanged
     assert np.array_equal(kin.new_headings(xy, hdg, dest, adv, None),
                           kin.new_headings(xy, hdg, dest, adv))
+
+
+def test_past_cpa_resume_holds_heading_until_past_cpa():
+    """BlueSky's resume rule: after a conflict is resolved, keep the heading while the pair
+    still converges; a pair that jumped (a new encounter) is forgotten."""
+    def obs_of(xy, hdg_deg):
+        xy = np.asarray(xy, float)
+        dest = np.array([[5000.0, 0.0], [-5000.0, 0.0]])
+        return observe(xy, np.deg2rad(hdg_deg), np.full(2, 50.0), dest, [[0, 1]])
+
+    conflict = obs_of([[0, 0], [900, 0]], [0, 180])
+    # both turned 30 deg to their left: miss distance 400 m (> 180 m), still converging
+    resolved = obs_of([[50, 0], [850, 0]], [30, 210])
+    jumped = obs_of([[3000, 0], [3800, 0]], [30, 210])
+    v = 50.0 * np.array([np.cos(np.pi / 6), np.sin(np.pi / 6)])
+
+    def flown(t):   # the resolved pair t seconds on along its new headings (CPA at 6.93 s)
+        return obs_of([[50, 0] + t * v, [850, 0] - t * v], [30, 210])
+    for rule, after in [("past_cpa", (2, COC, COC)), ("no_conflict", (COC, COC, COC))]:
+        cas = mvp_cas(compose(["cas=mvp", f"cas.resume={rule}"]))
+        assert (cas.advise(conflict) != COC).all()
+        adv, rate = decide(cas, resolved)
+        assert tuple(adv) == (after[0],) * 2
+        if rule == "past_cpa":
+            assert np.all(rate == 0.0)                     # MAINTAIN: keep the heading
+            for t in range(1, 7):                          # converging: still held
+                assert (cas.advise(flown(t)) == 2).all()
+            assert (cas.advise(flown(7)) == COC).all()     # past CPA: resume
+            cas.advise(conflict)
+            assert (cas.advise(jumped) == COC).all()       # not the same encounter
+        else:
+            assert (adv == COC).all()
