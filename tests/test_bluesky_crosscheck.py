@@ -7,6 +7,7 @@ geometry on hand-worked pairs and with our detection counts on the same traffic.
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,7 @@ SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "bluesky_crossc
 def cc():
     spec = importlib.util.spec_from_file_location("bluesky_crosscheck", SCRIPT)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module   # its dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
