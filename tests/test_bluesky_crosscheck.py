@@ -78,5 +78,6 @@ def test_detection_counts_match_bluesky(cc):
     ours, theirs = out["rows"]
     assert ours["conflicts"] > 20 and ours["los"] > 20
     assert ours["flight_hours"] == pytest.approx(theirs["flight_hours"], rel=0.02)
-    assert ours["conflicts_per_fh"] == pytest.approx(theirs["conflicts_per_fh"], rel=0.10)
-    assert ours["los_per_fh"] == pytest.approx(theirs["los_per_fh"], rel=0.10)
+    # the target is 10%; measured 1% here, so 5% guards against small regressions
+    assert ours["conflicts_per_fh"] == pytest.approx(theirs["conflicts_per_fh"], rel=0.05)
+    assert ours["los_per_fh"] == pytest.approx(theirs["los_per_fh"], rel=0.05)
