@@ -31,19 +31,31 @@ study:
 sweep_id: ${now:%Y-%m-%d_%H-%M-%S}
 
 paths:
-  # Root of everything the study writes (git-ignored). Relative paths resolve against the
-  # directory the command is started from; set DAC_OUTPUTS to move it.
-  outputs: ${oc.env:DAC_OUTPUTS,outputs}
+  # Root of everything the study writes (git-ignored): `outputs/` of the project, or
+  # DAC_OUTPUTS. A relative path resolves against the project root, never the current
+  # folder (`dac.path`), so every command and notebook finds the same files.
+  outputs: ${dac.path:${oc.env:DAC_OUTPUTS,outputs}}
+  # content-addressed cache of solved tables and trained networks
   artifacts: ${paths.outputs}/artifacts
+  # multirun sweeps, one folder per sweep_id (a study's: <study.name>/<sim>)
+  multirun: ${paths.outputs}/multirun
+  # figures and tables of dac.report
+  figures: ${paths.outputs}/figures
 
 hydra:
   run:
-    dir: ${paths.outputs}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    # a single run: date, time, the cell (experiment, CAS, rate, seed) and a per-process
+    # token, so two runs started in the same second never share a folder
+    dir: ${paths.outputs}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${sim.name}_${cas.name}_rate${rate}_seed${seed}_${dac.unique:}
   sweep:
-    dir: ${paths.outputs}/multirun/${sweep_id}
+    dir: ${paths.multirun}/${sweep_id}
     subdir: ${hydra.job.override_dirname}
   job:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [sweep_id, experiment, hydra/launcher, hydra.launcher.n_jobs, paths.outputs]
+        # settings that do not change a result stay out of the cell folder names
+        exclude_keys: [sweep_id, experiment, hydra/launcher, hydra.launcher.n_jobs,
+                       paths.outputs, paths.artifacts, paths.multirun, paths.figures,
+                       device, sim.progress, mdp.solver.threads, correction.dqn.threads,
+                       cas.threads]

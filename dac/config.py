@@ -6,6 +6,11 @@ tests; `validate_*` turn bad values into errors that name the key and the allowe
 
 from __future__ import annotations
 
+import fnmatch
+import math
+import os
+import secrets
+from dataclasses import dataclass
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -57,50 +62,6 @@ def check_group_choices(overrides: list[str]) -> None:
             )
 
 
-# top-level numeric keys checked on the command line, before a sweep launches any job:
-# key -> (type, lower bound exclusive or None, what it is)
-NUMERIC_KEYS = {
-    "rate": (float, 0.0, "take-off rate, flights per km^2 per hour, > 0"),
-    "seed": (int, None, "integer seed"),
-}
-
-
-def _sweep_values(value: str) -> list[str]:
-    """The values of a command-line override: a comma list, or a Hydra range(a, b[, step])."""
-    value = value.strip()
-    if value.startswith("range(") and value.endswith(")"):
-        args = [int(float(a)) for a in value[6:-1].split(",")]
-        return [str(v) for v in range(*args)]
-    if value.startswith(("choice(", "glob(", "interval(")):
-        return []
-    return [v.strip() for v in value.split(",")]
-
-
-def check_overrides(overrides: list[str]) -> None:
-    """Fail on bad command-line values (unknown group option, rate=-5, rate=abc, seed=x)
-    before Hydra launches any job, naming the key and what it accepts."""
-    check_group_choices(overrides)
-    for item in overrides:
-        if "=" not in item:
-            continue
-        key, value = item.lstrip("+").split("=", 1)
-        if key not in NUMERIC_KEYS:
-            continue
-        kind, lower, what = NUMERIC_KEYS[key]
-        try:
-            values = _sweep_values(value)
-        except ValueError:
-            raise ConfigError(
-                f"{key}={value!r}: not a valid value or range; expected {what}") from None
-        for v in values:
-            try:
-                number = kind(v) if kind is float else int(v)
-            except ValueError:
-                raise ConfigError(f"{key}={v!r}: not a number; expected {what}") from None
-            if lower is not None and not number > lower:
-                raise ConfigError(f"{key}={v!r}: out of range; expected {what}")
-
-
 def require(cond: bool, key: str, message: str, value) -> None:
     """Raise a ConfigError naming `key` unless `cond` holds."""
     if not cond:
@@ -110,3 +71,330 @@ def require(cond: bool, key: str, message: str, value) -> None:
 def subtree(cfg: DictConfig, key: str) -> dict:
     """A resolved plain-dict copy of one config subtree (what an artifact is keyed by)."""
     return OmegaConf.to_container(cfg[key], resolve=True)
+
+
+# ---------------------------------------------------------------- paths -------------------
+
+PROJECT_ROOT = CONF_DIR.parent
+
+
+def project_path(path) -> str:
+    """`path` made absolute: as given if absolute, else under the project root (never the
+    current folder), normalised (so `p3/` and `p3` are the same folder)."""
+    p = Path(str(path)).expanduser()
+    if not p.is_absolute():
+        p = PROJECT_ROOT / p
+    return os.path.normpath(str(p))
+
+
+def _register_resolvers() -> None:
+    if not OmegaConf.has_resolver("dac.path"):
+        OmegaConf.register_new_resolver("dac.path", project_path)
+    if not OmegaConf.has_resolver("dac.unique"):
+        # one token per process: a single run's folder suffix, so two runs started in the
+        # same second (or the same microsecond on two machines) never share a folder
+        token = f"{os.getpid()}-{secrets.token_hex(3)}"
+        OmegaConf.register_new_resolver("dac.unique", lambda: token)
+
+
+_register_resolvers()
+
+
+def paths(overrides: list[str] | None = None) -> dict[str, Path]:
+    """The study's folders (`paths.*` of the composed config: outputs, artifacts, multirun,
+    figures), absolute, honouring DAC_OUTPUTS."""
+    cfg = compose(overrides)
+    return {k: Path(v) for k, v in OmegaConf.to_container(cfg.paths, resolve=True).items()}
+
+
+# ---------------------------------------------------------------- validation --------------
+# Table-driven: key (fnmatch pattern over dotted keys) -> Rule. A key matching several
+# patterns takes the first. Every number of the composed config must be finite and of the
+# type of its default (so `sim.duration_s=abc` or an empty value fails for any numeric key,
+# listed here or not); the keys listed here must also lie in their range. Other sessions add
+# their keys with `add_rules({...})`; cross-key checks live in each module's `validate(cfg)`
+# and are collected by `VALIDATORS`.
+
+
+@dataclass(frozen=True)
+class Rule:
+    """Allowed values of a numeric key: kind ("int" or "float") and bounds (None: open)."""
+
+    kind: str = "float"
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def describe(self) -> str:
+        what = "an integer" if self.kind == "int" else "a finite number"
+        def num(x):
+            return f"{int(x)}" if self.kind == "int" else f"{x:g}"
+
+        parts = []
+        if self.lo is not None:
+            parts.append(f"{'>' if self.lo_open else '>='} {num(self.lo)}")
+        if self.hi is not None:
+            parts.append(f"{'<' if self.hi_open else '<='} {num(self.hi)}")
+        return what + (" " + " and ".join(parts) if parts else "")
+
+    def ok(self, x) -> bool:
+        if self.kind == "int" and (isinstance(x, bool) or not isinstance(x, int)):
+            return False
+        if self.lo is not None and not (x > self.lo if self.lo_open else x >= self.lo):
+            return False
+        return self.hi is None or (x < self.hi if self.hi_open else x <= self.hi)
+
+
+POS = Rule("float", 0.0, lo_open=True)
+NONNEG = Rule("float", 0.0)
+POS_INT = Rule("int", 1)
+NONNEG_INT = Rule("int", 0)
+UNIT_OPEN = Rule("float", 0.0, 1.0, lo_open=True, hi_open=True)
+UNIT = Rule("float", 0.0, 1.0)
+
+RULES: dict[str, Rule] = {
+    "seed": Rule("int", 0, 2**32 - 1),
+    "rate": POS,
+    "study.jobs": POS_INT,
+    # the pairwise MDP and its solver
+    "mdp.dt": POS,
+    "mdp.grid.*.n": POS_INT,
+    "mdp.noise.w_*": UNIT,
+    "mdp.noise.*": NONNEG,
+    "mdp.reward.rho_nmac": POS,
+    "mdp.reward.*": NONNEG,
+    "mdp.solver.discount": UNIT_OPEN,
+    "mdp.solver.tolerance": POS,
+    "mdp.solver.max_sweeps": POS_INT,
+    "mdp.solver.chunk_states": POS_INT,
+    "mdp.solver.threads": POS_INT,
+    # simulators
+    "sim.dt": POS,
+    "sim.speed": POS,
+    "sim.duration_s": POS,
+    "sim.square_m": POS,
+    "sim.n_initial": NONNEG_INT,
+    "sim.max_airborne": POS_INT,
+    "sim.*radius*": POS,
+    "sim.sensing_range": POS,
+    "sim.min_separation": NONNEG,
+    "sim.episodes": POS_INT,
+    "sim.batch_episodes": POS_INT,
+    "sim.n_angles": POS_INT,
+    "sim.max_steps": POS_INT,
+    "sim.samples": POS_INT,
+    "sim.cells": Rule("int", 2),
+    "sim.extent": POS,
+    "sim.dest_distance": POS,
+    "sim.rho_min": NONNEG,
+    "sim.steering.*": POS,
+    # the corrected CAS and its training
+    "cas.w_c": UNIT,
+    "cas.train_seed": Rule("int", 0, 2**32 - 1),
+    "cas.threads": POS_INT,
+    "correction.w_c": UNIT,
+    "correction.sensing_range": POS,
+    "correction.scale.*": POS,
+    "correction.dqn.discount": UNIT_OPEN,
+    "correction.dqn.lr": POS,
+    "correction.dqn.eps_*": UNIT,
+    "correction.dqn.per_*": NONNEG,
+    "correction.dqn.hidden.*": POS_INT,
+    "correction.dqn.learning_starts": NONNEG_INT,
+    "correction.dqn.log_every": POS_INT,
+    "correction.dqn.checkpoint_every": NONNEG_INT,
+    "correction.dqn.*": Rule("float", 0.0, lo_open=True),
+    "correction.env.n_envs": POS_INT,
+    "correction.env.max_steps": POS_INT,
+    "correction.env.n_intruders.*": POS_INT,
+    "correction.env.*radius*": POS,
+    "correction.env.*speed*": POS,
+    "correction.reward.*": NONNEG,
+}
+
+# keys that hold numbers but are not checked (none yet: a place for exceptions)
+UNCHECKED: set[str] = set()
+
+
+def add_rules(rules: dict[str, Rule], first: bool = True) -> None:
+    """Register rules for new keys (placed before the existing ones when `first`)."""
+    global RULES
+    RULES = {**rules, **RULES} if first else {**RULES, **rules}
+
+
+def rule_for(key: str, default=None) -> Rule | None:
+    """The rule of `key`: an exact entry always; a wildcard entry only where the default
+    value is a number (so `correction.dqn.*` does not claim `dueling: true`)."""
+    if key in RULES:
+        return RULES[key]
+    for pattern, rule in RULES.items():
+        if fnmatch.fnmatchcase(key, pattern) and _is_number(default):
+            return rule
+    return None
+
+
+def _leaves(node, prefix: str = ""):
+    """(dotted key, value) of every scalar leaf of a nested dict/list."""
+    items = node.items() if isinstance(node, dict) else enumerate(node)
+    for k, v in items:
+        if isinstance(v, dict | list):
+            yield from _leaves(v, f"{prefix}{k}.")
+        else:
+            yield f"{prefix}{k}", v
+
+
+def _flat(cfg) -> dict:
+    data = cfg if isinstance(cfg, dict) else OmegaConf.to_container(cfg, resolve=True)
+    data = {k: v for k, v in data.items() if k != "hydra"}
+    return dict(_leaves(data))
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def check_values(cfg, reference=None) -> None:
+    """Type and range of every number in `cfg`: a non-number where the default (`reference`,
+    the config with the same group choices but no value overrides) holds a number, an
+    empty value, a non-finite number, or a value outside its `RULES` range."""
+    flat = _flat(cfg)
+    ref = _flat(reference) if reference is not None else {}
+    for key, value in flat.items():
+        if key in UNCHECKED:
+            continue
+        rule = rule_for(key, ref.get(key))
+        expects_number = rule is not None or _is_number(ref.get(key))
+        if not expects_number:
+            continue
+        allowed = (rule or Rule("int" if isinstance(ref.get(key), int) else "float")).describe()
+        if value is None or value == "":
+            if ref.get(key) is None and key in ref:
+                continue  # an optional key, null by default
+            raise ConfigError(f"{key}={value!r}: empty value; expected {allowed}")
+        if not _is_number(value):
+            if isinstance(value, list | dict) or rule is None and key not in ref:
+                continue
+            raise ConfigError(f"{key}={value!r}: not a number; expected {allowed}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{key}={value!r}: not finite; expected {allowed}")
+        if rule is not None:
+            if rule.kind == "int" and isinstance(value, float) and value.is_integer() \
+                    and isinstance(ref.get(key), float):
+                pass
+            elif not rule.ok(value):
+                raise ConfigError(f"{key}={value!r}: out of range; expected {allowed}")
+
+
+def _check_mdp(cfg) -> None:
+    from dac.grid import Grid
+    from dac.mdp import PairwiseModel
+
+    grid = Grid.from_config(cfg.mdp.grid)
+    PairwiseModel.from_config(cfg.mdp, grid.rho_max)
+
+
+def _check_sim(cfg) -> None:
+    from dac.sim import validate
+
+    validate(cfg)
+
+
+def _check_dqn(cfg) -> None:
+    if "correction" in cfg and "dqn" in cfg.correction:
+        from dac.correction.dqn import validate
+
+        validate(cfg.correction.dqn)
+
+
+def _check_cas(cfg) -> None:
+    cas = cfg.cas
+    if "encoding" in cas and "correction" in cfg:
+        require(str(cas.encoding) == str(cfg.correction.encoding), "correction",
+                f"cas={cas.name} flies the {cas.encoding} encoding; drop the correction= "
+                f"override (cas={cas.name} selects correction={cas.encoding})",
+                str(cfg.correction.name))
+
+
+# every cross-key check run on each composed cell, in this order (extend by appending)
+VALIDATORS: list = [_check_mdp, _check_sim, _check_dqn, _check_cas]
+
+
+def validate(cfg, reference=None) -> None:
+    """Every check of a composed config (numbers first, then the modules' own checks);
+    raises ConfigError naming the first bad key."""
+    check_values(cfg, reference)
+    for check in VALIDATORS:
+        try:
+            check(cfg)
+        except ConfigError:
+            raise
+        except (TypeError, ValueError, KeyError) as err:  # a value of the wrong kind
+            raise ConfigError(f"{check.__name__[7:]}: invalid config ({err})") from None
+
+
+# mean distance between two points drawn uniformly in a unit square (closed form)
+_MEAN_SQUARE_DISTANCE = (2 + math.sqrt(2) + 5 * math.log(1 + math.sqrt(2))) / 15
+
+
+def expected_airborne(cfg) -> float:
+    """Expected number of aircraft in the air in an airspace run (Little's law): the initial
+    ones plus take-offs per second times the mean straight flight time (or the run's
+    duration, if shorter). A CAS lengthens routes a little; this is the guard's scale."""
+    sim = cfg.sim
+    per_s = float(cfg.rate) * (float(sim.square_m) / 1000.0) ** 2 / 3600.0
+    flight_s = _MEAN_SQUARE_DISTANCE * float(sim.square_m) / float(sim.speed)
+    return float(sim.n_initial) + per_s * min(flight_s, float(sim.duration_s))
+
+
+def _check_airborne(cfg) -> None:
+    """Memory guard: refuse an airspace run whose expected airborne count exceeds
+    `sim.max_airborne` (each aircraft costs state, and pairs grow with its square)."""
+    sim = cfg.sim
+    if str(sim.name) != "airspace" or "max_airborne" not in sim:
+        return
+    n = expected_airborne(cfg)
+    if n > sim.max_airborne:
+        per_rate = (n - float(sim.n_initial)) / float(cfg.rate)
+        rate_max = (float(sim.max_airborne) - float(sim.n_initial)) / per_rate
+        raise ConfigError(
+            f"rate={cfg.rate!r}: expected {n:.3g} aircraft airborne, more than "
+            f"sim.max_airborne={sim.max_airborne}; allowed with these sim settings: "
+            f"0 < rate <= {rate_max:.4g} (or raise sim.max_airborne)")
+
+
+VALIDATORS.insert(1, _check_airborne)
+
+
+def compose_many(jobs: list[list[str]]):
+    """Yield (overrides, cfg, reference) per job, inside one Hydra initialisation; the
+    reference is the job composed with its group choices only (its typed defaults)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    if GlobalHydra.instance().is_initialized():
+        GlobalHydra.instance().clear()
+    refs: dict[tuple, DictConfig] = {}
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        for job in jobs:
+            check_group_choices(job)
+            choices = tuple(o for o in job if _is_choice(o))
+            try:
+                cfg = hydra_compose(config_name="config", overrides=job)
+                if choices not in refs:
+                    refs[choices] = hydra_compose(config_name="config", overrides=list(choices))
+                OmegaConf.to_container(cfg, resolve=True)  # interpolation errors surface here
+            except (HydraException, OmegaConfBaseException) as err:
+                raise ConfigError(" ".join(str(err).split())[:400]) from None
+            yield job, cfg, refs[choices]
+
+
+def _is_choice(override: str) -> bool:
+    """Whether `override` picks a config-group option (`mdp=small`, `experiment=smoke`)."""
+    if "=" not in override:
+        return False
+    key = override.split("=", 1)[0].lstrip("+~")
+    return "." not in key and (CONF_DIR / key).is_dir()

@@ -1,29 +1,41 @@
-"""Result files: one parquet per job, tidy rows, the config kept beside the numbers.
+"""Result files: one parquet per job, tidy rows, the config and its keys beside the numbers.
 
 Each file holds the rows of one experiment cell (`run_experiment`), plus
 - columns `choice_<group>` for every config-group choice (cas, mdp, sim, ...) and
   `overrides` (the job's command-line overrides, space-separated), so a row can be traced;
+- columns `result_key`, `table_key`, `network_key`: hashes of what determined the result
+  (`result_keys(cfg)`), also in the metadata under `dac.keys` (JSON, with the key configs);
 - the fully resolved config as YAML in the parquet metadata under `dac.config`.
 
-`load_results(root)` reads every parquet under a folder back into one DataFrame;
-`airspace_table(df)` gives mean and standard error over seeds per (cas, rate), with D_TV
-against No CAS at the same rate and seed.
+A cell is complete (`is_complete`) when its parquet is readable and its `result_key` matches
+the current config's: the config less what does not change a result (paths, Hydra, launcher,
+progress bars, thread counts, the study's bookkeeping, the sweep's name), plus the key of the
+Q table (with `dac.vi.MODEL_VERSION`) and of the correction network the CAS flies.
+
+`load_results(root)` reads every parquet under a folder into one DataFrame; it reports every
+unreadable file and fails (`strict=False`: skips them with a warning); a missing folder or
+one without results is an error that names it. The analysis (variants, repeats, D_TV,
+summary tables) is in `dac.analysis`.
 """
 
 from __future__ import annotations
 
+import copy
+import json
+import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 from omegaconf import OmegaConf
 
 from dac import metrics
-from dac.artifacts import atomic_write
+from dac.artifacts import atomic_write, config_hash
 
 CONFIG_KEY = b"dac.config"
+KEYS_KEY = b"dac.keys"
+KEY_COLUMNS = ("result_key", "table_key", "network_key")
 
 AIRSPACE_COLUMNS = ("cas", "rate", "seed", "duration_s", "nmac_paper", "nmac_events_per_fh",
                     "route_len_norm", "alert_frac", "flight_hours", "flights_created",
@@ -33,26 +45,89 @@ STRESS_COLUMNS = ("cas", "n_aircraft", "seed", "episodes", "p_nmac", "p_nmac_se"
 ALERTS_COLUMNS = ("cas", "n_intruders", "samples", "alert_freq")
 COLUMNS = {"airspace": AIRSPACE_COLUMNS, "stress": STRESS_COLUMNS, "alerts": ALERTS_COLUMNS}
 
+# config keys that do not change a result: where files go, Hydra and its launcher, the
+# study's bookkeeping (its stage lists, seeds and rates to sweep: each cell has its own
+# seed and rate), progress bars, thread counts and logging cadence
+NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progress",
+                   "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
+                   "correction.dqn.log_every", "correction.dqn.checkpoint_every",
+                   "cas.threads", "cas.train_if_missing")
+# CAS options that fly no solved table (every other one is keyed by the table it reads)
+TABLE_FREE_CAS = ("nocas",)
 
-def with_config_columns(df: pd.DataFrame, choices: dict, overrides: list[str]) -> pd.DataFrame:
-    """Add `choice_<group>` columns and the `overrides` string to every row."""
+
+class ResultsError(RuntimeError):
+    """Results that cannot be used as they are: a missing or empty folder, unreadable files."""
+
+
+def _drop(tree: dict, dotted: str) -> None:
+    *parents, leaf = dotted.split(".")
+    for p in parents:
+        tree = tree.get(p)
+        if not isinstance(tree, dict):
+            return
+    tree.pop(leaf, None)
+
+
+def result_config(cfg) -> dict:
+    """The resolved config less `NON_RESULT_KEYS` (a plain dict)."""
+    data = cfg if isinstance(cfg, dict) else OmegaConf.to_container(cfg, resolve=True)
+    data = copy.deepcopy(data)
+    for key in NON_RESULT_KEYS:
+        _drop(data, key)
+    return data
+
+
+def flies_table(cfg) -> bool:
+    return str(cfg.cas.name) not in TABLE_FREE_CAS
+
+
+def flies_network(cfg) -> bool:
+    return str(cfg.cas.name).startswith("corrected_")
+
+
+def result_keys(cfg) -> dict:
+    """Hashes of what determines the result of `cfg` (nothing is built or loaded):
+    `table_key` (the Q table's artifact key, with MODEL_VERSION; "" for a CAS without a
+    table), `network_key` (the correction network flown; "" for none) and `result_key`
+    over the result config and both."""
+    from dac.vi import table_key
+
+    table = config_hash(table_key(OmegaConf.to_container(cfg.mdp, resolve=True))) \
+        if flies_table(cfg) else ""
+    network = ""
+    if flies_network(cfg):
+        from dac.correction.policy import flown_network_key
+
+        network = config_hash(flown_network_key(cfg))
+    result = config_hash({"config": result_config(cfg), "table": table, "network": network})
+    return {"result_key": result, "table_key": table, "network_key": network}
+
+
+def with_config_columns(df: pd.DataFrame, choices: dict, overrides: list[str],
+                        keys: dict | None = None) -> pd.DataFrame:
+    """Add `choice_<group>` columns, the `overrides` string and the key columns to every row."""
     df = df.copy()
     for group, option in sorted(choices.items()):
         if "/" in group or group.startswith("hydra"):
             continue  # Hydra's own groups (launcher, sweeper, ...)
         df[f"choice_{group}"] = "" if option is None else str(option)
     df["overrides"] = " ".join(overrides)
+    for k, v in (keys or {}).items():
+        df[k] = v
     return df
 
 
-def write_parquet(df: pd.DataFrame, path, cfg=None) -> Path:
-    """Write `df` to `path` atomically, with the resolved config in the metadata."""
+def write_parquet(df: pd.DataFrame, path, cfg=None, keys: dict | None = None) -> Path:
+    """Write `df` to `path` atomically, with the resolved config and the keys in the metadata."""
     path = Path(path)
     table = pa.Table.from_pandas(df, preserve_index=False)
+    meta = dict(table.schema.metadata or {})
     if cfg is not None:
-        meta = dict(table.schema.metadata or {})
         meta[CONFIG_KEY] = OmegaConf.to_yaml(cfg, resolve=True).encode()
-        table = table.replace_schema_metadata(meta)
+    if keys is not None:
+        meta[KEYS_KEY] = json.dumps(keys, sort_keys=True).encode()
+    table = table.replace_schema_metadata(meta)
     with atomic_write(path) as tmp:
         pq.write_table(table, tmp)
     return path
@@ -64,61 +139,88 @@ def read_config(path):
     return OmegaConf.create(meta[CONFIG_KEY].decode()) if CONFIG_KEY in meta else None
 
 
-def is_complete(path, cfg) -> bool:
-    """Whether `path` holds a readable result written with the same config as `cfg` (so an
-    interrupted sweep, run again, can skip the cell). The sweep's name does not count."""
+def read_keys(path) -> dict | None:
+    """The result, table and network keys stored in a result file (None if absent)."""
+    meta = pq.read_schema(path).metadata or {}
+    return json.loads(meta[KEYS_KEY].decode()) if KEYS_KEY in meta else None
+
+
+def stored_state(path, keys: dict) -> str:
+    """Why the file at `path` is or is not the result of `keys`: "missing", "unreadable",
+    "empty", "no keys" (written before keys were stored), "changed: <what>" or "complete"."""
     path = Path(path)
     if not path.exists():
-        return False
+        return "missing"
     try:
-        stored = read_config(path)
+        stored = read_keys(path)
         rows = pq.read_metadata(path).num_rows
     except Exception:
-        return False
-    if stored is None or rows == 0:
-        return False
-    current = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
-    for c in (stored, current):
-        c.pop("sweep_id", None)
-    return OmegaConf.to_yaml(stored) == OmegaConf.to_yaml(current)
+        return "unreadable"
+    if rows == 0:
+        return "empty"
+    if stored is None:
+        return "no keys"
+    changed = [k.removesuffix("_key") for k in KEY_COLUMNS if k != "result_key"
+               and stored.get(k) != keys.get(k)]
+    if stored.get("result_key") != keys.get("result_key"):
+        return "changed: " + (", ".join(changed) if changed else "config")
+    return "complete"
 
 
-def load_results(root, pattern: str = "**/*.parquet") -> pd.DataFrame:
-    """Every result file under `root`, concatenated, with a `path` column."""
-    frames = []
-    for path in sorted(Path(root).glob(pattern)):
-        df = pd.read_parquet(path)
+def is_complete(path, cfg) -> bool:
+    """Whether `path` holds a readable result of the same result key as `cfg`."""
+    return stored_state(path, result_keys(cfg)) == "complete"
+
+
+def parquet_files(root) -> list[Path]:
+    root = Path(root)
+    if root.is_file():
+        return [root]
+    return sorted(root.rglob("*.parquet")) if root.is_dir() else []
+
+
+def load_results(root, pattern: str = "**/*.parquet", strict: bool = True,
+                 columns: list[str] | None = None) -> pd.DataFrame:
+    """Every result file under `root`, concatenated, with a `path` column.
+
+    A missing `root`, or one without any parquet file, raises ResultsError naming it. Every
+    file that cannot be read is reported on stderr; with `strict` (the default) the load
+    then fails, else those files are skipped."""
+    root = Path(root)
+    if not root.exists():
+        raise ResultsError(f"results folder {root} does not exist")
+    files = [root] if root.is_file() else sorted(root.glob(pattern))
+    if not files:
+        raise ResultsError(f"no result files (*.parquet) under {root}")
+    frames, bad = [], []
+    for path in files:
+        try:
+            df = pd.read_parquet(path, columns=columns)
+        except Exception as err:
+            bad.append(path)
+            print(f"[{'error' if strict else 'warn'}] cannot read {path}: "
+                  f"{type(err).__name__}: {' '.join(str(err).split())[:200]}",
+                  file=sys.stderr, flush=True)
+            continue
         df["path"] = str(path)
         frames.append(df)
+    if bad and strict:
+        raise ResultsError(f"{len(bad)} unreadable result file(s) under {root} (listed above); "
+                           "delete or rerun them (a rerun of the sweep redoes them), or load "
+                           "with strict=False to skip them")
+    if bad:
+        print(f"[warn] skipped {len(bad)} unreadable file(s) under {root}", file=sys.stderr,
+              flush=True)
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-
-
-def add_d_tv(df: pd.DataFrame, reference: str = "nocas") -> pd.DataFrame:
-    """Add `d_tv`: total variation between a row's encounter distribution and the reference
-    CAS's at the same rate and seed (common random numbers make the pairing meaningful)."""
-    bins = list(metrics.ENCOUNTER_BINS)
-    ref = df[df["cas"] == reference].drop_duplicates(["rate", "seed"]).set_index(["rate", "seed"])
-    out = df.copy()
-    d_tv = []
-    for _, row in out.iterrows():
-        key = (row["rate"], row["seed"])
-        d_tv.append(metrics.total_variation(row[bins].to_numpy(float),
-                                            ref.loc[key, bins].to_numpy(float))
-                    if key in ref.index else np.nan)
-    out["d_tv"] = d_tv
-    return out
 
 
 def airspace_table(df: pd.DataFrame, values=("nmac_paper", "nmac_events_per_fh",
                                              "route_len_norm", "d_tv", "alert_frac")):
-    """Mean and standard error over seeds per (cas, rate): columns `<value>` and
-    `<value>_se`, plus `seeds`."""
-    if "d_tv" in values and "d_tv" not in df:
-        df = add_d_tv(df)
-    rows = []
-    for (cas, rate), g in df.groupby(["cas", "rate"], sort=True):
-        row = {"cas": cas, "rate": rate, "seeds": g["seed"].nunique()}
-        for v in values:
-            row[v], row[f"{v}_se"] = metrics.mean_se(g[v])
-        rows.append(row)
-    return pd.DataFrame(rows)
+    """Mean and standard error over seeds per (cas, variant, rate): `dac.analysis`'s
+    airspace summary (variants kept apart, repeats counted once, one D_TV)."""
+    from dac import analysis
+
+    if "label" not in df:
+        df = analysis.drop_repeats(analysis.add_labels(df, verbose=False), "airspace",
+                                   verbose=False)
+    return analysis.airspace_summary(df, values)

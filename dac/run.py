@@ -4,11 +4,15 @@
     python -m dac.run -m cas=all rate=5,10,20,40,60 seed=0,1,2
     python -m dac.run sim=stress cas=vicas_closest
 
-Validates the config (and the CAS name) before anything runs, dispatches to
-`dac.sim.run_experiment`, writes `<sim.name>.parquet` atomically into the Hydra job directory
-(config choices and overrides as columns, the resolved config in the metadata) and prints a
-one-line summary. `cas=all` expands to every option of the `cas` config group (and turns on
-multirun).
+Every cell of the command line is composed and validated before any job starts (a bad value:
+one line naming the key and its allowed range, exit code 2). Each job dispatches to
+`dac.sim.run_experiment`, writes `<sim.name>.parquet` atomically into its Hydra job folder
+(config choices, overrides and result keys as columns, the resolved config and the keys in
+the metadata) and prints a one-line summary. A single run's folder is
+`<paths.outputs>/runs/<date>/<time>_<sim>_<cas>_rate<rate>_seed<seed>_<pid>-<token>`; a
+multirun's is `<paths.multirun>/<sweep_id>/<overrides>`, and a cell whose parquet holds the
+same result key is skipped (resume). `cas=all` expands to every option of the `cas` group
+(and turns on multirun). SIGINT/SIGTERM end the launcher's workers too.
 """
 
 from __future__ import annotations
@@ -21,9 +25,9 @@ import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from dac import results
-from dac.config import CONF_DIR, ConfigError, check_overrides, group_options
-from dac.sim import run_experiment
+from dac import entry, results
+from dac.config import CONF_DIR, ConfigError, validate
+from dac.entry import expand_all  # noqa: F401  (re-exported: part of this command's API)
 
 SUMMARY = {
     "airspace": ("nmac_paper", "nmac_events_per_fh", "route_len_norm", "alert_frac",
@@ -33,57 +37,63 @@ SUMMARY = {
 }
 
 
-def expand_all(argv: list[str]) -> list[str]:
-    """Replace `cas=all` by the comma list of every CAS option (multirun turned on)."""
-    out = []
-    expanded = False
-    for arg in argv:
-        if arg == "cas=all":
-            arg = "cas=" + ",".join(group_options("cas"))
-            expanded = True
-        out.append(arg)
-    if expanded and not ({"-m", "--multirun"} & set(out)):
-        out.insert(0, "--multirun")
-    return out
+def cell_name(cfg) -> str:
+    head = f"{cfg.sim.name} cas={cfg.cas.name} seed={cfg.seed}"
+    if str(cfg.sim.name) == "airspace":
+        head += f" rate={cfg.rate:g}"
+    return head
 
 
 def summary_line(cfg, df: pd.DataFrame, path: Path) -> str:
-    name = str(cfg.sim.name)
-    head = f"{name} cas={cfg.cas.name} seed={cfg.seed}"
-    if name == "airspace":
-        head += f" rate={cfg.rate:g}"
-    keys = [k for k in SUMMARY.get(name, ()) if k in df]
+    keys = [k for k in SUMMARY.get(str(cfg.sim.name), ()) if k in df]
     if len(df) == 1:
         parts = [f"{k}={df[k].iloc[0]:.4g}" for k in keys]
     else:
         parts = [f"{k}=[{' '.join(f'{v:.4g}' for v in df[k])}]" for k in keys]
         parts.insert(0, f"rows={len(df)}")
-    return f"{head}: {' '.join(parts)} -> {path}"
+    return f"{cell_name(cfg)}: {' '.join(parts)} -> {path}"
+
+
+def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]) -> dict:
+    """Run (or find complete) the cell of `cfg` in `out_dir`; returns its summary:
+    {path, skipped, rows, <summary values of a one-row result>}."""
+    validate(cfg)
+    path = Path(out_dir) / f"{cfg.sim.name}.parquet"
+    keys = results.result_keys(cfg)
+    state = results.stored_state(path, keys)
+    if state == "complete":
+        print(f"{cell_name(cfg)}: complete, skipped -> {path}", flush=True)
+        return {"path": str(path), "skipped": True}
+    if state not in ("missing",):
+        print(f"[note] {path}: {state}; running the cell again and replacing it",
+              file=sys.stderr, flush=True)
+    from dac.sim import run_experiment
+
+    df = run_experiment(cfg)
+    df = results.with_config_columns(df, choices, overrides, keys)
+    results.write_parquet(df, path, cfg, keys)
+    print(summary_line(cfg, df, path), flush=True)
+    out = {"path": str(path), "skipped": False, "rows": len(df)}
+    if len(df) == 1:
+        out.update({k: float(df[k].iloc[0]) for k in SUMMARY.get(str(cfg.sim.name), ())
+                    if k in df})
+    return out
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
-def main(cfg: DictConfig) -> None:
+def main(cfg: DictConfig) -> dict | None:
+    """Hydra's task function: one cell; returns its summary dict (what a sweeper reads)."""
     hc = HydraConfig.get()
-    path = Path(hc.runtime.output_dir) / f"{cfg.sim.name}.parquet"
-    if results.is_complete(path, cfg):
-        print(f"{cfg.sim.name} cas={cfg.cas.name} seed={cfg.seed}: complete, skipped -> {path}",
-              flush=True)
-        return
     try:
-        df = run_experiment(cfg)
+        return run_cell(cfg, Path(hc.runtime.output_dir), dict(hc.runtime.choices),
+                        list(hc.overrides.task))
     except ConfigError as err:
-        sys.exit(f"error: {err}")
-    df = results.with_config_columns(df, dict(hc.runtime.choices), list(hc.overrides.task))
-    results.write_parquet(df, path, cfg)
-    print(summary_line(cfg, df, path), flush=True)
+        entry.fail(str(err))
 
 
 def cli() -> None:
-    sys.argv[1:] = expand_all(sys.argv[1:])
-    try:
-        check_overrides(sys.argv[1:])
-    except ConfigError as err:
-        sys.exit(f"error: {err}")
+    sys.argv[1:] = entry.guard(sys.argv[1:], __doc__, "python -m dac.run")
+    entry.handle_signals()
     main()
 
 

@@ -14,3 +14,7 @@ n_initial: 100
 arrival_radius: 150.0
 # initial heading: "uniform" (SPEC) or "destination" (pointing at it)
 initial_heading: uniform
+# memory guard: a run whose expected airborne count (initial flights plus take-offs per s
+# times the mean straight flight time) exceeds this is refused before it starts; the
+# paper's densest cell (rate 60) has about 270 airborne
+max_airborne: 5000

@@ -130,6 +130,20 @@ class CorrectedCAS:
         return adv
 
 
+def flown_train_cfg(cfg):
+    """The config the flown network was trained with: `cfg` with the seed of `cas.train_seed`
+    (the top-level seed is the traffic's)."""
+    train_cfg = copy.deepcopy(cfg)
+    OmegaConf.set_struct(train_cfg, False)
+    train_cfg.seed = int(cfg.cas.get("train_seed", cfg.seed))
+    return train_cfg
+
+
+def flown_network_key(cfg) -> dict:
+    """The artifact key of the network a corrected CAS of `cfg` flies (nothing is built)."""
+    return network_key(flown_train_cfg(cfg))
+
+
 def corrected_cas(cfg) -> CorrectedCAS:
     """Factory for `cas=corrected_sector` / `cas=corrected_closest` (the dac.cas registry)."""
     from dac.vi import table_from_config
@@ -143,9 +157,7 @@ def corrected_cas(cfg) -> CorrectedCAS:
     # a forward pass of this small net is per-op overhead: extra intra-op threads only
     # contend (12.9 ms vs 1.1 ms per airspace step with 155 aircraft on 2 busy cores)
     torch.set_num_threads(int(cas.get("threads", 1)))
-    train_cfg = copy.deepcopy(cfg)
-    OmegaConf.set_struct(train_cfg, False)
-    train_cfg.seed = int(cas.get("train_seed", cfg.seed))
+    train_cfg = flown_train_cfg(cfg)
     table = table_from_config(cfg, progress=False)
     net, _, _ = load_or_train(train_cfg, table, progress=bool(cfg.get("sim", {}).get(
         "progress", True)), allow_train=bool(cas.get("train_if_missing", True)))

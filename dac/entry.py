@@ -1,0 +1,176 @@
+"""The one way into every command (`dac.run`, `dac.solve`, `dac.train`, `dac.study`).
+
+`guard(argv, doc)` runs before Hydra starts any job: it expands `cas=all`, enumerates EVERY
+cell of a multirun (comma lists, `range()`, `choice()`, `glob()`), composes each one and
+validates the whole composed config (`dac.config.validate`: types and ranges of every number,
+the grid, the model, the reward, the simulator, the correction, the CAS, the airborne-count
+memory guard). A bad value ends the command with one line on stderr naming the key and the
+allowed range, exit code 2, no traceback. `--help` prints the command's own help.
+
+`handle_signals()` makes SIGINT/SIGTERM end the command's child processes (joblib's loky
+workers, a study's stage commands) before it exits, so nothing keeps running or writing.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import sys
+
+from dac.config import ConfigError, compose_many, group_options, validate
+
+EXIT_BAD_INPUT = 2
+# overrides that configure Hydra or the launcher, not the result (not composed into cells)
+_HYDRA_FLAGS_WITH_VALUE = ("--config-name", "-cn", "--config-path", "-cp", "--config-dir",
+                           "-cd", "--experimental-rerun", "--info", "-i")
+
+
+def fail(message: str, code: int = EXIT_BAD_INPUT):
+    """Print `error: message` (one line) on stderr and exit with `code`."""
+    print(f"error: {message}", file=sys.stderr, flush=True)
+    raise SystemExit(code)
+
+
+def expand_all(argv: list[str]) -> list[str]:
+    """Replace `cas=all` by the comma list of every CAS option (multirun turned on)."""
+    out = []
+    expanded = False
+    for arg in argv:
+        if arg == "cas=all":
+            arg = "cas=" + ",".join(group_options("cas"))
+            expanded = True
+        out.append(arg)
+    if expanded and not ({"-m", "--multirun"} & set(out)):
+        out.insert(0, "--multirun")
+    return out
+
+
+def split_argv(argv: list[str]) -> tuple[list[str], list[str]]:
+    """(flags, overrides) of a Hydra command line."""
+    flags, overrides = [], []
+    it = iter(argv)
+    for arg in it:
+        if arg in _HYDRA_FLAGS_WITH_VALUE:
+            flags += [arg, next(it, "")]
+        elif arg.startswith("-"):
+            flags.append(arg)
+        else:
+            overrides.append(arg)
+    return flags, overrides
+
+
+def cells(overrides: list[str], multirun: bool) -> list[list[str]]:
+    """The override list of every job of the command line (one for a single run). Sweeps
+    the launcher's sweeper samples itself (`interval()`) are left at their default here."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import Glob, IntervalSweep
+    from hydra.errors import HydraException
+
+    try:
+        parsed = OverridesParser.create().parse_overrides(overrides)
+    except HydraException as err:
+        fail(f"cannot parse the overrides: {_one_line(err)}")
+    axes = []
+    for o in parsed:
+        key = o.get_key_element()
+        if not o.is_sweep_override():
+            axes.append([o.input_line])
+            continue
+        if not multirun:
+            fail(f"{o.input_line}: a sweep needs --multirun (-m)")
+        value = o.value()
+        if isinstance(value, IntervalSweep):
+            continue
+        if isinstance(value, Glob):
+            values = value.filter(group_options(key.lstrip("+~")))
+        else:
+            values = list(o.sweep_string_iterator())
+        if not values:
+            fail(f"{o.input_line}: the sweep has no values")
+        axes.append([f"{key}={v}" for v in values])
+    return [list(c) for c in itertools.product(*axes)]
+
+
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split())
+    return text[:400]
+
+
+def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
+    """Validate the command line `argv` (every cell of a multirun) before anything runs;
+    returns the argv to hand to Hydra (with `cas=all` expanded). Exits 2 on a bad value."""
+    argv = expand_all(list(argv))
+    if {"--help", "-h"} & set(argv) and doc:
+        print(doc.strip())
+        print("\nConfig groups (group=option): " + "; ".join(
+            f"{g}: {', '.join(group_options(g))}" for g in ("cas", "correction", "experiment",
+                                                         "mdp", "sim")))
+        print(f"\nConfig overrides are Hydra's (key=value); `{prog} --hydra-help` for Hydra's "
+              "own flags. Every value is validated before anything runs.")
+        raise SystemExit(0)
+    flags, overrides = split_argv(argv)
+    if {"--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc"} & set(flags):
+        return argv
+    multirun = bool({"-m", "--multirun"} & set(flags))
+    # Hydra's own settings (launcher, run dir) are not part of a job's config
+    jobs = cells([o for o in overrides if not o.lstrip("+~").startswith("hydra")], multirun)
+    check_cells(jobs)
+    return argv
+
+
+def check_cells(jobs: list[list[str]]) -> None:
+    """Compose and validate every job's config; exit 2 naming the job and the key."""
+    try:
+        for i, (cell, cfg, reference) in enumerate(compose_many(jobs)):
+            try:
+                validate(cfg, reference)
+            except ConfigError as err:
+                where = f" (job #{i}: {' '.join(cell)})" if len(jobs) > 1 else ""
+                fail(f"{err}{where}")
+    except ConfigError as err:
+        fail(str(err))
+
+
+# ---------------------------------------------------------------- shutdown ---------------
+
+def _children():
+    import psutil
+
+    try:
+        return psutil.Process().children(recursive=True)
+    except psutil.Error:
+        return []
+
+
+def end_children(timeout: float = 10.0) -> None:
+    """Terminate every descendant process (SIGTERM, then SIGKILL after `timeout` s)."""
+    import psutil
+
+    procs = _children()
+    for p in procs:
+        try:
+            p.terminate()
+        except psutil.Error:
+            pass
+    _, alive = psutil.wait_procs(procs, timeout=timeout)
+    for p in alive:
+        try:
+            p.kill()
+        except psutil.Error:
+            pass
+
+
+def handle_signals() -> None:
+    """On SIGINT/SIGTERM: end the child processes, then exit 128 + signal number."""
+
+    def handler(signum, _frame):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        print(f"\n{signal.Signals(signum).name}: stopping (children ended; finished cells "
+              "are kept, a rerun resumes)", file=sys.stderr, flush=True)
+        end_children()
+        os._exit(128 + signum)
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
