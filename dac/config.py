@@ -7,6 +7,7 @@ tests; `validate_*` turn bad values into errors that name the key and the allowe
 from __future__ import annotations
 
 import fnmatch
+import itertools
 import math
 import os
 import secrets
@@ -202,6 +203,11 @@ RULES: dict[str, Rule] = {
     "correction.dqn.per_*": NONNEG,
     "correction.dqn.hidden.*": POS_INT,
     "correction.dqn.learning_starts": NONNEG_INT,
+    "correction.dqn.total_steps": POS_INT,
+    "correction.dqn.batch_size": POS_INT,
+    "correction.dqn.train_freq": POS_INT,
+    "correction.dqn.target_update": POS_INT,
+    "correction.dqn.buffer_size": POS_INT,
     "correction.dqn.log_every": POS_INT,
     "correction.dqn.checkpoint_every": NONNEG_INT,
     "correction.dqn.*": Rule("float", 0.0, lo_open=True),
@@ -398,3 +404,52 @@ def _is_choice(override: str) -> bool:
         return False
     key = override.split("=", 1)[0].lstrip("+~")
     return "." not in key and (CONF_DIR / key).is_dir()
+
+
+def cells(overrides: list[str], multirun: bool) -> list[list[str]]:
+    """The override list of every job of the command line (one for a single run). Sweeps
+    the launcher's sweeper samples itself (`interval()`) are left at their default here."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import Glob, IntervalSweep
+    from hydra.errors import HydraException
+
+    try:
+        parsed = OverridesParser.create().parse_overrides(overrides)
+    except HydraException as err:
+        text = " ".join(str(err).split())[:400]
+        raise ConfigError(f"cannot parse the overrides: {text}") from None
+    axes = []
+    for o in parsed:
+        key = o.get_key_element()
+        if not o.is_sweep_override():
+            axes.append([o.input_line])
+            continue
+        if not multirun:
+            raise ConfigError(f"{o.input_line}: a sweep needs --multirun (-m)")
+        value = o.value()
+        if isinstance(value, IntervalSweep):
+            continue
+        if isinstance(value, Glob):
+            values = value.filter(group_options(key.lstrip("+~")))
+        else:
+            values = list(o.sweep_string_iterator())
+        if not values:
+            raise ConfigError(f"{o.input_line}: the sweep has no values")
+        axes.append([f"{key}={v}" for v in values])
+    return [list(c) for c in itertools.product(*axes)]
+
+
+def check_jobs(jobs: list[list[str]]) -> None:
+    """Compose and validate every job; ConfigError naming the job (of several) and the key."""
+    for i, (cell, cfg, reference) in enumerate(compose_many(jobs)):
+        try:
+            validate(cfg, reference)
+        except ConfigError as err:
+            where = f" (job #{i}: {' '.join(cell)})" if len(jobs) > 1 else ""
+            raise ConfigError(f"{err}{where}") from None
+
+
+def check_overrides(overrides: list[str], multirun: bool = True) -> None:
+    """Validate a command line's overrides (every cell of a sweep) without running anything."""
+    check_jobs(cells([o for o in overrides if not o.lstrip("+~").startswith("hydra")],
+                     multirun))

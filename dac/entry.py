@@ -13,12 +13,11 @@ workers, a study's stage commands) before it exits, so nothing keeps running or 
 
 from __future__ import annotations
 
-import itertools
 import os
 import signal
 import sys
 
-from dac.config import ConfigError, compose_many, group_options, validate
+from dac.config import ConfigError, cells, check_jobs, group_options
 
 EXIT_BAD_INPUT = 2
 # overrides that configure Hydra or the launcher, not the result (not composed into cells)
@@ -60,43 +59,6 @@ def split_argv(argv: list[str]) -> tuple[list[str], list[str]]:
     return flags, overrides
 
 
-def cells(overrides: list[str], multirun: bool) -> list[list[str]]:
-    """The override list of every job of the command line (one for a single run). Sweeps
-    the launcher's sweeper samples itself (`interval()`) are left at their default here."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.core.override_parser.types import Glob, IntervalSweep
-    from hydra.errors import HydraException
-
-    try:
-        parsed = OverridesParser.create().parse_overrides(overrides)
-    except HydraException as err:
-        fail(f"cannot parse the overrides: {_one_line(err)}")
-    axes = []
-    for o in parsed:
-        key = o.get_key_element()
-        if not o.is_sweep_override():
-            axes.append([o.input_line])
-            continue
-        if not multirun:
-            fail(f"{o.input_line}: a sweep needs --multirun (-m)")
-        value = o.value()
-        if isinstance(value, IntervalSweep):
-            continue
-        if isinstance(value, Glob):
-            values = value.filter(group_options(key.lstrip("+~")))
-        else:
-            values = list(o.sweep_string_iterator())
-        if not values:
-            fail(f"{o.input_line}: the sweep has no values")
-        axes.append([f"{key}={v}" for v in values])
-    return [list(c) for c in itertools.product(*axes)]
-
-
-def _one_line(err: BaseException) -> str:
-    text = " ".join(str(err).split())
-    return text[:400]
-
-
 def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
     """Validate the command line `argv` (every cell of a multirun) before anything runs;
     returns the argv to hand to Hydra (with `cas=all` expanded). Exits 2 on a bad value."""
@@ -106,15 +68,21 @@ def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
         print("\nConfig groups (group=option): " + "; ".join(
             f"{g}: {', '.join(group_options(g))}" for g in ("cas", "correction", "experiment",
                                                          "mdp", "sim")))
-        print(f"\nConfig overrides are Hydra's (key=value); `{prog} --hydra-help` for Hydra's "
-              "own flags. Every value is validated before anything runs.")
+        hydra_help = f"; `{prog} --hydra-help` for Hydra's own flags" \
+            if "dac.study" not in prog else ""
+        print(f"\nConfig overrides are Hydra's (key=value){hydra_help}. Every value is "
+              "validated before anything runs.")
         raise SystemExit(0)
     flags, overrides = split_argv(argv)
     if {"--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc"} & set(flags):
         return argv
     multirun = bool({"-m", "--multirun"} & set(flags))
     # Hydra's own settings (launcher, run dir) are not part of a job's config
-    jobs = cells([o for o in overrides if not o.lstrip("+~").startswith("hydra")], multirun)
+    try:
+        jobs = cells([o for o in overrides if not o.lstrip("+~").startswith("hydra")],
+                     multirun)
+    except ConfigError as err:
+        fail(str(err))
     check_cells(jobs)
     return argv
 
@@ -122,12 +90,7 @@ def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
 def check_cells(jobs: list[list[str]]) -> None:
     """Compose and validate every job's config; exit 2 naming the job and the key."""
     try:
-        for i, (cell, cfg, reference) in enumerate(compose_many(jobs)):
-            try:
-                validate(cfg, reference)
-            except ConfigError as err:
-                where = f" (job #{i}: {' '.join(cell)})" if len(jobs) > 1 else ""
-                fail(f"{err}{where}")
+        check_jobs(jobs)
     except ConfigError as err:
         fail(str(err))
 

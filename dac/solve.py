@@ -1,7 +1,10 @@
 """`python -m dac.solve [overrides]`: build or load the pairwise Q table of the chosen mdp.
 
-Prints, as its last stdout line, one JSON object: states, nnz, sweeps, residual, build_s,
-solve_s, cached, path.
+    python -m dac.solve mdp=small
+
+The config is validated first (a bad value: one line naming the key and its allowed range,
+exit code 2). Progress bars only when stderr is a terminal. Prints, as its last stdout line,
+one JSON object: states, nnz, sweeps, residual, build_s, solve_s, sweep_s, cached, path.
 """
 
 from __future__ import annotations
@@ -12,21 +15,37 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from dac.config import CONF_DIR, ConfigError, check_group_choices
-from dac.vi import table_from_config
+from dac import entry
+from dac.config import CONF_DIR, ConfigError
+
+
+def run(cfg: DictConfig, progress: bool | None = None) -> dict:
+    """Solve (or find) the table of `cfg.mdp`; returns its summary dict."""
+    from dac.vi import table_from_config
+
+    if progress is None:
+        progress = sys.stderr.isatty()
+    table = table_from_config(cfg, progress=progress)
+    keys = ("states", "nnz", "sweeps", "residual", "build_s", "solve_s", "sweep_s", "cached",
+            "path")
+    return {k: table.meta.get(k) for k in keys}
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    table = table_from_config(cfg)
-    keys = ("states", "nnz", "sweeps", "residual", "build_s", "solve_s", "sweep_s", "cached",
-            "path")
-    print(json.dumps({k: table.meta.get(k) for k in keys}))
+def main(cfg: DictConfig) -> dict:
+    try:
+        out = run(cfg)
+    except ConfigError as err:
+        entry.fail(str(err))
+    print(json.dumps(out))
+    return out
+
+
+def cli() -> None:
+    sys.argv[1:] = entry.guard(sys.argv[1:], __doc__, "python -m dac.solve")
+    entry.handle_signals()
+    main()
 
 
 if __name__ == "__main__":
-    try:
-        check_group_choices(sys.argv[1:])
-        main()
-    except ConfigError as err:
-        sys.exit(f"error: {err}")
+    cli()
