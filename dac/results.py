@@ -179,20 +179,20 @@ def parquet_files(root) -> list[Path]:
     return sorted(root.rglob("*.parquet")) if root.is_dir() else []
 
 
-def load_results(root, pattern: str = "**/*.parquet", strict: bool = True,
-                 columns: list[str] | None = None) -> pd.DataFrame:
-    """Every result file under `root`, concatenated, with a `path` column.
+def read_results(root, pattern: str = "**/*.parquet", strict: bool = True,
+                 columns: list[str] | None = None) -> list[tuple[Path, pd.DataFrame]]:
+    """(path, frame with a `path` column) of every result file under `root` (or the file).
 
     A missing `root`, or one without any parquet file, raises ResultsError naming it. Every
     file that cannot be read is reported on stderr; with `strict` (the default) the load
-    then fails, else those files are skipped."""
+    then fails, listing them, else they are skipped with a warning."""
     root = Path(root)
     if not root.exists():
         raise ResultsError(f"results folder {root} does not exist")
     files = [root] if root.is_file() else sorted(root.glob(pattern))
     if not files:
         raise ResultsError(f"no result files (*.parquet) under {root}")
-    frames, bad = [], []
+    out, bad = [], []
     for path in files:
         try:
             df = pd.read_parquet(path, columns=columns)
@@ -202,15 +202,23 @@ def load_results(root, pattern: str = "**/*.parquet", strict: bool = True,
                   f"{type(err).__name__}: {' '.join(str(err).split())[:200]}",
                   file=sys.stderr, flush=True)
             continue
-        df["path"] = str(path)
-        frames.append(df)
+        out.append((path, df.assign(path=str(path))))
     if bad and strict:
-        raise ResultsError(f"{len(bad)} unreadable result file(s) under {root} (listed above); "
-                           "delete or rerun them (a rerun of the sweep redoes them), or load "
-                           "with strict=False to skip them")
+        raise ResultsError(f"{len(bad)} unreadable result file(s) under {root}: "
+                           f"{', '.join(str(b) for b in bad[:5])}{' ...' if len(bad) > 5 else ''}"
+                           "; rerun the sweep (it redoes them) or delete them, or load with "
+                           "strict=False to skip them")
     if bad:
         print(f"[warn] skipped {len(bad)} unreadable file(s) under {root}", file=sys.stderr,
               flush=True)
+    return out
+
+
+def load_results(root, pattern: str = "**/*.parquet", strict: bool = True,
+                 columns: list[str] | None = None) -> pd.DataFrame:
+    """Every result file under `root`, concatenated, with a `path` column (errors as
+    `read_results`: a missing or empty folder, unreadable files unless `strict=False`)."""
+    frames = [df for _, df in read_results(root, pattern, strict, columns)]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 

@@ -28,8 +28,12 @@
 # %% tags=["parameters"]
 import os
 
-RESULTS = os.environ.get("DAC_RESULTS", "outputs/multirun")
-FIGURES = os.environ.get("DAC_FIGURES", "outputs/figures")
+from dac.config import paths
+
+# DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
+# DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
+RESULTS = os.environ.get("DAC_RESULTS") or str(paths()["multirun"])
+FIGURES = os.environ.get("DAC_FIGURES") or str(paths()["figures"])
 QUERY = os.environ.get("DAC_QUERY") or None  # pandas query on the result rows, or None
 DIST_RATES = [5, 40]  # take-off rates of the encounter-distribution figure (the paper's)
 
@@ -42,18 +46,18 @@ from IPython.display import Markdown, display
 from matplotlib.lines import Line2D
 from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
-from dac import paper, report
+from dac import analysis, paper, plotting
 
-report.setup_plots()
-raw = report.load_kind(RESULTS, "airspace", QUERY)
+plotting.setup_plots()
+raw = analysis.load_kind(RESULTS, "airspace", QUERY)
 if raw.empty:
-    report.skip(f"no airspace results found under {report.resolve(RESULTS)}: table "
+    plotting.skip(f"no airspace results found under {analysis.resolve(RESULTS)}: table "
                 "'performance', the Pareto figure and the encounter distributions are skipped "
                 "(run: python -m dac.run -m sim=airspace cas=all rate=5,10,20,40,60)")
     summary = pd.DataFrame()
 else:
-    raw = report.add_d_tv(raw)
-    summary = report.airspace_summary(raw)
+    raw = analysis.add_d_tv(raw)
+    summary = analysis.airspace_summary(raw)
     print(f"{len(raw)} runs from {raw['path'].nunique()} files: "
           f"CAS {sorted(raw['label'].unique())}, rates {sorted(raw['rate'].unique())}, "
           f"seeds per cell {summary['seeds'].min()}..{summary['seeds'].max()}")
@@ -61,7 +65,7 @@ else:
         print("[note] no No CAS runs: D_TV (which compares against No CAS) is not available")
     missing = sorted(set(paper.CAS_ORDER) - set(raw["cas"]))
     if missing:
-        print(f"[note] no runs yet for {[report.cas_label(c) for c in missing]}: their rows "
+        print(f"[note] no runs yet for {[plotting.cas_label(c) for c in missing]}: their rows "
               "show the paper's values only")
 
 # %% [markdown]
@@ -87,10 +91,10 @@ if not summary.empty:
     ours = pd.concat(ours, ignore_index=True)
     ref = paper.performance().rename(columns={"value": "paper", "se": "paper_se"})
     table = ours.merge(ref, on=["metric", "cas", "rate"], how="outer")
-    table["label"] = table["label"].fillna(table["cas"].map(report.cas_label))
+    table["label"] = table["label"].fillna(table["cas"].map(plotting.cas_label))
     table = table[["metric", "cas", "label", "rate", "seeds", "ours", "ours_se", "paper",
                    "paper_se"]]
-    table["_o"] = table["cas"].map(report.cas_sort_key)
+    table["_o"] = table["cas"].map(plotting.cas_sort_key)
     table["_m"] = table["metric"].map(list(METRICS).index)
     table = table.sort_values(["_m", "_o", "label", "rate"]).drop(columns=["_o", "_m"])
 
@@ -104,7 +108,7 @@ if not summary.empty:
             continue
         rates = sorted(t["rate"].unique())
         rows = []
-        for cas, label in report.ordered(t):
+        for cas, label in plotting.ordered(t):
             if m == "d_tv" and cas == "nocas":
                 rows.append({"CAS": f"{label} (ref)", **{f"{rate:g}": "-" for rate in rates}})
                 continue
@@ -115,14 +119,14 @@ if not summary.empty:
                     r[f"{rate:g}"] = ""
                     continue
                 c = c.iloc[0]
-                cell = report.fmt_pm(c["ours"] * scale, c["ours_se"] * scale, dec)
+                cell = plotting.fmt_pm(c["ours"] * scale, c["ours_se"] * scale, dec)
                 if in_paper and np.isfinite(c["paper"]):
-                    cell += f" ({report.fmt_pm(c['paper'] * scale, decimals=dec)})"
+                    cell += f" ({plotting.fmt_pm(c['paper'] * scale, decimals=dec)})"
                 r[f"{rate:g}"] = cell
             rows.append(r)
-        md += ["", f"**{title}**", "", report.to_markdown(pd.DataFrame(rows))]
+        md += ["", f"**{title}**", "", plotting.to_markdown(pd.DataFrame(rows))]
     markdown = "\n".join(md)
-    report.save_table(table, "performance", FIGURES, markdown)
+    plotting.save_table(table, "performance", FIGURES, markdown)
     display(Markdown(markdown))
 
 # %% [markdown]
@@ -134,12 +138,12 @@ if not summary.empty:
     panels = [("nmac_paper", "NMAC / flight hour (×10⁻³)"),
               ("route_len_norm", "Normalized route length"),
               ("d_tv", "D_TV vs No CAS (×10⁻²)")]
-    colors = report.palette(summary)
+    colors = plotting.palette(summary)
     ref = paper.performance_wide()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     for ax, (m, ylabel) in zip(axes, panels, strict=True):
         scale = 100.0 if m == "d_tv" else 1.0
-        for cas, label in report.ordered(summary):
+        for cas, label in plotting.ordered(summary):
             g = summary[summary["label"] == label].sort_values("rate")
             if m not in g or g[m].notna().sum() == 0 or (m == "d_tv" and cas == "nocas"):
                 continue
@@ -152,7 +156,7 @@ if not summary.empty:
             if p[m].notna().sum() == 0:
                 continue
             ax.plot(p["rate"], p[m] * scale, ls="--", marker="o", mfc="white",
-                    color=report.CAS_COLORS[cas], lw=1.2, alpha=0.9)
+                    color=plotting.CAS_COLORS[cas], lw=1.2, alpha=0.9)
         ax.set_xlabel("Take-off rate (flights / km²-h)")
         ax.set_ylabel(ylabel)
         ax.set_xticks(sorted(set(summary["rate"]) | set(paper.RATES)))
@@ -170,7 +174,7 @@ if not summary.empty:
     fig.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("Airspace simulations: performance vs take-off rate")
     fig.tight_layout()
-    report.save_figure(fig, "performance_vs_rate", FIGURES)
+    plotting.save_figure(fig, "performance_vs_rate", FIGURES)
 
 # %% [markdown]
 # ## Figure "pareto_takeoffrates": safety vs efficiency
@@ -182,14 +186,14 @@ if not summary.empty:
 # %%
 if not summary.empty:
     rates = sorted(summary["rate"].unique())
-    colors = report.palette(summary)
+    colors = plotting.palette(summary)
     ref = paper.performance_wide()
     ncol = min(len(rates), 3)
     nrow = int(np.ceil(len(rates) / ncol))
     fig, axes = plt.subplots(nrow, ncol, figsize=(5.2 * ncol, 4.4 * nrow), squeeze=False)
     for ax, rate in zip(axes.flat, rates, strict=False):
         g = summary[summary["rate"] == rate]
-        for _cas, label in report.ordered(g):
+        for _cas, label in plotting.ordered(g):
             r = g[g["label"] == label].iloc[0]
             ax.errorbar(r["route_len_norm"], r["nmac_paper"],
                         xerr=np.nan_to_num(r["route_len_norm_se"]),
@@ -197,14 +201,14 @@ if not summary.empty:
                         marker="o", ms=8, capsize=3, ls="none", zorder=3)
         ok = g[["route_len_norm", "nmac_paper"]].notna().all(axis=1)
         gg = g[ok]
-        front = gg[report.pareto_mask(gg["route_len_norm"], gg["nmac_paper"])]
+        front = gg[analysis.pareto_mask(gg["route_len_norm"], gg["nmac_paper"])]
         front = front.sort_values("route_len_norm")
         ax.plot(front["route_len_norm"], front["nmac_paper"], color="0.3", lw=1.5, zorder=2)
         p = ref[(ref["rate"] == rate) & ref["cas"].isin(set(g["cas"]))]
         for r in p.itertuples():
             ax.plot(r.route_len_norm, r.nmac_paper, marker="o", ms=8, mfc="white",
-                    mec=report.CAS_COLORS[r.cas], mew=1.8, ls="none", zorder=3)
-        pf = p[report.pareto_mask(p["route_len_norm"], p["nmac_paper"])] if len(p) else p
+                    mec=plotting.CAS_COLORS[r.cas], mew=1.8, ls="none", zorder=3)
+        pf = p[analysis.pareto_mask(p["route_len_norm"], p["nmac_paper"])] if len(p) else p
         pf = pf.sort_values("route_len_norm")
         ax.plot(pf["route_len_norm"], pf["nmac_paper"], color="0.5", ls="--", lw=1.2)
         ax.set_xscale("log")
@@ -222,14 +226,14 @@ if not summary.empty:
     for ax in list(axes.flat)[len(rates):]:
         ax.set_visible(False)
     handles = [Line2D([], [], color=colors[label], marker="o", ls="none", ms=8, label=label)
-               for _, label in report.ordered(summary)]
+               for _, label in plotting.ordered(summary)]
     handles += [Line2D([], [], color="0.3", marker="o", ms=8, lw=1.5, label="ours, frontier"),
                 Line2D([], [], color="0.5", marker="o", ms=8, mfc="white", ls="--", lw=1.2,
                        label="paper, frontier")]
     fig.legend(handles=handles, loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("Pareto frontiers between safety and efficiency")
     fig.tight_layout()
-    report.save_figure(fig, "pareto", FIGURES)
+    plotting.save_figure(fig, "pareto", FIGURES)
 
 # %% [markdown]
 # ## Figure "distribution": encounter distributions
@@ -239,8 +243,8 @@ if not summary.empty:
 # paper's right (hatched) for each CAS.
 
 # %%
-if not summary.empty and not set(report.ENCOUNTER_BINS) <= set(summary.columns):
-    report.skip("airspace results carry no enc_* columns: encounter distributions skipped")
+if not summary.empty and not set(analysis.ENCOUNTER_BINS) <= set(summary.columns):
+    plotting.skip("airspace results carry no enc_* columns: encounter distributions skipped")
 elif not summary.empty:
     have = sorted(summary["rate"].unique())
     rates = [r for r in DIST_RATES if r in have]
@@ -248,12 +252,12 @@ elif not summary.empty:
         rates = sorted({have[0], have[-1]})
         print(f"[note] no results at rates {DIST_RATES}; showing rates {rates} instead")
     ref = paper.encounter_distribution_wide()
-    bins = list(report.ENCOUNTER_BINS)
+    bins = list(analysis.ENCOUNTER_BINS)
     bin_colors = plt.get_cmap("coolwarm")(np.linspace(0.0, 0.85, len(bins)))
     fig, axes = plt.subplots(len(rates), 1, figsize=(12, 3.9 * len(rates)), squeeze=False)
     for ax, rate in zip(axes[:, 0], rates, strict=True):
         g = summary[summary["rate"] == rate]
-        groups = report.ordered(g)
+        groups = plotting.ordered(g)
         ticks, ticklabels = [], []
         for i, (cas, label) in enumerate(groups):
             ours = g[g["label"] == label][bins].to_numpy(float)[0]
@@ -267,7 +271,7 @@ elif not summary.empty:
                 for b, (f, c) in enumerate(zip(dist, bin_colors, strict=True)):
                     ax.bar(x, f, 0.38, bottom=bottom, color=c, edgecolor="black", lw=0.6,
                            hatch=hatch, alpha=0.75 if hatch else 1.0,
-                           label=report.ENCOUNTER_LABELS[b] if (i == 0 and x < i) else None)
+                           label=plotting.ENCOUNTER_LABELS[b] if (i == 0 and x < i) else None)
                     bottom += f
             dtv = g[g["label"] == label]["d_tv"].iloc[0] if "d_tv" in g else np.nan
             ours_tick = "ours" + (f"\nD_TV {dtv:.3f}" if cas != "nocas" and np.isfinite(dtv)
@@ -283,7 +287,7 @@ elif not summary.empty:
         ax.legend(title="intruders", loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("Encounter distribution (D_TV: vs No CAS, ours)")
     fig.tight_layout()
-    report.save_figure(fig, "encounter_distribution", FIGURES)
+    plotting.save_figure(fig, "encounter_distribution", FIGURES)
     cols = ["cas", "label", "rate", "seeds", *bins, "d_tv"]
-    report.save_table(summary[[c for c in cols if c in summary]], "encounter_distribution",
+    plotting.save_table(summary[[c for c in cols if c in summary]], "encounter_distribution",
                       FIGURES)

@@ -21,8 +21,12 @@
 # %% tags=["parameters"]
 import os
 
-RESULTS = os.environ.get("DAC_RESULTS", "outputs/multirun")
-FIGURES = os.environ.get("DAC_FIGURES", "outputs/figures")
+from dac.config import paths
+
+# DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
+# DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
+RESULTS = os.environ.get("DAC_RESULTS") or str(paths()["multirun"])
+FIGURES = os.environ.get("DAC_FIGURES") or str(paths()["figures"])
 QUERY = os.environ.get("DAC_QUERY") or None  # pandas query on the result rows, or None
 
 # %%
@@ -31,19 +35,19 @@ import matplotlib.pyplot as plt
 import pandas as pd
 from matplotlib.lines import Line2D
 
-from dac import paper, report
+from dac import analysis, paper, plotting
 
-report.setup_plots()
-raw = report.load_kind(RESULTS, "alerts", QUERY)
+plotting.setup_plots()
+raw = analysis.load_kind(RESULTS, "alerts", QUERY)
 if raw.empty:
-    report.skip(f"no alert-frequency results found under {report.resolve(RESULTS)}: figure "
+    plotting.skip(f"no alert-frequency results found under {analysis.resolve(RESULTS)}: figure "
                 "'sensitivity' skipped (run: python -m dac.run -m sim=alerts cas=all)")
     alerts = pd.DataFrame()
 else:
     rows = []
     for (cas, label, k), g in raw.groupby(["cas", "label", "n_intruders"]):
         n = g["samples"] if "samples" in g else pd.Series(1, index=g.index)
-        f, se = report.pooled_proportion(g.assign(_n=n), "alert_freq", "_n")
+        f, se = analysis.pooled_proportion(g.assign(_n=n), "alert_freq", "_n")
         rows.append({"cas": cas, "label": label, "n_intruders": int(k), "alert_freq": f,
                      "alert_freq_se": se, "samples": int(n.sum()),
                      "seeds": g["seed"].nunique() if "seed" in g else 1})
@@ -53,17 +57,17 @@ else:
 
 # %%
 if not alerts.empty:
-    colors = report.palette(alerts)
+    colors = plotting.palette(alerts)
     ref = paper.alerts()
     fig, ax = plt.subplots(figsize=(7, 4.6))
-    for _cas, label in report.ordered(alerts):
+    for _cas, label in plotting.ordered(alerts):
         g = alerts[alerts["label"] == label].sort_values("n_intruders")
         ax.errorbar(g["n_intruders"], g["alert_freq"], yerr=g["alert_freq_se"],
                     color=colors[label], marker="o", lw=2, capsize=3, label=label)
     for cas in paper.CAS_ORDER:
         p = ref[ref["cas"] == cas]
         if cas in set(alerts["cas"]) and len(p):
-            ax.plot(p["n_intruders"], p["alert_freq"], color=report.CAS_COLORS[cas], ls="--",
+            ax.plot(p["n_intruders"], p["alert_freq"], color=plotting.CAS_COLORS[cas], ls="--",
                     marker="o", mfc="white", lw=1.2)
     ax.set_xlabel("Number of intruders")
     ax.set_ylabel("Alert frequency (P[non-COC advisory])")
@@ -75,5 +79,5 @@ if not alerts.empty:
     labels += ["ours (± s.e.)", "paper"]
     ax.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5))
     ax.set_title("Probability of a non-COC advisory vs number of intruders")
-    report.save_figure(fig, "alert_frequency", FIGURES)
-    report.save_table(alerts, "alert_frequency", FIGURES)
+    plotting.save_figure(fig, "alert_frequency", FIGURES)
+    plotting.save_table(alerts, "alert_frequency", FIGURES)

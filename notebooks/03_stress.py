@@ -22,8 +22,12 @@
 # %% tags=["parameters"]
 import os
 
-RESULTS = os.environ.get("DAC_RESULTS", "outputs/multirun")
-FIGURES = os.environ.get("DAC_FIGURES", "outputs/figures")
+from dac.config import paths
+
+# DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
+# DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
+RESULTS = os.environ.get("DAC_RESULTS") or str(paths()["multirun"])
+FIGURES = os.environ.get("DAC_FIGURES") or str(paths()["figures"])
 QUERY = os.environ.get("DAC_QUERY") or None  # pandas query on the result rows, or None
 
 # %%
@@ -34,12 +38,12 @@ import pandas as pd
 from IPython.display import Markdown, display
 from matplotlib.lines import Line2D
 
-from dac import paper, report
+from dac import analysis, paper, plotting
 
-report.setup_plots()
-raw = report.load_kind(RESULTS, "stress", QUERY)
+plotting.setup_plots()
+raw = analysis.load_kind(RESULTS, "stress", QUERY)
 if raw.empty:
-    report.skip(f"no stress-test results found under {report.resolve(RESULTS)}: figures "
+    plotting.skip(f"no stress-test results found under {analysis.resolve(RESULTS)}: figures "
                 "'resolve_nmac', 'veff' and table 'severe' skipped "
                 "(run: python -m dac.run -m sim=stress cas=all)")
     stress = pd.DataFrame()
@@ -49,12 +53,12 @@ else:
     raw["nmacs"] = raw["p_nmac"] * raw["episodes"]
     rows = []
     for (cas, label, n), g in raw.groupby(["cas", "label", "n_aircraft"]):
-        p, p_se = report.pooled_proportion(g, "p_nmac", "episodes")
+        p, p_se = analysis.pooled_proportion(g, "p_nmac", "episodes")
         if len(g) == 1 and "p_nmac_se" in g:
             p_se = float(g["p_nmac_se"].iloc[0])
         w = g["episodes"].to_numpy(float)
         v = float(np.average(g["v_closing_ratio"], weights=w))
-        _, v_se = report.mean_se(g["v_closing_ratio"])  # over seeds (NaN for one seed)
+        _, v_se = analysis.mean_se(g["v_closing_ratio"])  # over seeds (NaN for one seed)
         row = {"cas": cas, "label": label, "n_aircraft": int(n), "seeds": g["seed"].nunique(),
                "episodes": int(w.sum()), "p_nmac": p, "p_nmac_se": p_se,
                "v_closing_ratio": v, "v_closing_ratio_se": v_se,
@@ -71,15 +75,15 @@ else:
     print(f"{len(raw)} rows: CAS {sorted(stress['label'].unique())}, "
           f"N = {sorted(stress['n_aircraft'].unique())}, "
           f"episodes per cell {stress['episodes'].min()}..{stress['episodes'].max()}")
-    report.save_table(stress, "stress", FIGURES)
+    plotting.save_table(stress, "stress", FIGURES)
 
 
 # %%
 def stress_figure(column: str, ylabel: str, title: str, name: str) -> None:
-    colors = report.palette(stress)
+    colors = plotting.palette(stress)
     ref = paper.stress()
     fig, ax = plt.subplots(figsize=(7, 4.6))
-    for _cas, label in report.ordered(stress):
+    for _cas, label in plotting.ordered(stress):
         g = stress[stress["label"] == label].sort_values("n_aircraft")
         ax.errorbar(g["n_aircraft"], g[column], yerr=g[f"{column}_se"].fillna(0),
                     color=colors[label], marker="o", lw=2, capsize=3, label=label)
@@ -87,7 +91,7 @@ def stress_figure(column: str, ylabel: str, title: str, name: str) -> None:
         p = ref[ref["cas"] == cas]
         if cas in set(stress["cas"]) and len(p):
             ax.errorbar(p["n_aircraft"], p[column], yerr=p[f"{column}_se"],
-                        color=report.CAS_COLORS[cas], ls="--", marker="o", mfc="white", lw=1.2,
+                        color=plotting.CAS_COLORS[cas], ls="--", marker="o", mfc="white", lw=1.2,
                         capsize=2, alpha=0.9)
     ax.set_xlabel("Number of aircraft")
     ax.set_ylabel(ylabel)
@@ -98,7 +102,7 @@ def stress_figure(column: str, ylabel: str, title: str, name: str) -> None:
     labels += ["ours (± s.e.)", "paper (± s.e.)"]
     ax.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5))
     ax.set_title(title)
-    report.save_figure(fig, name, FIGURES)
+    plotting.save_figure(fig, name, FIGURES)
 
 
 if not stress.empty:
@@ -121,28 +125,28 @@ if not stress.empty:
     ref = paper.severity().set_index("cas")
     rows = []
     cells = raw[(raw["nmacs"] > 0) & raw["severity_mean"].notna()]
-    labels = report.ordered(stress)
+    labels = plotting.ordered(stress)
     for cas, label in labels:
         g = cells[cells["label"] == label]
         n = float(g["nmacs"].sum())
         m = float(np.average(g["severity_mean"], weights=g["nmacs"])) if n > 0 else np.nan
-        _, se = report.mean_se(g["severity_mean"])
+        _, se = analysis.mean_se(g["severity_mean"])
         rows.append({"cas": cas, "label": label, "nmacs": int(round(n)), "cells": len(g),
                      "severity": m, "severity_se": se,
                      "paper": ref["severity"].get(cas, np.nan),
                      "paper_se": ref["severity_se"].get(cas, np.nan)})
     sev = pd.DataFrame(rows)
-    md = report.to_markdown(pd.DataFrame({
+    md = plotting.to_markdown(pd.DataFrame({
         "CAS": sev["label"],
-        "NMAC severity (ours)": [report.fmt_pm(v, s, 4) for v, s in
+        "NMAC severity (ours)": [plotting.fmt_pm(v, s, 4) for v, s in
                                  zip(sev["severity"], sev["severity_se"], strict=True)],
         "NMACs": sev["nmacs"],
-        "paper": [report.fmt_pm(v, s, 4) for v, s in
+        "paper": [plotting.fmt_pm(v, s, 4) for v, s in
                   zip(sev["paper"], sev["paper_se"], strict=True)]}))
-    report.save_table(sev, "severity", FIGURES, md)
+    plotting.save_table(sev, "severity", FIGURES, md)
     display(Markdown(md))
     if sev["severity"].notna().any():
-        colors = report.palette(stress)
+        colors = plotting.palette(stress)
         fig, ax = plt.subplots(figsize=(7, 4.2))
         x = np.arange(len(sev))
         ax.bar(x - 0.2, sev["severity"], 0.38, yerr=sev["severity_se"].fillna(0), capsize=3,
@@ -154,6 +158,6 @@ if not stress.empty:
         ax.set_ylabel("NMAC severity, max(0, 1 - d_min / 150 m)")
         ax.set_title("NMAC severity in the stress tests (mean ± s.e.)")
         ax.legend()
-        report.save_figure(fig, "severity", FIGURES)
+        plotting.save_figure(fig, "severity", FIGURES)
     else:
-        report.skip("no NMACs in the stress-test results: nothing to show in the severity plot")
+        plotting.skip("no NMACs in the stress-test results: nothing to show in the severity plot")

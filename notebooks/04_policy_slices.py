@@ -22,8 +22,12 @@
 # %% tags=["parameters"]
 import os
 
-RESULTS = os.environ.get("DAC_RESULTS", "outputs/multirun")
-FIGURES = os.environ.get("DAC_FIGURES", "outputs/figures")
+from dac.config import paths
+
+# DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
+# DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
+RESULTS = os.environ.get("DAC_RESULTS") or str(paths()["multirun"])
+FIGURES = os.environ.get("DAC_FIGURES") or str(paths()["figures"])
 QUERY = os.environ.get("DAC_QUERY") or None  # pandas query on the result rows, or None
 
 # %%
@@ -33,12 +37,12 @@ import numpy as np
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.patches import Circle, Patch
 
-from dac import report
+from dac import analysis, plotting
 
-report.setup_plots()
-raw = report.load_kind(RESULTS, "slices", QUERY)
+plotting.setup_plots()
+raw = analysis.load_kind(RESULTS, "slices", QUERY)
 if raw.empty:
-    report.skip(f"no slice results found under {report.resolve(RESULTS)}: figure 'slices' "
+    plotting.skip(f"no slice results found under {analysis.resolve(RESULTS)}: figure 'slices' "
                 "skipped (run: python -m dac.run -m sim=slices cas=all)")
 else:
     print(f"{len(raw)} cells: CAS {sorted(raw['label'].unique())}")
@@ -52,7 +56,7 @@ norm = BoundaryNorm(np.arange(-0.5, 6.5), cmap.N)
 
 def fixed_aircraft(path):
     """(ownship, intruders, free heading deg, sensing range) from a file's stored config."""
-    cfg = report.read_config(path)
+    cfg = analysis.read_config(path)
     try:
         sim = cfg.sim
         own = (float(sim.ownship.x), float(sim.ownship.y), float(sim.ownship.heading_deg))
@@ -77,10 +81,10 @@ if not raw.empty:
     else:
         raw["scenario"] = ""
     # the CAS name without the variant (the rows carry the scenario)
-    raw["cas_label"] = raw["cas"].map(report.cas_label)
+    raw["cas_label"] = raw["cas"].map(plotting.cas_label)
     if set(raw["cas"]) - {"nocas"}:
         raw = raw[raw["cas"] != "nocas"]  # No CAS never alerts: nothing to see
-    cas_list = [c for c, _ in report.ordered(raw.drop_duplicates("cas"))]
+    cas_list = [c for c, _ in plotting.ordered(raw.drop_duplicates("cas"))]
     scenarios = sorted(raw["scenario"].unique())
     ncol, nrow = len(cas_list), len(scenarios)
     fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol + 1.6, 3.6 * nrow + 0.6),
@@ -105,14 +109,14 @@ if not raw.empty:
                 ax.text(0.02, 0.02, f"free intruder heading {free:g}°", fontsize=7.5,
                         transform=ax.transAxes, color="0.2")
             ax.set_aspect("equal")
-            ax.set_title(report.cas_label(cas) + (f"\n[{sc}]" if sc else ""), fontsize=10)
+            ax.set_title(plotting.cas_label(cas) + (f"\n[{sc}]" if sc else ""), fontsize=10)
             if i == nrow - 1:
                 ax.set_xlabel("free intruder x (m)")
             if j == 0:
                 ax.set_ylabel("free intruder y (m)")
             ax.grid(False)
     handles = [Patch(facecolor=c, edgecolor="0.3", label=a)
-               for a, c in zip(report.ACTION_NAMES, ADV_COLORS, strict=True)]
+               for a, c in zip(plotting.ACTION_NAMES, ADV_COLORS, strict=True)]
     handles += [plt.Line2D([], [], color="black", marker="o", ls="none", label="ownship"),
                 plt.Line2D([], [], color="#2ca02c", marker="o", ls="none",
                            label="fixed intruders"),
@@ -121,4 +125,4 @@ if not raw.empty:
                title="advisory to the ownship")
     fig.suptitle("Policy slices: the ownship's advisory vs the free intruder's position")
     fig.tight_layout()
-    report.save_figure(fig, "policy_slices", FIGURES)
+    plotting.save_figure(fig, "policy_slices", FIGURES)

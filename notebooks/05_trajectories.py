@@ -22,8 +22,12 @@
 # %% tags=["parameters"]
 import os
 
-RESULTS = os.environ.get("DAC_RESULTS", "outputs/multirun")
-FIGURES = os.environ.get("DAC_FIGURES", "outputs/figures")
+from dac.config import paths
+
+# DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
+# DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
+RESULTS = os.environ.get("DAC_RESULTS") or str(paths()["multirun"])
+FIGURES = os.environ.get("DAC_FIGURES") or str(paths()["figures"])
 QUERY = os.environ.get("DAC_QUERY") or None  # pandas query on the result rows, or None
 
 # %%
@@ -32,12 +36,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from dac import report
+from dac import analysis, plotting
 
-report.setup_plots()
-raw = report.load_kind(RESULTS, "trajectories", QUERY)
+plotting.setup_plots()
+raw = analysis.load_kind(RESULTS, "trajectories", QUERY)
 if raw.empty:
-    report.skip(f"no trajectory results found under {report.resolve(RESULTS)}: figure 'traj' "
+    plotting.skip(f"no trajectory results found under {analysis.resolve(RESULTS)}: figure 'traj' "
                 "skipped (run: python -m dac.run -m sim=trajectories cas=all)")
 else:
     print(f"{len(raw)} rows: CAS {sorted(raw['label'].unique())}, "
@@ -60,7 +64,7 @@ def pairwise_min_sep(g: pd.DataFrame) -> tuple[float, float]:
 
 
 if not raw.empty:
-    labels = report.ordered(raw)
+    labels = plotting.ordered(raw)
     n = len(labels)
     ncol = min(n, 3)
     nrow = int(np.ceil(n / ncol))
@@ -107,5 +111,5 @@ if not raw.empty:
     fig.legend(handles, lbls, loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("Trajectories of a three-aircraft encounter")
     fig.tight_layout()
-    report.save_figure(fig, "trajectories", FIGURES)
-    report.save_table(pd.DataFrame(rows), "trajectories", FIGURES)
+    plotting.save_figure(fig, "trajectories", FIGURES)
+    plotting.save_table(pd.DataFrame(rows), "trajectories", FIGURES)

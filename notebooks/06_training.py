@@ -23,35 +23,38 @@
 # %% tags=["parameters"]
 import os
 
-RESULTS = os.environ.get("DAC_RESULTS", "outputs/multirun")
-FIGURES = os.environ.get("DAC_FIGURES", "outputs/figures")
+from dac.config import paths
+
+# DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
+# DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
+RESULTS = os.environ.get("DAC_RESULTS") or str(paths()["multirun"])
+FIGURES = os.environ.get("DAC_FIGURES") or str(paths()["figures"])
 TRAINING_LOGS = os.environ.get("DAC_TRAINING_LOGS") or None  # None: search the defaults
 QUERY = os.environ.get("DAC_QUERY") or None  # (not used here)
 
 # %%
 # ruff: noqa: E402 (the imports follow the parameters cell)
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import EngFormatter
 
-from dac import report
+from dac import analysis, plotting
 
-report.setup_plots()
+plotting.setup_plots()
 if TRAINING_LOGS:
     search = [TRAINING_LOGS]
 else:  # the first of: the results folder, the artifacts beside it, the default artifacts
-    res = report.resolve(RESULTS)
+    res = analysis.resolve(RESULTS)
     search = [res, res.parent.parent / "artifacts" / "correction",
-              Path(os.environ.get("DAC_OUTPUTS", "outputs")) / "artifacts" / "correction"]
+              paths()["artifacts"] / "correction"]
 for folder in search:
-    logs = report.training_logs(folder)
+    logs = analysis.training_logs(folder)
     if not logs.empty:
         break
 if logs.empty:
-    report.skip("no correction training logs (*.log.csv) found in "
-                f"{[str(report.resolve(s)) for s in search]}: training curves skipped "
+    plotting.skip("no correction training logs (*.log.csv) found in "
+                f"{[str(analysis.resolve(s)) for s in search]}: training curves skipped "
                 "(run: python -m dac.train correction=closest)")
 else:
     for run, g in logs.groupby("run"):
@@ -96,4 +99,4 @@ if not logs.empty:
                ncol=min(3, len(labels)), title="trained network")
     fig.suptitle("Deep correction: training curves")
     fig.tight_layout()
-    report.save_figure(fig, "training_curves", FIGURES)
+    plotting.save_figure(fig, "training_curves", FIGURES)

@@ -19,7 +19,7 @@ import pytest
 pytest.importorskip("nbclient")
 pytest.importorskip("jupytext")
 
-from dac import report  # noqa: E402
+from dac import analysis, report  # noqa: E402
 
 CAS = ("nocas", "vicas_multi", "vicas_closest", "corrected_sector", "corrected_closest")
 ACTIONS = ("SR", "WR", "MAINTAIN", "WL", "SL", "COC")
@@ -57,7 +57,7 @@ def write_synthetic_results(root: Path, cas=CAS, rates=(5, 40), seeds=(0, 1)) ->
                            alert_frac=0.0 if c == "nocas" else 0.1 * k,
                            flight_hours=20.0, flights_created=200, flights_arrived=150,
                            mean_airborne=50.0, **{b: f for b, f in zip(
-                               report.ENCOUNTER_BINS, enc, strict=True)}, wall_s=1.0)
+                               analysis.ENCOUNTER_BINS, enc, strict=True)}, wall_s=1.0)
                 df = pd.DataFrame([row]).assign(**_cells("airspace", c, rate=rate, seed=seed))
                 _write(df, root / "airspace" / f"cas={c},rate={rate},seed={seed}"
                        / "airspace.parquet")
@@ -208,23 +208,23 @@ def test_missing_data_skips_without_failing(tmp_path):
 # ---------------------------------------------------------------- helpers of dac.report ----
 
 def test_kind_of_by_sim_column_and_by_columns():
-    assert report.kind_of(pd.DataFrame({"sim": ["stress"], "x": [1]})) == "stress"
-    assert report.kind_of(pd.DataFrame(columns=["cas", "rate", "nmac_paper",
+    assert analysis.kind_of(pd.DataFrame({"sim": ["stress"], "x": [1]})) == "stress"
+    assert analysis.kind_of(pd.DataFrame(columns=["cas", "rate", "nmac_paper",
                                                 "route_len_norm"])) == "airspace"
-    assert report.kind_of(pd.DataFrame(columns=["cas", "aircraft", "t", "x", "y",
+    assert analysis.kind_of(pd.DataFrame(columns=["cas", "aircraft", "t", "x", "y",
                                                 "advisory"])) == "trajectories"
-    assert report.kind_of(pd.DataFrame(columns=["cas", "x", "y", "advisory"])) == "slices"
-    assert report.kind_of(pd.DataFrame(columns=["step", "episode_return"])) == "training"
-    assert report.kind_of(pd.DataFrame(columns=["foo"])) is None
+    assert analysis.kind_of(pd.DataFrame(columns=["cas", "x", "y", "advisory"])) == "slices"
+    assert analysis.kind_of(pd.DataFrame(columns=["step", "episode_return"])) == "training"
+    assert analysis.kind_of(pd.DataFrame(columns=["foo"])) is None
 
 
 def test_d_tv_against_nocas_same_rate_and_seed():
-    enc = dict(zip(report.ENCOUNTER_BINS, np.eye(6)[0], strict=True))
-    enc2 = dict(zip(report.ENCOUNTER_BINS, [0.5, 0.5, 0, 0, 0, 0], strict=True))
+    enc = dict(zip(analysis.ENCOUNTER_BINS, np.eye(6)[0], strict=True))
+    enc2 = dict(zip(analysis.ENCOUNTER_BINS, [0.5, 0.5, 0, 0, 0, 0], strict=True))
     df = pd.DataFrame([dict(cas="nocas", rate=5, seed=0, **enc),
                        dict(cas="vicas_multi", rate=5, seed=0, **enc2),
                        dict(cas="vicas_multi", rate=10, seed=0, **enc2)])
-    out = report.add_d_tv(report.add_labels(df, verbose=False))
+    out = analysis.add_d_tv(analysis.add_labels(df, verbose=False))
     assert out["d_tv"].iloc[0] == 0.0
     assert out["d_tv"].iloc[1] == pytest.approx(0.5)
     assert np.isnan(out["d_tv"].iloc[2])  # no No CAS run at rate 10
@@ -239,7 +239,7 @@ def test_variants_and_repeats(tmp_path):
         p = tmp_path / name / "airspace.parquet"
         _write(pd.DataFrame([{**base, "nmac_paper": v, "overrides": over}]), p)
         os.utime(p, (1e9 + i, 1e9 + i))
-    df = report.load_kind(tmp_path, "airspace", verbose=False)
+    df = analysis.load_kind(tmp_path, "airspace", verbose=False)
     assert sorted(df["label"]) == ["CorrectedClosest [cas.w_c=0.01]",
                                    "CorrectedClosest [cas.w_c=0.05]"]
     # the repeated w_c=0.05 cell keeps the newest file's row

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dac import results
+from dac import analysis, results
 from dac.config import ConfigError, compose, group_options
 from dac.run import expand_all
 from dac.sim import run_experiment
@@ -108,6 +108,6 @@ def test_d_tv_table_pairs_rows_with_nocas():
     for seed in (0, 1):
         for cas, dist in (("nocas", ref), ("vicas_multi", alt)):
             rows.append(dict(cas=cas, rate=5.0, seed=seed, **dict(zip(bins, dist, strict=True))))
-    df = results.add_d_tv(pd.DataFrame(rows))
+    df = analysis.add_d_tv(pd.DataFrame(rows))
     np.testing.assert_allclose(df.loc[df.cas == "nocas", "d_tv"], 0.0)
     np.testing.assert_allclose(df.loc[df.cas == "vicas_multi", "d_tv"], 0.1)
