@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test test-all solve study smoke figures bench lint clean
+.PHONY: venv test test-all solve study smoke figures lab bench lint clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -31,6 +31,14 @@ smoke: venv
 figures: venv
 	$(BIN)/python -m dac.report
 
+# JupyterLab on notebooks/ with notebooks/*.py opening as notebooks (jupytext); the notebooks
+# read DAC_RESULTS / DAC_FIGURES, else the config's paths (outputs/multirun, outputs/figures
+# under DAC_OUTPUTS or the project). Lab settings are kept in .jupyter/ (git-ignored).
+LAB_CONFIG := $(CURDIR)/.jupyter
+lab: venv
+	JUPYTER_CONFIG_DIR=$(LAB_CONFIG) $(BIN)/jupytext-config set-default-viewer python
+	JUPYTER_CONFIG_DIR=$(LAB_CONFIG) $(BIN)/jupyter lab notebooks
+
 bench: venv
 	$(BIN)/python benchmarks/bench_vi.py
 
@@ -38,4 +46,4 @@ lint: venv
 	$(BIN)/ruff check dac tests benchmarks
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis .jupyter

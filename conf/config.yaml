@@ -58,4 +58,6 @@ hydra:
         exclude_keys: [sweep_id, experiment, hydra/launcher, hydra.launcher.n_jobs,
                        paths.outputs, paths.artifacts, paths.multirun, paths.figures,
                        device, sim.progress, mdp.solver.threads, correction.dqn.threads,
-                       cas.threads]
+                       cas.threads, study.name, study.seeds, study.rates, study.cas,
+                       study.sims, study.encodings, study.jobs, study.modes,
+                       study.train_seeds]

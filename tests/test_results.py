@@ -1,0 +1,165 @@
+"""The one results layer and the one source of paths, driven as a user would: a truncated
+parquet, an empty or missing folder, runs of different durations, a repeated run,
+DAC_OUTPUTS honoured from any folder."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from dac import analysis, results
+from dac.metrics import ENCOUNTER_BINS
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def py(code, outputs=None, cwd=ROOT, **env):
+    e = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg", **env)
+    if outputs is not None:
+        e["DAC_OUTPUTS"] = str(outputs)
+    return subprocess.run([sys.executable, *code], cwd=cwd, env=e, capture_output=True,
+                          text=True, timeout=600)
+
+
+def airspace_row(cas, rate, seed, duration, nmac, enc):
+    return dict(cas=cas, rate=float(rate), seed=seed, duration_s=float(duration),
+                nmac_paper=nmac, nmac_events_per_fh=nmac, route_len_norm=1.0, alert_frac=0.0,
+                mean_airborne=10.0, flights_arrived=1, **dict(zip(ENCOUNTER_BINS, enc,
+                                                                   strict=True)))
+
+
+def write(root, name, rows, overrides=""):
+    df = pd.DataFrame(rows).assign(overrides=overrides, choice_sim="airspace")
+    return results.write_parquet(df, Path(root) / name / "airspace.parquet")
+
+
+@pytest.fixture(scope="module")
+def sweep_dir(tmp_path_factory):
+    """Two real No CAS cells from `python -m dac.run -m`."""
+    out = tmp_path_factory.mktemp("outputs")
+    res = py(["-m", "dac.run", "-m", "cas=nocas", "seed=0,1", "sim.duration_s=20",
+              "sim.n_initial=5", "sweep_id=t"], outputs=out)
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+def test_truncated_parquet_is_reported_and_fails_by_default(sweep_dir, tmp_path):
+    import shutil
+
+    root = tmp_path / "multirun"
+    shutil.copytree(sweep_dir / "multirun" / "t", root / "t")
+    files = sorted(root.rglob("*.parquet"))
+    bad = files[0]
+    bad.write_bytes(bad.read_bytes()[: bad.stat().st_size // 2])
+    # the library: raises naming the file; strict=False skips it with a warning
+    code = ("from dac.results import load_results\nimport sys\n"
+            f"try:\n    load_results({str(root)!r})\nexcept Exception as e:\n"
+            "    print(type(e).__name__, e)\n"
+            f"df = load_results({str(root)!r}, strict=False)\nprint('rows', len(df))")
+    out = py(["-c", code])
+    assert out.returncode == 0, out.stderr
+    assert f"[error] cannot read {bad}" in out.stderr and f"[warn] cannot read {bad}" in out.stderr
+    assert "ResultsError 1 unreadable result file(s)" in out.stdout and str(bad) in out.stdout
+    assert "rows 1" in out.stdout
+    # the report: names the file, exit 2, no notebook run, no traceback
+    rep = py(["-m", "dac.report", "--results", str(root), "--figures", str(tmp_path / "f"),
+              "--inprocess", "--only", "airspace"])
+    assert rep.returncode == 2, rep.stdout + rep.stderr
+    assert str(bad) in rep.stderr and "Traceback" not in rep.stderr
+    assert not (tmp_path / "f").exists()
+    # the sweep, run again: the damaged cell is redone, the other skipped
+    again = py(["-m", "dac.run", "-m", "cas=nocas", "seed=0,1", "sim.duration_s=20",
+                "sim.n_initial=5", "sweep_id=t"], outputs=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert again.stdout.count("complete, skipped") == 1 and f"{bad}: unreadable" in again.stderr
+    assert len(results.load_results(root)) == 2
+
+
+@pytest.mark.parametrize("make", ["missing", "empty", "no_parquet"])
+def test_empty_or_missing_folder_is_an_error_naming_it(tmp_path, make):
+    folder = tmp_path / "res"
+    if make != "missing":
+        folder.mkdir()
+    if make == "no_parquet":
+        (folder / "notes.txt").write_text("x")
+    with pytest.raises(results.ResultsError, match=str(folder)):
+        results.load_results(folder)
+    with pytest.raises(results.ResultsError, match=str(folder)):
+        analysis.load_kind(folder, "airspace")
+    rep = py(["-m", "dac.report", "--results", str(folder), "--figures", str(tmp_path / "f"),
+              "--inprocess"])
+    assert rep.returncode == 2 and str(folder) in rep.stderr and "Traceback" not in rep.stderr
+
+
+def test_a_notebook_fails_on_an_empty_folder(tmp_path):
+    from dac import report
+
+    (tmp_path / "res").mkdir()
+    r = report.execute_inprocess(report.NOTEBOOKS / "01_airspace.py", tmp_path / "res",
+                                 tmp_path / "fig")
+    assert not r["ok"] and "ResultsError" in r["error"] and str(tmp_path / "res") in r["error"]
+
+
+def test_airspace_table_keeps_durations_apart_and_counts_a_repeat_once(tmp_path):
+    ref = [0.5, 0.2, 0.1, 0.1, 0.05, 0.05]
+    alt = [0.4, 0.2, 0.1, 0.1, 0.1, 0.1]
+    for seed in (0, 1):
+        write(tmp_path, f"short_nocas_{seed}", [airspace_row("nocas", 5, seed, 300, 1.0, ref)])
+        write(tmp_path, f"short_vicas_{seed}",
+              [airspace_row("vicas_multi", 5, seed, 300, 2.0 + seed, alt)])
+    write(tmp_path, "long_nocas", [airspace_row("nocas", 5, 0, 5000, 10.0, ref)])
+    write(tmp_path, "long_vicas", [airspace_row("vicas_multi", 5, 0, 5000, 20.0, ref)])
+    # the short seed-0 cell run again (a second sweep with the same settings)
+    write(tmp_path, "repeat_vicas_0", [airspace_row("vicas_multi", 5, 0, 300, 2.0, alt)])
+    table = results.airspace_table(results.load_results(tmp_path))
+    v = table[table["cas"] == "vicas_multi"].set_index("label")
+    assert len(v) == 2  # one row per duration, never averaged together
+    short = v.loc["VICASMulti [duration_s=300]"]
+    long = v.loc["VICASMulti [duration_s=5000]"]
+    assert short["seeds"] == 2 and long["seeds"] == 1
+    # the repeat does not count as a seed: mean of seeds 0 (2.0) and 1 (3.0), se of two
+    assert short["nmac_paper"] == pytest.approx(2.5)
+    assert short["nmac_paper_se"] == pytest.approx(np.std([2.0, 3.0], ddof=1) / np.sqrt(2))
+    assert long["nmac_paper"] == pytest.approx(20.0)
+    # one D_TV: against No CAS at the same rate, duration and seed (0.1 short, 0 long)
+    assert short["d_tv"] == pytest.approx(0.1) and long["d_tv"] == pytest.approx(0.0)
+
+
+def test_paths_resolve_against_the_project_not_the_current_folder(tmp_path):
+    code = ["-c", "from dac.config import paths; import json; "
+                  "print(json.dumps({k: str(v) for k, v in paths().items()}))"]
+    here = py(code, cwd=ROOT / "notebooks")
+    assert here.returncode == 0, here.stderr
+    import json
+
+    p = json.loads(here.stdout.strip().splitlines()[-1])
+    outputs = Path(os.environ["DAC_OUTPUTS"]) if "DAC_OUTPUTS" in os.environ else ROOT / "outputs"
+    assert p["outputs"] == os.path.normpath(str(outputs if outputs.is_absolute()
+                                                else ROOT / outputs))
+    assert p["multirun"] == p["outputs"] + "/multirun" and p["figures"] == p["outputs"] + "/figures"
+    rel = py(code, cwd=tmp_path, DAC_OUTPUTS="p3/")
+    assert json.loads(rel.stdout.strip().splitlines()[-1])["artifacts"] == \
+        str(ROOT / "p3" / "artifacts")
+
+
+def test_report_and_load_table_honour_dac_outputs_from_notebooks_folder(sweep_dir, tmp_path):
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(sweep_dir / "multirun", out / "multirun")
+    rep = py(["-m", "dac.report", "--inprocess", "--only", "airspace"], outputs=out,
+             cwd=ROOT / "notebooks")
+    assert rep.returncode == 0, rep.stdout + rep.stderr
+    assert (out / "figures" / "performance.md").exists()
+    code = ["-c", "from dac.vi import load_table; t = load_table(['mdp=small'], progress=False);"
+                  " print(t.meta['path'])"]
+    lt = py(code, outputs=out, cwd=ROOT / "notebooks")
+    assert lt.returncode == 0, lt.stderr
+    assert lt.stdout.strip().splitlines()[-1].startswith(str(out / "artifacts" / "qtable"))
+    assert not (ROOT / "notebooks" / "outputs").exists()
