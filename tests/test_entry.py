@@ -42,6 +42,9 @@ BAD = [
     ("dac.study", ["study.seeds=[0,-1]"], "seed -1", ">= 0"),
     ("dac.study", ["study.rates=[5,1e9]"], "sim.max_airborne", "0 < rate <="),
     ("dac.run", ["cas=bogus"], "cas option 'bogus'", "nocas"),
+    # a key without a rule: its default's type (a number) is what is checked
+    ("dac.train", ["correction.env.dest_range=abc"], "correction.env.dest_range='abc'",
+     "a finite number"),
 ]
 
 

@@ -118,6 +118,10 @@ def test_airspace_table_keeps_durations_apart_and_counts_a_repeat_once(tmp_path)
     # the short seed-0 cell run again (a second sweep with the same settings)
     write(tmp_path, "repeat_vicas_0", [airspace_row("vicas_multi", 5, 0, 300, 2.0, alt)])
     table = results.airspace_table(results.load_results(tmp_path))
+    # the notebooks' loader drops the repeat too (7 files, 6 distinct cells)
+    rows = analysis.load_kind(tmp_path, "airspace", verbose=False)
+    assert len(rows) == 6
+    assert analysis.airspace_summary(analysis.add_d_tv(rows)).equals(table)
     v = table[table["cas"] == "vicas_multi"].set_index("label")
     assert len(v) == 2  # one row per duration, never averaged together
     short = v.loc["VICASMulti [duration_s=300]"]
