@@ -42,6 +42,9 @@ BAD = [
     ("dac.study", ["study.seeds=[0,-1]"], "seed -1", ">= 0"),
     ("dac.study", ["study.rates=[5,1e9]"], "sim.max_airborne", "0 < rate <="),
     ("dac.run", ["cas=bogus"], "cas option 'bogus'", "nocas"),
+    # a cross-key check of a module (the model's sigma-point weights), for a CAS without table
+    ("dac.run", ["cas=nocas", "mdp.noise.w_other=0.1"], "mdp.noise.w_other=0.1",
+     "w_nominal + 10 * w_other must be 1"),
     # a key without a rule: its default's type (a number) is what is checked
     ("dac.train", ["correction.env.dest_range=abc"], "correction.env.dest_range='abc'",
      "a finite number"),
