@@ -6,6 +6,7 @@ tests; `validate_*` turn bad values into errors that name the key and the allowe
 
 from __future__ import annotations
 
+import copy
 import fnmatch
 import itertools
 import math
@@ -329,14 +330,18 @@ VALIDATORS: list = [_check_mdp, _check_sim, _check_dqn, _check_cas]
 def validate(cfg, reference=None) -> None:
     """Every check of a composed config (numbers first, then the modules' own checks);
     raises ConfigError naming the first bad key."""
+    from omegaconf.errors import OmegaConfBaseException
+
     check_values(cfg, reference)
     for check in VALIDATORS:
         try:
             check(cfg)
         except ConfigError:
             raise
-        except (TypeError, ValueError, KeyError) as err:  # a value of the wrong kind
-            raise ConfigError(f"{check.__name__[7:]}: invalid config ({err})") from None
+        except (TypeError, ValueError, KeyError, AttributeError,
+                OmegaConfBaseException) as err:  # a value of the wrong kind, a missing key
+            text = " ".join(str(err).split())[:300]
+            raise ConfigError(f"{check.__name__[7:]}: invalid config ({text})") from None
 
 
 # mean distance between two points drawn uniformly in a unit square (closed form)
@@ -373,29 +378,53 @@ VALIDATORS.insert(1, _check_airborne)
 
 
 def compose_many(jobs: list[list[str]]):
-    """Yield (overrides, cfg, reference) per job, inside one Hydra initialisation; the
-    reference is the job composed with its group choices only (its typed defaults)."""
+    """Yield (overrides, cfg, reference) per job. Hydra composes each distinct set of group
+    choices once (that is the reference: the job's typed defaults); a job's value overrides
+    are then applied to a copy of it as Hydra applies them, so a sweep of hundreds of cells
+    validates in seconds."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
+    parser = OverridesParser.create()
     refs: dict[tuple, DictConfig] = {}
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         for job in jobs:
             check_group_choices(job)
             choices = tuple(o for o in job if _is_choice(o))
             try:
-                cfg = hydra_compose(config_name="config", overrides=job)
                 if choices not in refs:
                     refs[choices] = hydra_compose(config_name="config", overrides=list(choices))
+                cfg = copy.deepcopy(refs[choices])
+                for o in parser.parse_overrides([o for o in job if not _is_choice(o)]):
+                    key = o.key_or_group
+                    if o.is_delete():
+                        OmegaConf.set_struct(cfg, False)
+                        node, _, leaf = key.rpartition(".")
+                        parent = OmegaConf.select(cfg, node) if node else cfg
+                        if parent is None or leaf not in parent:
+                            raise ConfigError(f"~{key}: no such key to delete")
+                        del parent[leaf]
+                        OmegaConf.set_struct(cfg, True)
+                        continue
+                    if not (o.is_add() or o.is_force_add()) and \
+                            OmegaConf.select(cfg, key, default=_MISSING) is _MISSING:
+                        raise ConfigError(f"{o.input_line}: no such key in the config (to add "
+                                          f"one: +{o.input_line})")
+                    OmegaConf.update(cfg, key, o.value(), merge=True,
+                                     force_add=o.is_add() or o.is_force_add())
                 OmegaConf.to_container(cfg, resolve=True)  # interpolation errors surface here
             except (HydraException, OmegaConfBaseException) as err:
                 raise ConfigError(" ".join(str(err).split())[:400]) from None
             yield job, cfg, refs[choices]
+
+
+_MISSING = object()
 
 
 def _is_choice(override: str) -> bool:
