@@ -1,7 +1,9 @@
 """Config composition and validation shared by every entry point.
 
 `compose(overrides)` gives the same config as the command line does, for notebooks and
-tests; `validate_*` turn bad values into errors that name the key and the allowed range.
+tests; `validate(cfg)` and `check_overrides(overrides)` (every cell of a sweep) turn bad
+values into errors that name the key and the allowed range; `project_path` and `paths()`
+resolve the study's folders against the project root.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ def compose(overrides: list[str] | None = None) -> DictConfig:
     from hydra.core.global_hydra import GlobalHydra
 
     overrides = list(overrides or [])
-    check_overrides(overrides)
+    check_group_choices(overrides)  # (values are validated by `validate`, not here)
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):

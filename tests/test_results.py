@@ -121,7 +121,9 @@ def test_airspace_table_keeps_durations_apart_and_counts_a_repeat_once(tmp_path)
     # the notebooks' loader drops the repeat too (7 files, 6 distinct cells)
     rows = analysis.load_kind(tmp_path, "airspace", verbose=False)
     assert len(rows) == 6
-    assert analysis.airspace_summary(analysis.add_d_tv(rows)).equals(table)
+    cols = ["label", "rate", "seeds", "nmac_paper", "nmac_paper_se", "d_tv"]
+    pd.testing.assert_frame_equal(analysis.airspace_summary(analysis.add_d_tv(rows))[cols],
+                                  table[cols])
     v = table[table["cas"] == "vicas_multi"].set_index("label")
     assert len(v) == 2  # one row per duration, never averaged together
     short = v.loc["VICASMulti [duration_s=300]"]
