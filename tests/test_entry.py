@@ -30,7 +30,7 @@ def cli(module, args, outputs, timeout=300, **kw):
 BAD = [
     ("dac.run", ["seed=-1"], "seed=-1", ">= 0"),
     ("dac.run", ["sim.duration_s=abc"], "sim.duration_s='abc'", "> 0"),
-    ("dac.run", ["sim.duration_s="], "sim.duration_s=''", "> 0"),
+    ("dac.run", ["sim.duration_s="], "sim.duration_s=''", "empty value; expected a"),
     ("dac.run", ["mdp.reward.w_nmac=abc"], "mdp.reward.w_nmac='abc'", ">= 0"),
     ("dac.run", ["rate=inf"], "rate=inf", "finite number > 0"),
     ("dac.run", ["rate=1e9"], "sim.max_airborne", "0 < rate <="),
