@@ -39,7 +39,8 @@ _KIND_COLUMNS = {
     "training": {"step", "episode_return"},
 }
 # override keys that name a sweep cell rather than a variant of the study
-_CELL_KEYS = {"cas", "rate", "seed", "sim", "sweep_id"}
+# (a corrected CAS's trained network, cas.train_seed, is a sample like the traffic seed)
+_CELL_KEYS = {"cas", "rate", "seed", "sim", "sweep_id", "cas.train_seed"}
 
 
 def _is_cell_key(key: str) -> bool:
@@ -95,9 +96,10 @@ def load_kind(path, kind: str, query: str | None = None, verbose: bool = True,
 
 
 # what identifies one result row of each kind (with `cas` and `variant`)
-CELL_KEYS = {"airspace": ("rate", "seed"), "stress": ("n_aircraft", "seed"),
-             "alerts": ("n_intruders", "seed"), "slices": ("x", "y"),
-             "trajectories": ("aircraft", "t")}
+CELL_KEYS = {"airspace": ("rate", "seed", "train_seed"),
+             "stress": ("n_aircraft", "seed", "train_seed"),
+             "alerts": ("n_intruders", "seed", "train_seed"), "slices": ("x", "y", "train_seed"),
+             "trajectories": ("aircraft", "t", "train_seed")}
 
 
 def drop_repeats(df: pd.DataFrame, kind: str, verbose: bool = True) -> pd.DataFrame:

@@ -3,17 +3,21 @@
     python -m dac.study experiment=smoke     # a few minutes
     python -m dac.study experiment=paper     # the paper's settings
 
-Stages, each the command a user would type, run as a subprocess with the same overrides
-(less the study's own `study.*` settings, which configure this command only and so never
-enter a cell's folder name or result key): solve the table (`dac.solve`), train each
-correction (`dac.train`, in parallel when `study.jobs` > 1), sweep every experiment
-(`dac.run -m ...` with the joblib launcher) into `<paths.multirun>/<study.name>/<sim>`,
-render the figures (`dac.report`) into `<paths.figures>/<study.name>`. Every cell of every
-sweep is validated before the first stage starts (exit code 2, one line naming the key).
-A rerun resumes: artifacts come from the cache and finished sweep cells (same result key)
-are skipped, so adding a seed runs only the new cells. SIGINT/SIGTERM end the running stage
-and its workers. The wall time of each stage is printed and written to
-`<paths.multirun>/<study.name>/timings.json`.
+Stages, each the command a user would type, run as a subprocess with the same overrides:
+solve the table (`dac.solve`), train each correction network (`dac.train`, one per
+encoding and training seed 0..study.train_seeds-1, in parallel when `study.jobs` > 1),
+choose each corrected CAS's evaluation w_c by an airspace sweep on traffic seeds held out
+from the reported ones (`study.wc_selection`; the choice is written to
+`outputs/multirun/<study.name>/wc_selection.json`), sweep every experiment (the corrected CAS
+with every training seed as the `cas.train_seed` axis; `dac.run -m ...`, joblib launcher) into
+`<paths.multirun>/<study.name>/<sim>`, render the figures (`dac.report`) into
+`<paths.figures>/<study.name>`. The study's own `study.*` settings configure this command
+only: they are not passed on, so they never enter a cell's folder name or result key. Every
+experiment x CAS x rate of every sweep, and every seed, is validated before the first stage
+starts (exit code 2, one line naming the key). A rerun resumes: artifacts come from the
+cache and finished sweep cells (same result key) are skipped, so adding a seed runs only the
+new cells. SIGINT/SIGTERM end the running stage and its workers. The wall time of each stage
+is printed and written to `<paths.multirun>/<study.name>/timings.json`.
 """
 
 from __future__ import annotations
@@ -25,6 +29,8 @@ import sys
 import time
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
 from dac import entry
 from dac.artifacts import atomic_write
 from dac.config import ConfigError, check_jobs, compose, group_options, require, rule_for
@@ -34,6 +40,8 @@ RATE_SIMS = ("airspace",)
 # experiments run for every seed (the others for the first seed only: their own sample
 # sizes give their standard errors)
 SEEDED_SIMS = ("airspace",)
+# illustrations (one picture each): the corrected CAS fly their first network only
+ILLUSTRATION_SIMS = ("slices", "trajectories")
 
 
 def _cas_list(study) -> list[str]:
@@ -51,61 +59,110 @@ def child_overrides(overrides: list[str]) -> list[str]:
     return [o for o in overrides if not o.lstrip("+~").startswith("study.")]
 
 
-def _sweep_cells(cfg, sim: str, cas: list[str]) -> dict[str, list]:
-    seeds = list(cfg.study.seeds) if sim in SEEDED_SIMS else list(cfg.study.seeds)[:1]
-    axes = {"sim": [sim], "cas": cas, "seed": seeds}
-    if sim in RATE_SIMS:
-        axes["rate"] = list(cfg.study.rates)
-    return axes
-
-
-def stage_commands(overrides: list[str]) -> dict[str, list[list[str]]]:
-    """The commands of each stage, for the study configured by `overrides`."""
-    cfg = compose(overrides)
-    study = cfg.study
-    require(isinstance(study.jobs, int) and study.jobs >= 1, "study.jobs",
-            "must be an integer >= 1", study.jobs)
-    child = child_overrides(overrides)
-    py = [sys.executable, "-m"]
-    cas = _cas_list(study)
-    commands: dict[str, list[list[str]]] = {"solve": [py + ["dac.solve", *child]]}
-    uses_correction = [c for c in cas if c.startswith("corrected_")]
-    commands["train"] = [py + ["dac.train", f"correction={enc}", *child]
-                         for enc in study.encodings
-                         if any(c.endswith(enc) for c in uses_correction)]
-    sweeps = []
-    root = Path(cfg.paths.multirun) / str(study.name)
-    for sim in study.sims:
-        axes = _sweep_cells(cfg, sim, cas)
-        args = [f"{k}=" + ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in vals)
-                for k, vals in axes.items()]
-        launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={study.jobs}"]
-        sweeps.append(py + ["dac.run", "--multirun", *args, f"sweep_id={study.name}/{sim}",
-                            *launcher, *child])
-    commands["sweep"] = sweeps
-    figures = Path(cfg.paths.figures) / str(study.name)
-    commands["figures"] = [py + ["dac.report", "--results", str(root), "--figures", str(figures)]]
-    return commands
-
-
 def check_study(overrides: list[str]) -> None:
     """Validate the study before any stage: every seed, and one cell per experiment, CAS and
     rate (seeds change no other check), composed as its sweep will compose it."""
     cfg = compose(overrides)
     rule = rule_for("seed")
-    for seed in cfg.study.seeds:
+    for seed in list(cfg.study.seeds) + list(cfg.study.wc_selection.get("seeds", [])):
         if not rule.ok(seed):
             raise ConfigError(f"study.seeds: seed {seed!r} out of range; expected "
                               f"{rule.describe()}")
     jobs = []
     child = child_overrides(overrides)
     for sim in cfg.study.sims:
-        axes = _sweep_cells(cfg, str(sim), _cas_list(cfg.study))
-        for cas in axes["cas"]:
-            for rate in axes.get("rate", [None]):
-                cell = [f"sim={sim}", f"cas={cas}", f"seed={axes['seed'][0]}"]
+        seed = list(cfg.study.seeds)[0]
+        for cas in _cas_list(cfg.study):
+            rates = list(cfg.study.rates) if sim in RATE_SIMS else [None]
+            for rate in rates:
+                cell = [f"sim={sim}", f"cas={cas}", f"seed={seed}"]
                 jobs.append(cell + ([f"rate={rate}"] if rate is not None else []) + child)
     check_jobs(jobs)
+
+
+def train_seeds(study) -> list[int]:
+    """The training seeds of the study's correction networks: 0 .. study.train_seeds - 1."""
+    n = study.get("train_seeds", 1)
+    require(isinstance(n, int) and n >= 1, "study.train_seeds",
+            "must be a positive integer (networks per encoding)", n)
+    return list(range(n))
+
+
+def _csv(values) -> str:
+    return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in values)
+
+
+def wc_selection_root(cfg) -> Path:
+    return Path(cfg.paths.multirun) / str(cfg.study.name) / "wc_selection"
+
+
+def choose_wc(root, metric: str) -> dict[str, float]:
+    """{cas: w_c} with the lowest mean `metric` over the selection sweep's rows under `root`
+    (rates, held-out seeds and networks pooled; ties go to the smaller w_c)."""
+    from dac.results import load_results
+
+    df = load_results(root)
+    require(not df.empty and "w_c" in df, "study.wc_selection",
+            f"no selection results under {root}", str(root))
+    require(metric in df, "study.wc_selection.metric",
+            f"not a result column; valid: {', '.join(sorted(df.columns))}", metric)
+    means = df.groupby(["cas", "w_c"])[metric].mean().reset_index()
+    means = means.sort_values(["cas", metric, "w_c"], kind="stable")
+    return {c: float(g["w_c"].iloc[0]) for c, g in means.groupby("cas")}
+
+
+def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = None
+                   ) -> dict[str, list[list[str]]]:
+    """The commands of each stage, for the study configured by `overrides`.
+
+    The corrected CAS fly every training seed (`cas.train_seed` a sweep axis) at the w_c of
+    `wc_choice` (the selection stage's result; the config's cas.w_c where absent).
+    """
+    cfg = compose(overrides)
+    study = cfg.study
+    require(study.jobs >= 1, "study.jobs", "must be >= 1", study.jobs)
+    child = child_overrides(overrides)
+    py = [sys.executable, "-m"]
+    cas = _cas_list(study)
+    nets = train_seeds(study)
+    commands: dict[str, list[list[str]]] = {"solve": [py + ["dac.solve", *child]]}
+    uses_correction = [c for c in cas if c.startswith("corrected_")]
+    plain = [c for c in cas if c not in uses_correction]
+    commands["train"] = [py + ["dac.train", f"correction={enc}", *child, f"seed={k}"]
+                         for enc in study.encodings
+                         if any(c.endswith(enc) for c in uses_correction) for k in nets]
+    launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={study.jobs}"]
+    sel = study.wc_selection
+    commands["select_wc"] = []
+    if uses_correction and len(sel["values"]):
+        held_out = set(sel.seeds) & set(study.seeds)
+        require(not held_out, "study.wc_selection.seeds",
+                "must be held out from study.seeds (the reported ones)", sorted(held_out))
+        for c in uses_correction:
+            commands["select_wc"].append(py + [
+                "dac.run", "--multirun", "sim=airspace", f"cas={c}",
+                "cas.w_c=" + _csv(sel["values"]), "seed=" + _csv(sel.seeds),
+                "rate=" + _csv(sel.rates), "cas.train_seed=" + _csv(nets),
+                f"sweep_id={study.name}/wc_selection", *launcher, *child])
+    sweeps = []
+    for sim in study.sims:
+        seeds = list(study.seeds) if sim in SEEDED_SIMS else list(study.seeds)[:1]
+        args = [f"sim={sim}", "seed=" + ",".join(map(str, seeds))]
+        if sim in RATE_SIMS:
+            args.append("rate=" + ",".join(f"{r:g}" for r in study.rates))
+        tail = [f"sweep_id={study.name}/{sim}", *launcher, *child]
+        if plain:
+            sweeps.append(py + ["dac.run", "--multirun", *args, "cas=" + ",".join(plain), *tail])
+        for c in uses_correction:
+            wc = [] if wc_choice is None or c not in wc_choice else [f"cas.w_c={wc_choice[c]:g}"]
+            flown = nets[:1] if sim in ILLUSTRATION_SIMS else nets
+            sweeps.append(py + ["dac.run", "--multirun", *args, f"cas={c}", *wc,
+                                "cas.train_seed=" + _csv(flown), *tail])
+    commands["sweep"] = sweeps
+    root = Path(cfg.paths.multirun) / str(study.name)
+    figures = Path(cfg.paths.figures) / str(study.name)
+    commands["figures"] = [py + ["dac.report", "--results", str(root), "--figures", str(figures)]]
+    return commands
 
 
 def run_stage(name: str, commands: list[list[str]], parallel: int) -> float:
@@ -140,10 +197,20 @@ def main(argv: list[str]) -> dict:
     entry.handle_signals()
     timings = {}
     t0 = time.perf_counter()
-    for stage, cmds in commands.items():
-        # training runs one process per encoding, each single-threaded: run them side by side
+    for stage in list(commands):
+        if stage == "sweep" and commands["select_wc"]:
+            # the held-out selection decides each corrected CAS's w_c; record it
+            choice = choose_wc(wc_selection_root(cfg), str(cfg.study.wc_selection.metric))
+            out = wc_selection_root(cfg).parent / "wc_selection.json"
+            with atomic_write(out) as tmp:
+                tmp.write_text(json.dumps({"chosen_w_c": choice,
+                                           "selection": OmegaConf.to_container(
+                                               cfg.study.wc_selection)}, indent=2))
+            print(f"=== select_wc: chose {choice} (written to {out})", flush=True)
+            commands["sweep"] = stage_commands(argv, choice)["sweep"]
+        # training runs one process per network, each single-threaded: run them side by side
         parallel = int(cfg.study.jobs) if stage == "train" else 1
-        timings[f"{stage}_s"] = round(run_stage(stage, cmds, parallel), 1)
+        timings[f"{stage}_s"] = round(run_stage(stage, commands[stage], parallel), 1)
     timings["total_s"] = round(time.perf_counter() - t0, 1)
     out = Path(cfg.paths.multirun) / str(cfg.study.name) / "timings.json"
     with atomic_write(out) as tmp:
