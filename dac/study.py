@@ -10,9 +10,14 @@ choose each corrected CAS's evaluation w_c by an airspace sweep on traffic seeds
 from the reported ones (`study.wc_selection`; the choice is written to
 `outputs/multirun/<study.name>/wc_selection.json`), sweep every experiment (the corrected CAS
 with every training seed as the `cas.train_seed` axis; `dac.run -m ...`, joblib launcher) into
-`outputs/multirun/<study.name>/<sim>`, render the figures (`dac.report`). A rerun resumes:
-artifacts come from the cache and finished sweep cells are skipped. The wall time of each
-stage is printed and written to `outputs/multirun/<study.name>/timings.json`.
+`<paths.multirun>/<study.name>/<sim>`, render the figures (`dac.report`) into
+`<paths.figures>/<study.name>`. The study's own `study.*` settings configure this command
+only: they are not passed on, so they never enter a cell's folder name or result key. Every
+experiment x CAS x rate of every sweep, and every seed, is validated before the first stage
+starts (exit code 2, one line naming the key). A rerun resumes: artifacts come from the
+cache and finished sweep cells (same result key) are skipped, so adding a seed runs only the
+new cells. SIGINT/SIGTERM end the running stage and its workers. The wall time of each stage
+is printed and written to `<paths.multirun>/<study.name>/timings.json`.
 """
 
 from __future__ import annotations
@@ -26,7 +31,9 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from dac.config import ConfigError, compose, group_options, require
+from dac import entry
+from dac.artifacts import atomic_write
+from dac.config import ConfigError, check_jobs, compose, group_options, require, rule_for
 
 # experiments that depend on the take-off rate (the others run once per CAS and seed)
 RATE_SIMS = ("airspace",)
@@ -50,6 +57,32 @@ def _cas_list(study) -> list[str]:
     return names
 
 
+def child_overrides(overrides: list[str]) -> list[str]:
+    """The overrides the stage commands get: the user's, less the study's own settings."""
+    return [o for o in overrides if not o.lstrip("+~").startswith("study.")]
+
+
+def check_study(overrides: list[str]) -> None:
+    """Validate the study before any stage: every seed, and one cell per experiment, CAS and
+    rate (seeds change no other check), composed as its sweep will compose it."""
+    cfg = compose(overrides)
+    rule = rule_for("seed")
+    for seed in list(cfg.study.seeds) + list(cfg.study.wc_selection.get("seeds", [])):
+        if not rule.ok(seed):
+            raise ConfigError(f"study.seeds: seed {seed!r} out of range; expected "
+                              f"{rule.describe()}")
+    jobs = []
+    child = child_overrides(overrides)
+    for sim in cfg.study.sims:
+        seed = list(cfg.study.seeds)[0]
+        for cas in _cas_list(cfg.study):
+            rates = list(cfg.study.rates) if sim in RATE_SIMS else [None]
+            for rate in rates:
+                cell = [f"sim={sim}", f"cas={cas}", f"seed={seed}"]
+                jobs.append(cell + ([f"rate={rate}"] if rate is not None else []) + child)
+    check_jobs(jobs)
+
+
 def train_seeds(study) -> list[int]:
     """The training seeds of the study's correction networks: 0 .. study.train_seeds - 1."""
     n = study.get("train_seeds", 1)
@@ -63,7 +96,7 @@ def _csv(values) -> str:
 
 
 def wc_selection_root(cfg) -> Path:
-    return Path(cfg.paths.outputs) / "multirun" / str(cfg.study.name) / "wc_selection"
+    return Path(cfg.paths.multirun) / str(cfg.study.name) / "wc_selection"
 
 
 def choose_wc(root, metric: str) -> dict[str, float]:
@@ -91,13 +124,14 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
     cfg = compose(overrides)
     study = cfg.study
     require(study.jobs >= 1, "study.jobs", "must be >= 1", study.jobs)
+    child = child_overrides(overrides)
     py = [sys.executable, "-m"]
     cas = _cas_list(study)
     nets = train_seeds(study)
-    commands: dict[str, list[list[str]]] = {"solve": [py + ["dac.solve", *overrides]]}
+    commands: dict[str, list[list[str]]] = {"solve": [py + ["dac.solve", *child]]}
     uses_correction = [c for c in cas if c.startswith("corrected_")]
     plain = [c for c in cas if c not in uses_correction]
-    commands["train"] = [py + ["dac.train", f"correction={enc}", *overrides, f"seed={k}"]
+    commands["train"] = [py + ["dac.train", f"correction={enc}", *child, f"seed={k}"]
                          for enc in study.encodings
                          if any(c.endswith(enc) for c in uses_correction) for k in nets]
     launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={study.jobs}"]
@@ -112,7 +146,7 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
                 "dac.run", "--multirun", "sim=airspace", f"cas={c}",
                 "cas.w_c=" + _csv(sel["values"]), "seed=" + _csv(sel.seeds),
                 "rate=" + _csv(sel.rates), "cas.train_seed=" + _csv(nets),
-                f"sweep_id={study.name}/wc_selection", *launcher, *overrides])
+                f"sweep_id={study.name}/wc_selection", *launcher, *child])
     sweeps = []
     modes = list(study.modes)
     require(len(modes) >= 1, "study.modes", "needs at least one mode", modes)
@@ -130,7 +164,7 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
                 args.append("rate=" + ",".join(f"{r:g}" for r in study.rates))
             if sim in MODE_SIMS:
                 args += list(study.mode_overrides[mode])
-            tail = [f"sweep_id={study.name}/{sim}{folder}", *launcher, *overrides]
+            tail = [f"sweep_id={study.name}/{sim}{folder}", *launcher, *child]
             if plain:
                 sweeps.append(py + ["dac.run", "--multirun", *args, "cas=" + ",".join(plain),
                                     *tail])
@@ -141,8 +175,8 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
                 sweeps.append(py + ["dac.run", "--multirun", *args, f"cas={c}", *wc,
                                     "cas.train_seed=" + _csv(flown), *tail])
     commands["sweep"] = sweeps
-    root = Path(cfg.paths.outputs) / "multirun" / str(study.name)
-    figures = Path(cfg.paths.outputs) / "figures" / str(study.name)
+    root = Path(cfg.paths.multirun) / str(study.name)
+    figures = Path(cfg.paths.figures) / str(study.name)
     commands["figures"] = [py + ["dac.report", "--results", str(root), "--figures", str(figures)]]
     return commands
 
@@ -160,21 +194,23 @@ def run_stage(name: str, commands: list[list[str]], parallel: int) -> float:
             running.append((subprocess.Popen(cmd), cmd))
         proc, cmd = running.pop(0)
         if proc.wait() != 0:
-            for other, _ in running:
-                other.terminate()
-            raise SystemExit(
-                f"error: stage {name} failed ({proc.returncode}): {shlex.join(cmd[1:])}")
+            entry.end_children()
+            entry.fail(f"stage {name} failed ({proc.returncode}): {shlex.join(cmd[1:])}",
+                       code=1)
     elapsed = time.perf_counter() - t0
     print(f"=== {name}: done in {elapsed:.1f} s", flush=True)
     return elapsed
 
 
 def main(argv: list[str]) -> dict:
+    argv = entry.guard(argv, __doc__, "python -m dac.study")
     try:
+        check_study(argv)
         commands = stage_commands(argv)
         cfg = compose(argv)
     except ConfigError as err:
-        raise SystemExit(f"error: {err}") from None
+        entry.fail(str(err))
+    entry.handle_signals()
     timings = {}
     t0 = time.perf_counter()
     for stage in list(commands):
@@ -182,18 +218,19 @@ def main(argv: list[str]) -> dict:
             # the held-out selection decides each corrected CAS's w_c; record it
             choice = choose_wc(wc_selection_root(cfg), str(cfg.study.wc_selection.metric))
             out = wc_selection_root(cfg).parent / "wc_selection.json"
-            out.write_text(json.dumps({"chosen_w_c": choice,
-                                       "selection": OmegaConf.to_container(
-                                           cfg.study.wc_selection)}, indent=2))
+            with atomic_write(out) as tmp:
+                tmp.write_text(json.dumps({"chosen_w_c": choice,
+                                           "selection": OmegaConf.to_container(
+                                               cfg.study.wc_selection)}, indent=2))
             print(f"=== select_wc: chose {choice} (written to {out})", flush=True)
             commands["sweep"] = stage_commands(argv, choice)["sweep"]
         # training runs one process per network, each single-threaded: run them side by side
         parallel = int(cfg.study.jobs) if stage == "train" else 1
         timings[f"{stage}_s"] = round(run_stage(stage, commands[stage], parallel), 1)
     timings["total_s"] = round(time.perf_counter() - t0, 1)
-    out = Path(cfg.paths.outputs) / "multirun" / str(cfg.study.name) / "timings.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(timings, indent=2))
+    out = Path(cfg.paths.multirun) / str(cfg.study.name) / "timings.json"
+    with atomic_write(out) as tmp:
+        tmp.write_text(json.dumps(timings, indent=2))
     print(json.dumps(timings))
     return timings
 

@@ -224,7 +224,7 @@ def test_paper_casim_preset_turns_both_flags_on_in_its_own_folder():
 def test_report_keeps_the_two_modes_apart():
     import pandas as pd
 
-    from dac import report
+    from dac import analysis, plotting
 
     rows = []
     for flag in (False, True):
@@ -235,16 +235,16 @@ def test_report_keeps_the_two_modes_apart():
             rows.append({"cas": cas, "rate": 5.0, "seed": 0, "casim_shared_sensor": flag,
                          "casim_unwrapped_heading_error": flag, "overrides": over,
                          "nmac_paper": 1.0 + flag, "route_len_norm": 1.1})
-    df = report.add_labels(pd.DataFrame(rows), verbose=False)
+    df = analysis.add_labels(pd.DataFrame(rows), verbose=False)
     assert list(df["mode"]) == ["default", "default", "casim", "casim"]
     assert list(df["label"]) == ["No CAS", "VICASMulti", "No CAS [CASIM]", "VICASMulti [CASIM]"]
-    summary = report.airspace_summary(df, values=("nmac_paper",))
+    summary = analysis.airspace_summary(df, values=("nmac_paper",))
     assert len(summary) == 4 and set(summary["mode"]) == {"default", "casim"}
-    colors = report.palette(df)
+    colors = plotting.palette(df)
     assert colors["VICASMulti"] == colors["VICASMulti [CASIM]"]
-    assert report.mode_marker("VICASMulti [CASIM]") != report.mode_marker("VICASMulti")
-    assert report.casim_label("VICASMulti [w_c=0.1]") == "VICASMulti [CASIM w_c=0.1]"
-    assert report.default_label("VICASMulti [CASIM w_c=0.1]") == "VICASMulti [w_c=0.1]"
+    assert plotting.mode_marker("VICASMulti [CASIM]") != plotting.mode_marker("VICASMulti")
+    assert plotting.casim_label("VICASMulti [w_c=0.1]") == "VICASMulti [CASIM w_c=0.1]"
+    assert plotting.default_label("VICASMulti [CASIM w_c=0.1]") == "VICASMulti [w_c=0.1]"
 
 
 def test_results_table_keeps_the_two_modes_apart():
@@ -264,7 +264,8 @@ def test_results_table_keeps_the_two_modes_apart():
                              **dict(zip(metrics.ENCOUNTER_BINS, enc, strict=True))})
     table = results.airspace_table(pd.DataFrame(rows), values=("nmac_paper", "d_tv"))
     assert len(table) == 4
-    multi = table[table["cas"] == "vicas_multi"].set_index("casim_shared_sensor")
+    multi = table[table["cas"] == "vicas_multi"]
+    multi = multi.set_index(multi["mode"].map({"default": False, "casim": True}))
     assert multi.loc[False, "nmac_paper"] == 1.0 and multi.loc[True, "nmac_paper"] == 5.0
     # D_TV against No CAS of the same mode
     want = {flag: metrics.total_variation(

@@ -24,3 +24,7 @@ casim:
   # COC snaps onto the destination bearing by the unwrapped |bearing - heading|
   # (update_dynamics.jl go_to_dest)
   unwrapped_heading_error: false
+# memory guard: a run whose expected airborne count (initial flights plus take-offs per s
+# times the mean straight flight time) exceeds this is refused before it starts; the
+# paper's densest cell (rate 60) has about 270 airborne
+max_airborne: 5000
