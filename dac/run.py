@@ -8,7 +8,8 @@ Validates the config (and the CAS name) before anything runs, dispatches to
 `dac.sim.run_experiment`, writes `<sim.name>.parquet` atomically into the Hydra job directory
 (config choices and overrides as columns, the resolved config in the metadata) and prints a
 one-line summary. `cas=all` expands to every option of the `cas` config group (and turns on
-multirun).
+multirun). A job with a `search` block (`experiment=reward_search`) runs each of its
+`search.seeds` and returns the objective means to the sweeper (`dac.search`).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from dac import results
+from dac import results, search
 from dac.config import CONF_DIR, ConfigError, check_overrides, group_options
 from dac.sim import run_experiment
 
@@ -62,20 +63,22 @@ def summary_line(cfg, df: pd.DataFrame, path: Path) -> str:
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
-def main(cfg: DictConfig) -> None:
+def main(cfg: DictConfig) -> tuple[float, ...] | None:
+    """Hydra's task function; returns the search objectives (None for an ordinary job)."""
     hc = HydraConfig.get()
     path = Path(hc.runtime.output_dir) / f"{cfg.sim.name}.parquet"
     if results.is_complete(path, cfg):
         print(f"{cfg.sim.name} cas={cfg.cas.name} seed={cfg.seed}: complete, skipped -> {path}",
               flush=True)
-        return
+        return search.objectives(cfg, pd.read_parquet(path))
     try:
-        df = run_experiment(cfg)
+        df = search.run_seeds(cfg, run_experiment)  # run_experiment(cfg) without `search`
     except ConfigError as err:
         sys.exit(f"error: {err}")
     df = results.with_config_columns(df, dict(hc.runtime.choices), list(hc.overrides.task))
     results.write_parquet(df, path, cfg)
     print(summary_line(cfg, df, path), flush=True)
+    return search.objectives(cfg, df)
 
 
 def cli() -> None:
