@@ -35,7 +35,7 @@ bench: venv
 	$(BIN)/python benchmarks/bench_vi.py
 
 lint: venv
-	$(BIN)/ruff check dac tests benchmarks
+	$(BIN)/ruff check dac tests benchmarks hydra_plugins
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
