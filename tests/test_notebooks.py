@@ -40,9 +40,66 @@ def _cells(sim: str, cas: str, **extra) -> dict:
             "overrides": " ".join(over)}
 
 
-def write_synthetic_results(root: Path, cas=CAS, rates=(5, 40), seeds=(0, 1)) -> Path:
+REWARD_SETTINGS = ((500.0, 50.0), (250.0, 25.0), (1000.0, 100.0), (250.0, 100.0))
+
+
+def write_reward_results(root: Path, rate=10, seeds=(0, 1)) -> None:
+    """FIXTURE: a fake reward-weight grid (airspace, alerts, slices per (w_rho, w_conflict),
+    the config with the weights in each file's metadata) and a fake Optuna trial table."""
+    rng = np.random.default_rng(13)
+    root = Path(root) / "reward_grid"
+    for w_rho, w_conf in REWARD_SETTINGS:
+        cfg = ("mdp:\n  name: small\n  reward: {w_a: 3.0, w_conflict: %g, w_rho: %g, "
+               "w_nmac: 7000.0}\n" % (w_conf, w_rho))
+        extra = {"mdp.reward.w_rho": f"{w_rho:g}", "mdp.reward.w_conflict": f"{w_conf:g}"}
+        tag = ",".join(f"{k}={v}" for k, v in extra.items())
+        for k, c in enumerate(("vicas_multi", "vicas_closest")):
+            for seed in seeds:
+                row = dict(cas=c, rate=rate, seed=seed, duration_s=300.0,
+                           nmac_paper=2.0 + 500 / w_rho + 0.5 * k + rng.normal(0, 0.1),
+                           nmac_events_per_fh=1.0, alert_frac=0.1 + w_conf / 500,
+                           route_len_norm=1.05 + w_rho / 5000 + rng.normal(0, 0.005),
+                           flight_hours=20.0, flights_created=200, flights_arrived=150,
+                           mean_airborne=50.0, wall_s=1.0,
+                           **dict(zip(report.ENCOUNTER_BINS, np.full(6, 1 / 6), strict=True)))
+                df = pd.DataFrame([row]).assign(**_cells("airspace", c, rate=rate, seed=seed,
+                                                         **extra))
+                _write(df, root / f"cas={c},{tag},seed={seed}" / "airspace.parquet",
+                       cfg + "sim:\n  name: airspace\n")
+            ks = (1, 2, 4)
+            df = pd.DataFrame(dict(cas=c, n_intruders=ks, seed=0, samples=200,
+                                   alert_freq=[min(1.0, 0.1 * kk + w_conf / 1000) for kk in ks],
+                                   alert_freq_se=0.01, wall_s=0.1))
+            _write(df.assign(**_cells("alerts", c, **extra)),
+                   root / f"cas={c},{tag},sim=alerts" / "alerts.parquet",
+                   cfg + "sim:\n  name: alerts\n")
+            g = np.linspace(-1000, 1000, 11)
+            gx, gy = np.meshgrid(g, g)
+            adv = np.where(np.hypot(gx, gy) < w_rho / 2, 1 + k, 5).ravel()
+            df = pd.DataFrame(dict(cas=c, x=gx.ravel(), y=gy.ravel(), advisory=adv,
+                                   action=np.asarray(ACTIONS)[adv]))
+            _write(df.assign(**_cells("slices", c, **extra)),
+                   root / f"cas={c},{tag},sim=slices" / "slices.parquet",
+                   cfg + "sim:\n  name: slices\n")
+    n = 6
+    w_rho = np.r_[500.0, rng.uniform(100, 2500, n - 1)]
+    w_conf = np.r_[50.0, rng.uniform(5, 500, n - 1)]
+    trials = pd.DataFrame(dict(
+        trial=np.arange(n), state=["COMPLETE"] * (n - 1) + ["FAIL"],
+        nmac_paper_mean=2.0 + 500 / w_rho, route_len_norm_mean=1.05 + w_rho / 5000,
+        cas="vicas_multi", rate=rate, duration_s=300.0, w_a=3.0, w_conflict=w_conf,
+        w_nmac=7000.0, w_rho=w_rho, seeds="0,1", n_seeds=2, trial_wall_s=10.0,
+        datetime_start="", datetime_complete="", study=f"reward_search/vicas_multi_rate{rate}"))
+    trials["pareto"] = [True] * (n - 1) + [False]
+    _write(trials, Path(root).parent / "reward_search" / f"vicas_multi_rate{rate}"
+           / "trials.parquet")
+
+
+def write_synthetic_results(root: Path, cas=CAS, rates=(5, 40), seeds=(0, 1),
+                            reward: bool = True) -> Path:
     """FIXTURE: fake parquet files in the layout and schemas `python -m dac.run` writes
-    (one per job, in `<root>/<sim>/<override_dirname>/`), and a fake training log."""
+    (one per job, in `<root>/<sim>/<override_dirname>/`), and a fake training log; with
+    `reward`, also a fake reward-weight grid and trial table (`write_reward_results`)."""
     rng = np.random.default_rng(0)
     root = Path(root)
     for c in cas:
@@ -116,6 +173,8 @@ def write_synthetic_results(root: Path, cas=CAS, rates=(5, 40), seeds=(0, 1)) ->
                             updates_per_s=100.0, wall_s=steps / 4000))
     (root / "artifacts").mkdir(parents=True, exist_ok=True)
     log.to_csv(root / "artifacts" / "0123456789abcdef.log.csv", index=False)
+    if reward:
+        write_reward_results(root)
     return root
 
 
@@ -126,8 +185,11 @@ EXPECTED = {  # notebook -> figures it must write from the fixture
     "04_policy_slices": ["policy_slices"],
     "05_trajectories": ["trajectories"],
     "06_training": ["training_curves"],
+    "07_reward_weights": ["reward_tradeoff", "reward_grid_heatmaps", "reward_alert_frequency",
+                          "reward_slices"],
 }
-TABLES = {"01_airspace": ["performance", "encounter_distribution"], "03_stress": ["severity"]}
+TABLES = {"01_airspace": ["performance", "encounter_distribution"], "03_stress": ["severity"],
+          "07_reward_weights": ["reward_grid", "reward_dominance", "reward_trials"]}
 
 
 @pytest.fixture(scope="module")
@@ -186,7 +248,8 @@ def test_missing_data_skips_without_failing(tmp_path):
     """Only part of the study run: no corrected CAS, no stress/slices/training at all.
     (In-process execution of the same notebook code, to keep the suite quick.)"""
     root = tmp_path / "results"
-    write_synthetic_results(root, cas=("nocas", "vicas_multi"), rates=(5,), seeds=(0,))
+    write_synthetic_results(root, cas=("nocas", "vicas_multi"), rates=(5,), seeds=(0,),
+                            reward=False)
     for sub in ("stress", "slices"):
         for p in (root / sub).rglob("*.parquet"):
             p.unlink()

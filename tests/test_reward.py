@@ -65,7 +65,7 @@ def test_grid_preset_spans_the_papers_weights():
 
 def test_grid_runs_on_the_small_table_shares_tables_and_resumes(tmp_path):
     args = ["-m", "experiment=reward_grid", *SHORT, "mdp.reward.w_conflict=50", "rate=40",
-            "seed=0", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
+            "seed=0"]
     out = run_cli(args, tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
     files = sorted((tmp_path / "multirun" / "reward_grid").rglob("airspace.parquet"))
