@@ -49,8 +49,8 @@ def write_reward_results(root: Path, rate=10, seeds=(0, 1)) -> None:
     rng = np.random.default_rng(13)
     root = Path(root) / "reward_grid"
     for w_rho, w_conf in REWARD_SETTINGS:
-        cfg = ("mdp:\n  name: small\n  reward: {w_a: 3.0, w_conflict: %g, w_rho: %g, "
-               "w_nmac: 7000.0}\n" % (w_conf, w_rho))
+        cfg = ("mdp:\n  name: small\n  reward: {w_a: 3.0, "
+               f"w_conflict: {w_conf:g}, w_rho: {w_rho:g}, w_nmac: 7000.0}}\n")
         extra = {"mdp.reward.w_rho": f"{w_rho:g}", "mdp.reward.w_conflict": f"{w_conf:g}"}
         tag = ",".join(f"{k}={v}" for k, v in extra.items())
         for k, c in enumerate(("vicas_multi", "vicas_closest")):
