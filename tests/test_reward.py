@@ -20,7 +20,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from dac import results, search
-from dac.artifacts import get_or_build
+from dac.artifacts import config_hash, get_or_build
 from dac.config import CONF_DIR, ConfigError, compose
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -59,6 +59,14 @@ def test_grid_preset_spans_the_papers_weights():
     assert sorted(float(r) for r in params["rate"]) == [10.0, 40.0]
     assert sorted(int(s) for s in params["seed"]) == [0, 1, 2]
     assert cfg.sweep_id == "reward_grid"
+    # the grid's paper point is keyed like the default config: it shares the paper's table
+    from dac.config import subtree
+    from dac.vi import table_key
+
+    centre = [f"mdp.reward.{k}={sorted(params[f'mdp.reward.{k}'], key=float)[1]}"
+              for k in ("w_rho", "w_conflict")]
+    assert config_hash(table_key(subtree(compose(centre), "mdp"))) == \
+        config_hash(table_key(subtree(compose([]), "mdp")))
     # the weights are the outermost axes: the jobs sharing a table run one after another
     assert list(params)[:2] == ["mdp.reward.w_rho", "mdp.reward.w_conflict"]
 

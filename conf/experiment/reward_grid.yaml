@@ -18,8 +18,9 @@ sweep_id: reward_grid
 hydra:
   sweeper:
     params:
-      mdp.reward.w_rho: 250,500,1000
-      mdp.reward.w_conflict: 25,50,100
+      # floats, as in conf/mdp: an int 500 would key a second copy of the paper's table
+      mdp.reward.w_rho: 250.0,500.0,1000.0
+      mdp.reward.w_conflict: 25.0,50.0,100.0
       cas: vicas_multi,vicas_closest
       rate: 10,40
       seed: 0,1,2
