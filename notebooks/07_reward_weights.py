@@ -193,6 +193,10 @@ if not trials.empty:
                     "d_route_z": np.nan})
     report.save_table(trials.drop(columns=["path"]), "reward_trials", FIGURES)
 
+def zfmt(z) -> str:
+    return f", z {z:+.1f}" if np.isfinite(z) else ""
+
+
 if not (grid.empty and trials.empty):
     dom = pd.DataFrame(dominance)
     md = ["Weight settings (`w_rho/w_conflict`; w_a 3 and w_nmac 7000 unless noted) that "
@@ -200,16 +204,16 @@ if not (grid.empty and trials.empty):
           "flight hour) and normalised route length both lower or equal, one strictly. "
           "Δ in % of the paper's weights' value under the same settings; z = Δ / s.e. of the "
           "difference (grid: s.e. over seeds; the search's trials have one mean each). "
-          "A |z| below 2 is within the seed noise."]
+          "A |z| below 2 is within the seed noise; no z: one seed or one trial mean."]
     if dom.empty:
         md.append("\nNo setting dominates the paper's weights in these results.")
     else:
         dom = dom.sort_values(["cas", "rate", "source", "d_nmac_pct"])
         show = dom.assign(**{
-            "NMAC": [f"{a:.3g} vs {b:.3g} ({d:+.0f}%, z {z:+.1f})" for a, b, d, z in
+            "NMAC": [f"{a:.3g} vs {b:.3g} ({d:+.0f}%{zfmt(z)})" for a, b, d, z in
                      zip(dom.nmac, dom.nmac_paper_weights, dom.d_nmac_pct, dom.d_nmac_z,
                          strict=True)],
-            "route": [f"{a:.3f} vs {b:.3f} ({d:+.1f}%, z {z:+.1f})" for a, b, d, z in
+            "route": [f"{a:.3f} vs {b:.3f} ({d:+.1f}%{zfmt(z)})" for a, b, d, z in
                       zip(dom.route, dom.route_paper_weights, dom.d_route_pct, dom.d_route_z,
                           strict=True)]})
         md += ["", report.to_markdown(show[["cas", "rate", "source", "seeds", "duration_s",
