@@ -270,6 +270,11 @@ if panels:
                 p = g[g["is_paper"]]
                 ax.plot(p["route_len_norm"], p["nmac_paper"], "*", ms=16, color="black",
                         zorder=5)
+            ys = pd.concat([g.get("nmac_paper", pd.Series(dtype=float)),
+                            t.get("nmac_paper_mean", pd.Series(dtype=float))]).dropna()
+            if len(ys) and ys.min() > 0 and ys.max() / ys.min() > 8:  # gridlocked points
+                ax.set_yscale("log")
+                ax.set_xscale("log")
             ax.set_title(f"{report.cas_label(cas)}, take-off rate {rate:g}")
             ax.set_xlabel("Normalized route length")
             ax.set_ylabel("NMAC / flight hour (×10⁻³)")
