@@ -12,7 +12,9 @@ the metadata) and prints a one-line summary. A single run's folder is
 `<paths.outputs>/runs/<date>/<time>_<sim>_<cas>_rate<rate>_seed<seed>_<pid>-<token>`; a
 multirun's is `<paths.multirun>/<sweep_id>/<overrides>`, and a cell whose parquet holds the
 same result key is skipped (resume). `cas=all` expands to every option of the `cas` group
-(and turns on multirun). SIGINT/SIGTERM end the launcher's workers too.
+(and turns on multirun). SIGINT/SIGTERM end the launcher's workers too. A job with a
+`search` block (`experiment=reward_search`) runs each of its `search.seeds` and returns
+the objective means to the sweeper (`dac.search`).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from dac import entry, results
+from dac import entry, results, search
 from dac.config import CONF_DIR, ConfigError, validate
 from dac.entry import expand_all  # noqa: F401  (re-exported: part of this command's API)
 
@@ -56,27 +58,30 @@ def summary_line(cfg, df: pd.DataFrame, path: Path) -> str:
 
 def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]) -> dict:
     """Run (or find complete) the cell of `cfg` in `out_dir`; returns its summary:
-    {path, skipped, rows, <summary values of a one-row result>}."""
+    {path, skipped, rows, objectives (a `search` job's, else None), <summary values of a
+    one-row result>}."""
     validate(cfg)
     path = Path(out_dir) / f"{cfg.sim.name}.parquet"
     keys = results.result_keys(cfg)
     state = results.stored_state(path, keys)
     if state == "complete":
         print(f"{cell_name(cfg)}: complete, skipped -> {path}", flush=True)
-        return {"path": str(path), "skipped": True}
+        return {"path": str(path), "skipped": True,
+                "objectives": search.objectives(cfg, pd.read_parquet(path))}
     if state not in ("missing",):
         print(f"[note] {path}: {state}; running the cell again and replacing it",
               file=sys.stderr, flush=True)
     from dac.sim import run_experiment
 
-    df = run_experiment(cfg)
+    df = search.run_seeds(cfg, run_experiment)  # run_experiment(cfg) without `search`
     df = results.with_config_columns(df, choices, overrides, keys)
     if "train_seed" in cfg.cas:      # corrected CAS: which network flew, at which weight
         df["train_seed"] = int(cfg.cas.train_seed)
         df["w_c"] = float(cfg.cas.w_c)
     results.write_parquet(df, path, cfg, keys)
     print(summary_line(cfg, df, path), flush=True)
-    out = {"path": str(path), "skipped": False, "rows": len(df)}
+    out = {"path": str(path), "skipped": False, "rows": len(df),
+           "objectives": search.objectives(cfg, df)}
     if len(df) == 1:
         out.update({k: float(df[k].iloc[0]) for k in SUMMARY.get(str(cfg.sim.name), ())
                     if k in df})
@@ -84,14 +89,17 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
-def main(cfg: DictConfig) -> dict | None:
-    """Hydra's task function: one cell; returns its summary dict (what a sweeper reads)."""
+def main(cfg: DictConfig) -> dict | tuple[float, ...] | None:
+    """Hydra's task function: one cell. Returns the search objectives for a `search` job
+    (what the Optuna sweeper reads), else the cell's summary dict."""
     hc = HydraConfig.get()
     try:
-        return run_cell(cfg, Path(hc.runtime.output_dir), dict(hc.runtime.choices),
-                        list(hc.overrides.task))
+        out = run_cell(cfg, Path(hc.runtime.output_dir), dict(hc.runtime.choices),
+                       list(hc.overrides.task))
     except ConfigError as err:
         entry.fail(str(err))
+    objectives = out.pop("objectives", None)
+    return objectives if objectives is not None else out
 
 
 def cli() -> None:
