@@ -238,3 +238,13 @@ def test_sigterm_ends_a_study_and_its_stage_command(tmp_path):
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert _wait_for(lambda: not any(p.is_running() for p in child), 20), "dac.solve still runs"
     assert not list((tmp_path / "artifacts").rglob("*.npz")), "a table half-written"
+
+
+def test_no_progress_bars_in_piped_output(tmp_path):
+    """Progress bars only on a terminal: a solve whose output goes to a pipe (a log) prints
+    its JSON summary and no tqdm bar."""
+    out = cli("dac.solve", ["mdp=small"], tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert '"states"' in out.stdout.splitlines()[-1]
+    for text in (out.stdout, out.stderr):
+        assert "value iteration" not in text and "build T" not in text and "\r" not in text
