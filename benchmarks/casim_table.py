@@ -18,16 +18,9 @@ import pandas as pd
 
 from dac import metrics, paper
 
+mean_se = metrics.mean_se
+
 TOL_REL = 0.15   # the tolerance: 2 s.e. + 15 % of the paper's value
-
-
-def mean_se(x) -> tuple[float, float]:
-    x = np.asarray(x, dtype=float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return float("nan"), float("nan")
-    se = float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else float("nan")
-    return float(x.mean()), se
 
 
 def with_d_tv(df: pd.DataFrame) -> pd.DataFrame:
