@@ -58,9 +58,9 @@ from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from dac import report
+from dac import analysis, plotting
 
-report.setup_plots()
+plotting.setup_plots()
 WEIGHTS = ("w_a", "w_conflict", "w_rho", "w_nmac")
 _configs: dict = {}
 
@@ -68,7 +68,7 @@ _configs: dict = {}
 def run_settings(path) -> dict:
     """Weights, mdp name, duration and whether it is a search job, from a file's config."""
     if path not in _configs:
-        cfg = report.read_config(path)
+        cfg = analysis.read_config(path)
         out = {w: np.nan for w in WEIGHTS} | {"mdp": "", "search": False}
         if cfg is not None:
             reward = cfg.get("mdp", {}).get("reward", {})
@@ -94,11 +94,11 @@ def with_settings(df: pd.DataFrame) -> pd.DataFrame:
     return df
 
 
-air = with_settings(report.load_kind(RESULTS, "airspace", QUERY, verbose=False))
-alerts = with_settings(report.load_kind(RESULTS, "alerts", QUERY, verbose=False))
-slices = with_settings(report.load_kind(RESULTS, "slices", QUERY, verbose=False))
-trial_files = sorted(report.resolve(RESULTS).rglob("trials.parquet")) \
-    if report.resolve(RESULTS).is_dir() else []
+air = with_settings(analysis.load_kind(RESULTS, "airspace", QUERY, verbose=False))
+alerts = with_settings(analysis.load_kind(RESULTS, "alerts", QUERY, verbose=False))
+slices = with_settings(analysis.load_kind(RESULTS, "slices", QUERY, verbose=False))
+trial_files = sorted(analysis.resolve(RESULTS).rglob("trials.parquet")) \
+    if analysis.resolve(RESULTS).is_dir() else []
 trials = pd.concat([pd.read_parquet(p).assign(path=str(p)) for p in trial_files],
                    ignore_index=True) if trial_files else pd.DataFrame()
 if not air.empty:
@@ -107,7 +107,7 @@ if not air.empty:
     n_set = air.groupby(["cas", "rate", "mdp"])["setting"].transform("nunique")
     air = air[n_set > 1]
 if air.empty and trials.empty:
-    report.skip(f"no reward-weight grid or search results under {report.resolve(RESULTS)}: "
+    plotting.skip(f"no reward-weight grid or search results under {analysis.resolve(RESULTS)}: "
                 "figures 'reward_tradeoff', 'reward_grid_heatmaps' and table "
                 "'reward_dominance' skipped (run: python -m dac.run -m experiment=reward_grid)")
 else:
@@ -128,7 +128,7 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
         row = dict(zip(KEYS, key, strict=True)) | {"seeds": g["seed"].nunique()}
         for v in VALUES:
             if v in g:
-                row[v], row[f"{v}_se"] = report.mean_se(g[v])
+                row[v], row[f"{v}_se"] = analysis.mean_se(g[v])
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -145,7 +145,7 @@ if not grid.empty:
     grid["dominates_paper"] = False
     for _, idx in grid.groupby(["cas", "rate", "mdp", "duration_s"]).groups.items():
         g = grid.loc[idx]
-        grid.loc[idx, "pareto"] = report.pareto_mask(g["route_len_norm"], g["nmac_paper"])
+        grid.loc[idx, "pareto"] = analysis.pareto_mask(g["route_len_norm"], g["nmac_paper"])
         ref = g[g["is_paper"]]
         if ref.empty:
             continue
@@ -168,7 +168,7 @@ if not grid.empty:
     cols = [c for c in ["cas", "rate", "mdp", "duration_s", "setting", "seeds", "nmac_paper",
                         "nmac_paper_se", "route_len_norm", "route_len_norm_se", "alert_frac",
                         "alert_frac_se", "pareto", "dominates_paper", *WEIGHTS] if c in grid]
-    report.save_table(grid[cols], "reward_grid", FIGURES)
+    plotting.save_table(grid[cols], "reward_grid", FIGURES)
 
 if not trials.empty:
     for (study, cas, rate), t in trials.groupby(["study", "cas", "rate"]):
@@ -191,7 +191,7 @@ if not trials.empty:
                     "route_paper_weights": p.route_len_norm_mean,
                     "d_route_pct": 100 * (r.route_len_norm_mean / p.route_len_norm_mean - 1),
                     "d_route_z": np.nan})
-    report.save_table(trials.drop(columns=["path"]), "reward_trials", FIGURES)
+    plotting.save_table(trials.drop(columns=["path"]), "reward_trials", FIGURES)
 
 def zfmt(z) -> str:
     return f", z {z:+.1f}" if np.isfinite(z) else ""
@@ -216,10 +216,10 @@ if not (grid.empty and trials.empty):
             "route": [f"{a:.3f} vs {b:.3f} ({d:+.1f}%{zfmt(z)})" for a, b, d, z in
                       zip(dom.route, dom.route_paper_weights, dom.d_route_pct, dom.d_route_z,
                           strict=True)]})
-        md += ["", report.to_markdown(show[["cas", "rate", "source", "seeds", "duration_s",
+        md += ["", plotting.to_markdown(show[["cas", "rate", "source", "seeds", "duration_s",
                                             "setting", "NMAC", "route"]])]
     markdown = "\n".join(md)
-    report.save_table(dom, "reward_dominance", FIGURES, markdown)
+    plotting.save_table(dom, "reward_dominance", FIGURES, markdown)
     display(Markdown(markdown))
 
 # %% [markdown]
@@ -230,16 +230,16 @@ panels = sorted({(c, r) for c, r in zip(grid.get("cas", []), grid.get("rate", []
                                         strict=True)}
                 | {(c, r) for c, r in zip(trials.get("cas", []), trials.get("rate", []),
                                           strict=True)},
-                key=lambda cr: (report.cas_sort_key(cr[0]), cr[1]))
+                key=lambda cr: (plotting.cas_sort_key(cr[0]), cr[1]))
 if panels:
-    cas_list = sorted({c for c, _ in panels}, key=report.cas_sort_key)
+    cas_list = sorted({c for c, _ in panels}, key=plotting.cas_sort_key)
     rates = sorted({r for _, r in panels})
     fig, axes = plt.subplots(len(cas_list), len(rates), squeeze=False,
                              figsize=(5.6 * len(rates), 4.6 * len(cas_list)))
     for i, cas in enumerate(cas_list):
         for j, rate in enumerate(rates):
             ax = axes[i, j]
-            color = report.CAS_COLORS.get(cas, "0.3")
+            color = plotting.CAS_COLORS.get(cas, "0.3")
             g = grid[(grid["cas"] == cas) & (grid["rate"] == rate)] if len(grid) else grid
             t = trials[(trials["cas"] == cas) & (trials["rate"] == rate)] if len(trials) \
                 else trials
@@ -275,7 +275,7 @@ if panels:
             if len(ys) and ys.min() > 0 and ys.max() / ys.min() > 8:  # gridlocked points
                 ax.set_yscale("log")
                 ax.set_xscale("log")
-            ax.set_title(f"{report.cas_label(cas)}, take-off rate {rate:g}")
+            ax.set_title(f"{plotting.cas_label(cas)}, take-off rate {rate:g}")
             ax.set_xlabel("Normalized route length")
             ax.set_ylabel("NMAC / flight hour (×10⁻³)")
     handles = [Line2D([], [], color="0.3", marker="o", ls="none", label="grid (± s.e.)"),
@@ -289,7 +289,7 @@ if panels:
     fig.legend(handles=handles, loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("Reward weights (labels w_rho/w_conflict): safety vs efficiency")
     fig.tight_layout()
-    report.save_figure(fig, "reward_tradeoff", FIGURES)
+    plotting.save_figure(fig, "reward_tradeoff", FIGURES)
 
 # %% [markdown]
 # ## Figure "reward_grid_heatmaps": the grid's metrics over (w_rho, w_conflict)
@@ -299,7 +299,7 @@ if not grid.empty:
     held = grid[np.isclose(grid["w_a"], PAPER_WEIGHTS["w_a"])
                 & np.isclose(grid["w_nmac"], PAPER_WEIGHTS["w_nmac"])]
     cells = sorted({(c, r) for c, r in zip(held["cas"], held["rate"], strict=True)},
-                   key=lambda cr: (report.cas_sort_key(cr[0]), cr[1]))
+                   key=lambda cr: (plotting.cas_sort_key(cr[0]), cr[1]))
     metrics = [("nmac_paper", "NMAC / fh (×10⁻³)", "Reds"),
                ("route_len_norm", "route length", "Blues"),
                ("alert_frac", "alert fraction", "Greens")]
@@ -323,22 +323,22 @@ if not grid.empty:
             ax.set_xlabel("w_rho")
             ax.set_ylabel("w_conflict")
             ax.grid(False)
-            ax.set_title(f"{report.cas_label(cas)}, rate {rate:g}: {title}", fontsize=10)
+            ax.set_title(f"{plotting.cas_label(cas)}, rate {rate:g}: {title}", fontsize=10)
     fig.suptitle("Reward-weight grid (boxed: the paper's weights)")
     fig.tight_layout()
-    report.save_figure(fig, "reward_grid_heatmaps", FIGURES)
+    plotting.save_figure(fig, "reward_grid_heatmaps", FIGURES)
 
 # %% [markdown]
 # ## Figure "reward_alert_frequency": alerts per weight setting
 
 # %%
 if alerts.empty or alerts.groupby("cas")["setting"].nunique().max() < 2:
-    report.skip("no alerts results over several weight settings: figure "
+    plotting.skip("no alerts results over several weight settings: figure "
                 "'reward_alert_frequency' skipped (run: python -m dac.run -m "
                 "experiment=reward_grid sim=alerts,slices rate=40 seed=0)")
 else:
     a = alerts[alerts["cas"] != "nocas"]
-    cas_list = sorted(a["cas"].unique(), key=report.cas_sort_key)
+    cas_list = sorted(a["cas"].unique(), key=plotting.cas_sort_key)
     fig, axes = plt.subplots(1, len(cas_list), figsize=(5.8 * len(cas_list), 4.3),
                              squeeze=False, sharey=True)
     settings = sorted(a["setting"].unique(), key=lambda s: [float(x) for x in
@@ -355,14 +355,14 @@ else:
             ax.plot(m.index, m.to_numpy(), marker="o", ms=4,
                     color="black" if paper else colors[s], lw=2.6 if paper else 1.2,
                     label=s + (" (paper)" if paper else ""), zorder=3 if paper else 2)
-        ax.set_title(report.cas_label(cas))
+        ax.set_title(plotting.cas_label(cas))
         ax.set_xlabel("Number of intruders")
         ax.set_ylim(0, 1)
     axes[0, 0].set_ylabel("Alert frequency")
     axes[0, -1].legend(title="w_rho/w_conflict", loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("Alert frequency per weight setting")
     fig.tight_layout()
-    report.save_figure(fig, "reward_alert_frequency", FIGURES)
+    plotting.save_figure(fig, "reward_alert_frequency", FIGURES)
 
 # %% [markdown]
 # ## Figure "reward_slices": the paper's weights and two contrasting ones
@@ -382,7 +382,7 @@ def contrast_settings(df: pd.DataFrame) -> list:
 
 
 if slices.empty or slices.groupby("cas")["setting"].nunique().max() < 2:
-    report.skip("no slices results over several weight settings: figure 'reward_slices' "
+    plotting.skip("no slices results over several weight settings: figure 'reward_slices' "
                 "skipped (run: python -m dac.run -m experiment=reward_grid sim=alerts,slices "
                 "rate=40 seed=0)")
 else:
@@ -390,7 +390,7 @@ else:
                 & np.isclose(slices["w_nmac"], PAPER_WEIGHTS["w_nmac"])]
     chosen = [(PAPER_WEIGHTS["w_rho"], PAPER_WEIGHTS["w_conflict"])]
     chosen += [tuple(c) for c in (CONTRAST or contrast_settings(sl))]
-    cas_list = sorted(sl["cas"].unique(), key=report.cas_sort_key)
+    cas_list = sorted(sl["cas"].unique(), key=plotting.cas_sort_key)
     cmap, norm = ListedColormap(ADV_COLORS), BoundaryNorm(np.arange(-0.5, 6.5), 6)
     fig, axes = plt.subplots(len(cas_list), len(chosen), squeeze=False, sharex=True,
                              sharey=True, figsize=(3.7 * len(chosen) + 1.5, 3.7 * len(cas_list)))
@@ -409,16 +409,16 @@ else:
             ax.set_aspect("equal")
             ax.grid(False)
             which = "paper's" if j == 0 else "contrast"
-            ax.set_title(f"{report.cas_label(cas)}\nw_rho {wr:g}, w_conflict {wc:g} ({which})",
+            ax.set_title(f"{plotting.cas_label(cas)}\nw_rho {wr:g}, w_conflict {wc:g} ({which})",
                          fontsize=9.5)
             if i == len(cas_list) - 1:
                 ax.set_xlabel("free intruder x (m)")
             if j == 0:
                 ax.set_ylabel("free intruder y (m)")
     handles = [Patch(facecolor=c, edgecolor="0.3", label=n)
-               for n, c in zip(report.ACTION_NAMES, ADV_COLORS, strict=True)]
+               for n, c in zip(plotting.ACTION_NAMES, ADV_COLORS, strict=True)]
     fig.legend(handles=handles, loc="center left", bbox_to_anchor=(1.0, 0.5),
                title="advisory to the ownship")
     fig.suptitle("Policy slices for three weight settings (the encounter of figure 'slices')")
     fig.tight_layout()
-    report.save_figure(fig, "reward_slices", FIGURES)
+    plotting.save_figure(fig, "reward_slices", FIGURES)

@@ -84,7 +84,7 @@ def test_network_spread_recovers_known_components():
 def test_networks_are_samples_in_the_report(tmp_path):
     """Rows of the same corrected cell flown by two networks keep one label (not two
     variants) and both count (neither is dropped as a repeat); the summary pools them."""
-    from dac import report
+    from dac import analysis
 
     for k, v in ((0, 1.0), (1, 3.0)):
         row = {"cas": "corrected_closest", "rate": 5, "seed": 0, "train_seed": k, "w_c": 0.05,
@@ -92,7 +92,7 @@ def test_networks_are_samples_in_the_report(tmp_path):
                "overrides": f"sim=airspace cas=corrected_closest rate=5 seed=0 "
                             f"cas.train_seed={k}"}
         write_parquet(pd.DataFrame([row]), tmp_path / f"n{k}" / "airspace.parquet")
-    df = report.load_kind(tmp_path, "airspace", verbose=False)
+    df = analysis.load_kind(tmp_path, "airspace", verbose=False)
     assert len(df) == 2 and set(df["label"]) == {"CorrectedClosest"}
-    summary = report.airspace_summary(df)
+    summary = analysis.airspace_summary(df)
     assert summary["nmac_paper"].iloc[0] == pytest.approx(2.0)
