@@ -1,14 +1,16 @@
 """Where the time of a table-CAS airspace run goes, stage by stage (issue 10's profile).
 
     python benchmarks/profile_multi.py [--duration 1000] [--rate 60] [--fusion min]
-        [--backend numpy|numba] [--table path.npy] [hydra overrides ...]
+        [--backend numpy|numba] [--observe numpy|numba] [--table path.npy]
+        [hydra overrides ...]
 
 Replays `Airspace.step` with a timer around each stage: take-offs, pair search (k-d tree),
 relative states (`observe`), interpolation weights, Q gather (+ weighted sum), fusion,
 argmax, steering (turn + move + arrivals) and metrics. The numpy backend times the reference
 path's stages separately; the numba backend's fused kernel does weights, gather, fusion and
-argmax in one call (reported as one stage). Prints seconds, share, us per aircraft-step and
-pairs per step.
+argmax in one call (reported as one stage). `--observe` picks the relative states' path
+apart from the lookups' (default: the backend's, as `Airspace` does; both give the same
+arrays bit for bit). Prints seconds, share, us per aircraft-step and pairs per step.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ from dac.sim.traffic import observe, sense_pairs
 from dac.vi import QTable, table_from_config
 
 
-def timed_step(sim: Airspace, cas: TableCAS, backend: str, acc: dict) -> int:
+def timed_step(sim: Airspace, cas: TableCAS, backend: str, acc: dict,
+               observe_backend: str = "numpy") -> int:
     """One airspace step with per-stage timers (same arithmetic as `Airspace.step`)."""
     tick = time.perf_counter
     t = tick()
@@ -43,7 +46,8 @@ def timed_step(sim: Airspace, cas: TableCAS, backend: str, acc: dict) -> int:
     pairs = sense_pairs(sim.xy, sim.sensing_range)
     t2 = tick()
     acc["pair search"] += t2 - t1
-    obs = observe(sim.xy, sim.heading, speed, dest, pairs, prev_dist=sim.prev_dist, ids=sim.ids)
+    obs = observe(sim.xy, sim.heading, speed, dest, pairs, prev_dist=sim.prev_dist, ids=sim.ids,
+                  backend=observe_backend)
     t3 = tick()
     acc["relative states"] += t3 - t2
     sim.aircraft_steps += n
@@ -113,9 +117,12 @@ def main():
     ap.add_argument("--rate", type=float, default=60.0)
     ap.add_argument("--fusion", default="min", choices=TableCAS.FUSIONS)
     ap.add_argument("--backend", default="numpy", choices=("numpy", "numba"))
+    ap.add_argument("--observe", choices=("numpy", "numba"),
+                    help="backend of the relative states (default: --backend)")
     ap.add_argument("--table", help="a saved Q array (.npy) of the mdp, instead of the cache")
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args()
+    observe_backend = args.observe or args.backend
     cfg = compose([f"rate={args.rate}", f"sim.duration_s={args.duration}",
                    f"backend={args.backend}", *args.overrides])
     if args.table:
@@ -131,12 +138,13 @@ def main():
     t0, c0 = time.perf_counter(), time.process_time()
     while sim.t < sim.n_steps:
         airborne.append(sim.n)
-        pairs.append(timed_step(sim, cas, args.backend, acc))
+        pairs.append(timed_step(sim, cas, args.backend, acc, observe_backend))
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
     total = sum(acc.values())
     steps = sim.aircraft_steps
-    print(f"fusion={args.fusion} backend={args.backend} rate={args.rate:g} "
+    print(f"fusion={args.fusion} backend={args.backend} observe={observe_backend} "
+          f"rate={args.rate:g} "
           f"duration={args.duration:g}s wall={wall:.2f}s cpu={cpu:.2f}s aircraft-steps={steps} "
           f"pairs/step mean={np.mean(pairs):.0f} max={np.max(pairs)} "
           f"airborne mean={np.mean(airborne):.0f} end={sim.n} load={os.getloadavg()}")

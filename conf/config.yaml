@@ -11,9 +11,11 @@ defaults:
 rate: 20
 # Master seed of a run (traffic, episodes, training).
 seed: 0
-# Compute backend of the Q-table lookups (airspace, stress, training environments) and of the
-# table build: "numba" (compiled kernels in dac.kernels) or "numpy" (the plain reference path;
-# both give the same advisories and tables up to float rounding).
+# Compute backend of the Q-table lookups (airspace, stress, training environments), of the
+# pairs' relative states in the airspace and stress runs (dac.sim.traffic.observe, the same
+# arrays bit for bit either way) and of the table build: "numba" (compiled kernels in
+# dac.kernels) or "numpy" (the plain reference path; both give the same advisories and tables
+# up to float rounding).
 backend: numba
 # torch device for networks: "cpu" or "cuda" (or "cuda:0"); CPU is the default.
 device: cpu

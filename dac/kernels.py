@@ -8,7 +8,9 @@ the top-level `backend: numpy` config key), one state at a time, so that no
 - `fused_advice`: interpolation -> per-ownship fusion (min, sum or closest) -> argmax
   (`TableCAS.advise`);
 - `transition_rows`: the sigma-point successors of a chunk of grid states, their interpolation
-  weights and the merged sparse rows (`vi.build_transition`).
+  weights and the merged sparse rows (`vi.build_transition`);
+- `pair_states` + `pair_theta`: the sensed pairs sorted by ownship and their relative states
+  (`dac.sim.traffic.observe`), bit for bit the numpy path's (see `pair_states`).
 
 Grids are passed as flat per-axis arrays (lo, hi, spacing, n, periodic, stride); the
 arithmetic of a bracket (clamp or wrap, snap onto a node, lower node, fraction) follows
@@ -273,3 +275,98 @@ def transition_rows(states, turn, offsets, sigma_w, dt, rho_max, lo, hi, sp, nn,
             slot[cols[a]] = -1
         indptr[r + 1] = ptr
     return indptr, cols[:ptr].copy(), vals[:ptr].copy()
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def pair_states(xy, heading, speed, pairs, both_directions):
+    """Directed pairs sorted by ownship and their states but theta (`traffic.observe`).
+
+    The rows are those of numpy's stable argsort of the ownship column of the directed pairs
+    [pairs; pairs[:, ::-1]] (or `pairs` alone without `both_directions`): a counting sort
+    that places the directed pairs by ownship in the order they come. Per row: rho =
+    hypot(dx, dy) (libm's, as np.hypot), psi wrapped to [0, 2pi) as `geometry.wrap_2pi`, the
+    two speeds; column 1 (theta) is left for `pair_theta`, because np.arctan2 is not libm's
+    atan2 on every machine (numpy's SIMD atan2 differs from it by an ulp at some inputs).
+    The two rows of a pair share one hypot: their differences are the same up to sign, and
+    hypot takes the absolute values first. Returns (own (m,), intruder (m,), states (m, 5),
+    dx (m,), dy (m,)).
+    """
+    n = xy.shape[0]
+    k = pairs.shape[0]
+    m = 2 * k if both_directions else k
+    nxt = np.zeros(n + 1, dtype=np.int64)   # nxt[i + 1] counts, then the next row of i
+    for p in range(k):
+        nxt[pairs[p, 0] + 1] += 1
+        if both_directions:
+            nxt[pairs[p, 1] + 1] += 1
+    for i in range(n):
+        nxt[i + 1] += nxt[i]
+    own = np.empty(m, dtype=np.int64)
+    intr = np.empty(m, dtype=np.int64)
+    fwd = np.empty(k, dtype=np.int64)       # row of "pairs[p, 0] senses pairs[p, 1]"
+    rev = np.empty(k if both_directions else 0, dtype=np.int64)
+    for p in range(k):
+        o = pairs[p, 0]
+        r = nxt[o]
+        nxt[o] = r + 1
+        own[r] = o
+        intr[r] = pairs[p, 1]
+        fwd[p] = r
+    if both_directions:
+        for p in range(k):
+            o = pairs[p, 1]
+            r = nxt[o]
+            nxt[o] = r + 1
+            own[r] = o
+            intr[r] = pairs[p, 0]
+            rev[p] = r
+    states = np.empty((m, 5))
+    dx = np.empty(m)
+    dy = np.empty(m)
+    for p in range(k):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        ex = xy[j, 0] - xy[i, 0]
+        ey = xy[j, 1] - xy[i, 1]
+        rho = math.hypot(ex, ey)
+        r = fwd[p]
+        dx[r] = ex
+        dy[r] = ey
+        states[r, 0] = rho
+        states[r, 1] = 0.0
+        states[r, 2] = _wrap_2pi_diff(heading[j] - heading[i])
+        states[r, 3] = speed[i]
+        states[r, 4] = speed[j]
+        if both_directions:
+            r = rev[p]
+            # computed, not negated: x - x is +0.0 both ways, and atan2 sees the sign of 0
+            dx[r] = xy[i, 0] - xy[j, 0]
+            dy[r] = xy[i, 1] - xy[j, 1]
+            states[r, 0] = rho
+            states[r, 1] = 0.0
+            states[r, 2] = _wrap_2pi_diff(heading[i] - heading[j])
+            states[r, 3] = speed[j]
+            states[r, 4] = speed[i]
+    return own, intr, states, dx, dy
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _wrap_2pi_diff(a):
+    """`_wrap_2pi` bit for bit, without fmod where a lies in (-2pi, 2pi) but is not 0.
+
+    There fmod(a, 2pi) is a itself, so Python's (and np.mod's) a % 2pi is a for a > 0 and
+    the rounded a + 2pi for a < 0; zeros take the general path (-0.0 % 2pi is +0.0).
+    """
+    if 0.0 < a < TWO_PI:
+        return a
+    if -TWO_PI < a < 0.0:
+        r = a + TWO_PI
+        return 0.0 if r >= TWO_PI else r
+    return _wrap_2pi(a)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def pair_theta(states, bearing, heading, own):
+    """Column 1 of `states`: theta = wrap_2pi(bearing - own heading), bearing = np.arctan2."""
+    for r in range(own.shape[0]):
+        states[r, 1] = _wrap_2pi_diff(bearing[r] - heading[own[r]])

@@ -13,7 +13,7 @@ from dac.config import ConfigError, compose
 from dac.grid import Grid
 from dac.mdp import COC, PairwiseModel
 from dac.sim.airspace import Airspace
-from dac.sim.traffic import observe
+from dac.sim.traffic import observe, sense_pairs
 from dac.vi import QTable, build_transition, check_backend
 
 pytest.importorskip("numba")
@@ -156,3 +156,135 @@ def test_ties_go_to_the_lowest_action_like_argmax(fusion):
         _, adv = fast.fused_advice(states, np.array([0]), np.array([2]), fusion)
         ref = QTable(grid, model, table_q, backend="numpy")
         assert adv[0] == expect == int(np.argmax(ref.q_values(states[:1])[0]))
+
+
+# --- the compiled observe (dac.kernels.pair_states / pair_theta) against the numpy path ---
+
+OBS_FIELDS = ("own", "intruder", "states", "counts", "starts")
+
+
+def assert_same_bits(fast, ref):
+    """Every pair array of two Observations identical: dtype, shape and every byte (so +0.0
+    and -0.0 differ, which np.array_equal alone would let through)."""
+    for name in OBS_FIELDS:
+        a, b = getattr(fast, name), getattr(ref, name)
+        assert a.dtype == b.dtype and a.shape == b.shape, name
+        assert np.array_equal(a, b), name
+        assert a.tobytes() == b.tobytes(), name
+
+
+def observe_both(*args, **kw):
+    fast = observe(*args, backend="numba", **kw)
+    ref = observe(*args, backend="numpy", **kw)
+    assert_same_bits(fast, ref)
+    return ref
+
+
+def edge_airspace(rng, n, square):
+    """Positions with duplicates and signed zeros, headings at and near 0, +/-pi and 2pi."""
+    xy = rng.uniform(0.0, square, size=(n, 2))
+    heading = rng.uniform(0.0, 2 * np.pi, n)
+    if n >= 8:
+        xy[1] = xy[0]                                   # the same position: rho 0
+        xy[3] = xy[2] + [-1e-9, 0.0]                    # bearing exactly pi
+        xy[5] = xy[4] + [-50.0, 1e-300]                 # bearing just below pi
+        xy[6] = [0.0, 0.0]
+        xy[7] = [3.0, -0.0]                             # bearing -0.0 from aircraft 6
+        edges = [0.0, 1e-17, np.pi, -np.pi, np.nextafter(np.pi, 0), np.nextafter(np.pi, 4),
+                 2 * np.pi - 1e-16, np.nextafter(2 * np.pi, 0), -1e-17, 7.0, -4.0]
+        k = min(len(edges), n)
+        heading[:k] = edges[:k]
+        heading[n // 2:n // 2 + 3] = heading[0]        # equal headings: psi 0
+        heading[6] = 0.0                                # theta -0.0 - 0.0 towards 7
+    return xy, heading
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 9, 60, 400])
+@pytest.mark.parametrize("both", [True, False])
+def test_compiled_observe_is_bitwise_the_reference(n, both):
+    rng = np.random.default_rng(n)
+    speeds = rng.choice([40.0, 50.0, 60.0], n)
+    dest = rng.uniform(0, 3000, size=(n, 2))
+    for trial in range(4):
+        xy, heading = edge_airspace(rng, n, 3000.0 if trial else 300.0)
+        # pairs of the k-d tree, every candidate pair filtered by range, none, one, repeats
+        i, j = np.triu_indices(n, 1)
+        every = np.stack([i, j], 1)
+        candidates = [sense_pairs(xy, 1000.0), every, np.empty((0, 2), np.int64), every[:1],
+                      np.concatenate([every, every[::-1], every[:5]])]
+        for pairs in candidates:
+            obs = observe_both(xy, heading, speeds, dest, pairs, both_directions=both)
+            observe_both(xy, heading, speeds, dest, pairs, sensing_range=700.0,
+                         both_directions=both)
+            assert obs.own.shape[0] == (2 if both else 1) * len(pairs)
+
+
+def test_compiled_observe_on_recorded_dense_airspace(small_table):
+    """Every step of a dense airspace (1,000+ aircraft, tens of thousands of pairs)."""
+    cfg = compose(["mdp=small", "rate=60", "sim.duration_s=40", "sim.n_initial=1500",
+                   "sim.square_m=8000", "backend=numpy"])
+    sim = Airspace(cfg, TableCAS("vicas_multi", small_table, "min"))
+    most = 0
+    while sim.t < sim.n_steps:
+        sim.step()
+        speed = np.full(sim.n, sim.speed)
+        pairs = sense_pairs(sim.xy, sim.sensing_range)
+        obs = observe_both(sim.xy, sim.heading, speed, sim.dest, pairs,
+                           prev_dist=sim.prev_dist, ids=sim.ids)
+        most = max(most, obs.own.shape[0])
+    assert most > 20_000
+
+
+def test_airspace_lock_step_observe_backends(small_table):
+    """The same table lookups, `observe` compiled in one run and numpy in the other: the
+    same observations and every advisory of every step equal."""
+    cfg = {b: compose(["mdp=small", "rate=60", "sim.duration_s=120", "sim.n_initial=300",
+                       "sim.square_m=6000", f"backend={b}"]) for b in ("numba", "numpy")}
+
+    class Recording(TableCAS):
+        def advise(self, obs):
+            adv = super().advise(obs)
+            self.log.append((obs, adv))
+            return adv
+
+    runs = {}
+    for b in ("numba", "numpy"):
+        cas = Recording("vicas_multi", small_table, "min")
+        cas.log = []
+        runs[b] = Airspace(cfg[b], cas)
+    a, b = runs["numba"], runs["numpy"]
+    assert (a.backend, b.backend) == ("numba", "numpy")
+    alerts = 0
+    while a.t < a.n_steps:
+        ia, ib = a.step(), b.step()
+        (obs_a, adv_a), (obs_b, adv_b) = a.cas.log[-1], b.cas.log[-1]
+        assert_same_bits(obs_a, obs_b)
+        np.testing.assert_array_equal(adv_a, adv_b)
+        assert ia == ib
+        assert a.xy.tobytes() == b.xy.tobytes() and a.heading.tobytes() == b.heading.tobytes()
+        alerts += ia.alerts
+    assert alerts > 100
+    assert a.summary() == b.summary()
+
+
+def test_stress_episodes_same_on_both_observe_backends(small_table, monkeypatch):
+    """The stress experiment's batched episodes (`EpisodeBatch`): every metric equal."""
+    import dac.sim.episodes as episodes
+    from dac.sim.stress import run_n
+
+    seen = set()
+
+    def spy(*args, **kw):
+        seen.add(kw.get("backend"))
+        return observe(*args, **kw)
+
+    monkeypatch.setattr(episodes, "observe", spy)
+    rows = []
+    for b in ("numba", "numpy"):
+        cfg = compose(["mdp=small", "sim=stress", "sim.episodes=200", f"backend={b}"])
+        row = run_n(cfg, TableCAS("vicas_multi", small_table, "min"), 6)
+        row.pop("wall_s")
+        rows.append(row)
+    assert seen == {"numba", "numpy"}
+    assert rows[0] == rows[1]
+    assert rows[0]["p_nmac"] < 1.0

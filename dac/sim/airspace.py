@@ -36,6 +36,7 @@ from dac import metrics
 from dac.config import require
 from dac.mdp import COC
 from dac.sim.traffic import Kinematics, decide, observe, sense_pairs
+from dac.vi import check_backend
 
 # generator streams: [stream, seed] keeps the traffic independent of anything else drawn
 TRAFFIC_STREAM = 1
@@ -120,6 +121,8 @@ class Airspace:
         self.nmac_radius = float(sim.nmac_radius)
         self.arrival_radius = float(sim.arrival_radius)
         self.shared_sensor = bool(sim.casim.shared_sensor)
+        # how `observe` sorts the pairs and forms their states (same arrays either way)
+        self.backend = check_backend(str(cfg.get("backend", "numba")))
         self.kin = Kinematics.from_config(
             cfg, unwrapped_error=bool(sim.casim.unwrapped_heading_error))
         self.n_steps = int(round(sim.duration_s / sim.dt))
@@ -171,7 +174,7 @@ class Airspace:
         speed = np.full(n, self.speed)
         pairs = sense_pairs(self.xy, self.sensing_range)
         obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
-                      ids=self.ids)
+                      ids=self.ids, backend=self.backend)
         # metrics of this step's geometry
         self.aircraft_steps += n
         self.enc_counts += metrics.encounter_counts(obs.counts)

@@ -27,6 +27,7 @@ from dac import metrics
 from dac.config import require
 from dac.sim.episodes import EpisodeBatch
 from dac.sim.traffic import Kinematics
+from dac.vi import check_backend
 
 STRESS_STREAM = 2
 
@@ -87,7 +88,8 @@ def run_n(cfg, cas, n: int) -> dict:
     for start in range(0, int(sim.episodes), int(sim.batch_episodes)):
         sl = slice(start, start + int(sim.batch_episodes))
         batch = EpisodeBatch(kin, xy[sl], heading[sl], dest[sl], sim.speed, sim.sensing_range,
-                             sim.nmac_radius, sim.arrival_radius, sim.max_steps)
+                             sim.nmac_radius, sim.arrival_radius, sim.max_steps,
+                             backend=check_backend(str(cfg.get("backend", "numba"))))
         results.append(batch.run(cas))
 
     def cat(field):

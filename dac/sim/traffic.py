@@ -138,18 +138,38 @@ class Observations:
 
 
 def observe(xy, heading, speed, dest, pairs, sensing_range=None, prev_dist=None,
-            ids=None, both_directions=True) -> Observations:
+            ids=None, both_directions=True, backend="numpy") -> Observations:
     """Observations from candidate pairs (k, 2).
 
     Each pair (i, j) gives the rows "i senses j" and, with `both_directions`, "j senses i"
     (without it the pairs are directed: only the first aircraft senses the second). Pairs
     farther than `sensing_range` are dropped when it is given (candidate pairs from an
     enumeration rather than from `sense_pairs`).
+
+    `backend` "numba" sorts and forms the states in the compiled `dac.kernels.pair_states`
+    (np.arctan2 still gives the bearings); "numpy" is the reference below. Both give the
+    same arrays bit for bit (tests/test_kernels.py).
     """
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     if sensing_range is not None and pairs.size:
         d = xy[pairs[:, 1]] - xy[pairs[:, 0]]
         pairs = pairs[np.hypot(d[:, 0], d[:, 1]) <= sensing_range]
+    if backend not in ("numpy", "numba"):
+        raise ValueError(f"backend={backend!r}: must be numba or numpy")
+    if backend == "numba":
+        own, intr, states = _pair_states_compiled(xy, heading, speed, pairs, both_directions)
+    else:
+        own, intr, states = _pair_states_numpy(xy, heading, speed, pairs, both_directions)
+    n = xy.shape[0]
+    if prev_dist is None:
+        prev_dist = np.hypot(*(dest - xy).T)
+    if ids is None:
+        ids = np.arange(n)
+    return Observations(own, intr, states, xy, heading, speed, dest, prev_dist, ids)
+
+
+def _pair_states_numpy(xy, heading, speed, pairs, both_directions):
+    """(own, intruder, states) of the directed pairs, sorted by ownship: the reference."""
     if both_directions:
         own = np.concatenate([pairs[:, 0], pairs[:, 1]])
         intr = np.concatenate([pairs[:, 1], pairs[:, 0]])
@@ -159,9 +179,18 @@ def observe(xy, heading, speed, dest, pairs, sensing_range=None, prev_dist=None,
     own, intr = own[order], intr[order]
     states = relative_state(xy[own], heading[own], speed[own], xy[intr], heading[intr],
                             speed[intr]).reshape(-1, 5)
-    n = xy.shape[0]
-    if prev_dist is None:
-        prev_dist = np.hypot(*(dest - xy).T)
-    if ids is None:
-        ids = np.arange(n)
-    return Observations(own, intr, states, xy, heading, speed, dest, prev_dist, ids)
+    return own, intr, states
+
+
+def _pair_states_compiled(xy, heading, speed, pairs, both_directions):
+    """What `_pair_states_numpy` gives, from the compiled counting sort (`dac.kernels`)."""
+    from dac.kernels import pair_states, pair_theta
+
+    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    heading = np.ascontiguousarray(heading, dtype=np.float64)
+    speed = np.ascontiguousarray(speed, dtype=np.float64)
+    own, intr, states, dx, dy = pair_states(xy, heading, speed, np.ascontiguousarray(pairs),
+                                            bool(both_directions))
+    # numpy's arctan2, as `geometry.relative_state` takes it (its SIMD loop is not libm's)
+    pair_theta(states, np.arctan2(dy, dx), heading, own)
+    return own, intr, states
