@@ -235,9 +235,18 @@ def test_compiled_observe_on_recorded_dense_airspace(small_table):
     assert most > 20_000
 
 
-def test_airspace_lock_step_observe_backends(small_table):
+def test_airspace_lock_step_observe_backends(small_table, monkeypatch):
     """The same table lookups, `observe` compiled in one run and numpy in the other: the
     same observations and every advisory of every step equal."""
+    import dac.sim.airspace as airspace
+
+    seen = []
+
+    def spy(*args, **kw):
+        seen.append(kw.get("backend"))
+        return observe(*args, **kw)
+
+    monkeypatch.setattr(airspace, "observe", spy)
     cfg = {b: compose(["mdp=small", "rate=60", "sim.duration_s=120", "sim.n_initial=300",
                        "sim.square_m=6000", f"backend={b}"]) for b in ("numba", "numpy")}
 
@@ -257,6 +266,7 @@ def test_airspace_lock_step_observe_backends(small_table):
     alerts = 0
     while a.t < a.n_steps:
         ia, ib = a.step(), b.step()
+        assert seen[-2:] == ["numba", "numpy"]
         (obs_a, adv_a), (obs_b, adv_b) = a.cas.log[-1], b.cas.log[-1]
         assert_same_bits(obs_a, obs_b)
         np.testing.assert_array_equal(adv_a, adv_b)
