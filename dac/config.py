@@ -438,8 +438,9 @@ def _is_choice(override: str) -> bool:
 
 
 def cells(overrides: list[str], multirun: bool) -> list[list[str]]:
-    """The override list of every job of the command line (one for a single run). Sweeps
-    the launcher's sweeper samples itself (`interval()`) are left at their default here."""
+    """The override list of every job of the command line (one for a single run). A range
+    the sweeper samples itself (`interval(lo, hi)`) is checked at both ends, so every job
+    below stands for a corner of the range rather than a job that will run."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.core.override_parser.types import Glob, IntervalSweep
     from hydra.errors import HydraException
@@ -459,6 +460,10 @@ def cells(overrides: list[str], multirun: bool) -> list[list[str]]:
             raise ConfigError(f"{o.input_line}: a sweep needs --multirun (-m)")
         value = o.value()
         if isinstance(value, IntervalSweep):
+            if not value.start < value.end:
+                raise ConfigError(f"{o.input_line}: the interval needs lo < hi "
+                                  f"(got {value.start:g}, {value.end:g})")
+            axes.append([f"{key}={v!r}" for v in (value.start, value.end)])
             continue
         if isinstance(value, Glob):
             values = value.filter(group_options(key.lstrip("+~")))

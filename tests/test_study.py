@@ -89,6 +89,17 @@ def test_bad_overrides_fail_before_any_job(bad, key, tmp_path):
     assert not (tmp_path / "multirun").exists()
 
 
+@pytest.mark.parametrize("bad, message", [
+    ("mdp.reward.w_rho=interval(-5, 10)", "mdp.reward.w_rho"),  # lower end out of range
+    ("mdp.solver.discount=interval(0.5, 1.0)", "mdp.solver.discount"),  # upper end
+    ("mdp.grid.rho.n=interval(5.5, 9)", "mdp.grid.rho.n"),  # a float end for an integer
+    ("mdp.reward.w_rho=interval(10, 5)", "lo < hi")])
+def test_a_sampled_range_is_checked_at_both_ends(bad, message):
+    with pytest.raises(ConfigError, match=message.replace(".", r"\.")):
+        check_overrides([bad, "mdp=small"])
+    check_overrides(["mdp.reward.w_rho=interval(100, 2500)", "mdp=small"])
+
+
 def test_unknown_cas_lists_valid_ones():
     with pytest.raises(ConfigError) as err:
         check_overrides(["cas=bogus"])
