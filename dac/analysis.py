@@ -75,15 +75,22 @@ def kind_of(df: pd.DataFrame) -> str | None:
     return None
 
 
+def is_selection_run(path) -> bool:
+    """Whether a result file lies in a study's w_c selection folder (`WC_SELECTION_DIR`)."""
+    return results.WC_SELECTION_DIR in Path(path).parts[:-1]
+
+
 def load_kind(path, kind: str, query: str | None = None, verbose: bool = True,
-              strict: bool = True) -> pd.DataFrame:
+              strict: bool = True, selection: bool = False) -> pd.DataFrame:
     """Rows of experiment `kind` from every parquet under `path` (files classified one by
     one, so experiments with different columns do not mix), with a `path` column and the
-    `label`/`variant` columns of `add_labels`, repeats dropped (`drop_repeats`). An empty
-    frame if the folder holds results but none of this kind; a missing folder, one without
-    any result file, or an unreadable file (unless `strict=False`) raises ResultsError."""
-    frames = [df for _, df in results.read_results(resolve(path), strict=strict)
-              if not df.empty and kind_of(df) == kind]
+    `label`/`variant` columns of `add_labels`, repeats dropped (`drop_repeats`). The w_c
+    selection runs of a study (held-out seeds, under `wc_selection/`) are left out, or are
+    all that is returned with `selection=True`. An empty frame if the folder holds results
+    but none of this kind; a missing folder, one without any result file, or an unreadable
+    file (unless `strict=False`) raises ResultsError."""
+    frames = [df for p, df in results.read_results(resolve(path), strict=strict)
+              if not df.empty and kind_of(df) == kind and is_selection_run(p) == selection]
     if not frames:
         return pd.DataFrame()
     df = pd.concat(frames, ignore_index=True)

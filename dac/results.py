@@ -53,6 +53,9 @@ NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progres
                    "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
                    "correction.dqn.log_every", "correction.dqn.checkpoint_every",
                    "cas.threads", "cas.train_if_missing")
+# sub-folder of a study's sweep folder holding the evaluation-weight selection runs (held-out
+# traffic seeds, several cas.w_c): inputs to a choice, not results to report beside the rest
+WC_SELECTION_DIR = "wc_selection"
 # CAS options that fly no solved table (every other one is keyed by the table it reads)
 TABLE_FREE_CAS = ("nocas",)
 

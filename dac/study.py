@@ -96,7 +96,9 @@ def _csv(values) -> str:
 
 
 def wc_selection_root(cfg) -> Path:
-    return Path(cfg.paths.multirun) / str(cfg.study.name) / "wc_selection"
+    from dac.results import WC_SELECTION_DIR
+
+    return Path(cfg.paths.multirun) / str(cfg.study.name) / WC_SELECTION_DIR
 
 
 def choose_wc(root, metric: str) -> dict[str, float]:
@@ -121,6 +123,8 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
     The corrected CAS fly every training seed (`cas.train_seed` a sweep axis) at the w_c of
     `wc_choice` (the selection stage's result; the config's cas.w_c where absent).
     """
+    from dac.results import WC_SELECTION_DIR
+
     cfg = compose(overrides)
     study = cfg.study
     require(study.jobs >= 1, "study.jobs", "must be >= 1", study.jobs)
@@ -146,7 +150,7 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
                 "dac.run", "--multirun", "sim=airspace", f"cas={c}",
                 "cas.w_c=" + _csv(sel["values"]), "seed=" + _csv(sel.seeds),
                 "rate=" + _csv(sel.rates), "cas.train_seed=" + _csv(nets),
-                f"sweep_id={study.name}/wc_selection", *launcher, *child])
+                f"sweep_id={study.name}/{WC_SELECTION_DIR}", *launcher, *child])
     sweeps = []
     modes = list(study.modes)
     require(len(modes) >= 1, "study.modes", "needs at least one mode", modes)

@@ -39,6 +39,8 @@ DIST_RATES = [5, 40]  # take-off rates of the encounter-distribution figure (the
 
 # %%
 # ruff: noqa: E402 (the imports follow the parameters cell)
+import json
+
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -151,6 +153,50 @@ if not summary.empty:
     markdown = "\n".join(md)
     plotting.save_table(table, "performance", FIGURES, markdown)
     display(Markdown(markdown))
+
+# %% [markdown]
+# ## The corrected CAS: spread across trained networks, and the evaluation weight
+#
+# Each corrected CAS flies every trained network (`cas.train_seed`) on every traffic seed.
+# Table "network_spread": per simulator mode, CAS and rate, the NMAC rate's mean ± s.e. over
+# all networks x seeds, the s.e. of the network means and of the traffic-seed means, and
+# which variance component dominates (a two-way random-effects ANOVA,
+# `dac.results.network_spread`). Table "wc_selection": the evaluation weight's sweep on
+# held-out traffic seeds (the study's `wc_selection/` runs, kept out of every other table),
+# mean ± s.e. over those seeds x networks, pooled over its rates; the chosen w_c is the lowest
+# pooled mean of `study.wc_selection.metric` (`wc_selection.json`).
+
+# %%
+from dac import results as results_io
+
+if not raw.empty and "train_seed" in raw and raw["train_seed"].notna().any():
+    spread = pd.concat([results_io.network_spread(g, "nmac_paper").assign(mode=mode)
+                        for mode, g in raw.groupby("mode", sort=True)], ignore_index=True)
+    if not spread.empty:
+        spread["CAS"] = spread["cas"].map(plotting.cas_label)
+        cols = ["mode", "CAS", "rate", "networks", "seeds", "mean", "se", "se_networks",
+                "se_traffic", "var_networks", "var_traffic", "var_residual", "dominant"]
+        spread = spread[[c for c in cols if c in spread]]
+        plotting.save_table(spread, "network_spread", FIGURES)
+        display(Markdown(plotting.to_markdown(spread)))
+held_out = (analysis.load_kind(RESULTS, "airspace", QUERY, verbose=False, selection=True)
+            if not raw.empty else pd.DataFrame())
+if not held_out.empty and "w_c" in held_out:
+    choice_file = analysis.resolve(RESULTS) / "wc_selection.json"
+    chosen = (json.loads(choice_file.read_text())["chosen_w_c"] if choice_file.exists()
+              else {})
+    rows = []
+    for (cas, w_c), g in held_out.groupby(["cas", "w_c"], sort=True):
+        row = {"CAS": plotting.cas_label(cas), "w_c": w_c,
+               "rates": ", ".join(f"{r:g}" for r in sorted(g["rate"].unique())),
+               "seeds x networks": len(g) // max(1, g["rate"].nunique())}
+        for m in ("nmac_paper", "route_len_norm"):
+            row[m] = plotting.fmt_pm(*analysis.mean_se(g[m].to_numpy(float)), decimals=3)
+        row["chosen"] = "yes" if np.isclose(chosen.get(cas, np.nan), w_c) else ""
+        rows.append(row)
+    selection = pd.DataFrame(rows)
+    plotting.save_table(selection, "wc_selection", FIGURES)
+    display(Markdown(plotting.to_markdown(selection)))
 
 # %% [markdown]
 # The same numbers against the take-off rate: ours solid with error bars (s.e. over seeds),

@@ -96,3 +96,27 @@ def test_networks_are_samples_in_the_report(tmp_path):
     assert len(df) == 2 and set(df["label"]) == {"CorrectedClosest"}
     summary = analysis.airspace_summary(df)
     assert summary["nmac_paper"].iloc[0] == pytest.approx(2.0)
+
+
+def test_selection_runs_stay_out_of_the_reported_rows(tmp_path):
+    """The study's w_c selection runs (held-out seeds, under wc_selection/) are read only
+    when asked for: a reported cell and a selection cell at the same w_c never pool."""
+    from dac import analysis
+    from dac.results import WC_SELECTION_DIR
+
+    def row(seed, v):
+        return {"cas": "corrected_closest", "rate": 20, "seed": seed, "train_seed": 0,
+                "w_c": 0.02, "nmac_paper": v, "route_len_norm": 1.2,
+                "overrides": f"sim=airspace cas=corrected_closest cas.w_c=0.02 rate=20 "
+                             f"seed={seed} cas.train_seed=0"}
+
+    write_parquet(pd.DataFrame([row(0, 1.0)]), tmp_path / "airspace" / "a" / "airspace.parquet")
+    write_parquet(pd.DataFrame([row(100, 5.0)]),
+                  tmp_path / WC_SELECTION_DIR / "b" / "airspace.parquet")
+    reported = analysis.load_kind(tmp_path, "airspace", verbose=False)
+    held_out = analysis.load_kind(tmp_path, "airspace", verbose=False, selection=True)
+    assert list(reported["seed"]) == [0] and list(held_out["seed"]) == [100]
+    assert analysis.airspace_summary(reported)["nmac_paper"].iloc[0] == pytest.approx(1.0)
+    # the study writes its selection sweep there
+    cmds = stage_commands(["experiment=paper"])
+    assert all(f"sweep_id=paper/{WC_SELECTION_DIR}" in " ".join(c) for c in cmds["select_wc"])
