@@ -1,6 +1,7 @@
 """Summarise `benchmarks/casim_cells.py` rows: mode x CAS x rate beside the paper.
 
     python -m benchmarks.casim_table outputs/casim/cells.csv [--tag base]
+    python -m benchmarks.casim_table outputs/multirun/paper     # a study's airspace parquet
 
 Prints a Markdown table per tag: seeds, NMAC rate (the paper's definition, also counted in
 CASIM's step order), route length, D_TV against No CAS (same tag, mode, rate and seed),
@@ -12,6 +13,7 @@ paper's table (NMAC, route, D_TV) whether ours is within 2 s.e. + 15 % of the pa
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -38,6 +40,19 @@ def with_d_tv(df: pd.DataFrame) -> pd.DataFrame:
     return df.assign(d_tv=d)
 
 
+def read_cells(source) -> pd.DataFrame:
+    """casim_cells.py's rows, or a results folder's airspace rows as such (tag "study", mode
+    from the rows' casim_* flags; a corrected CAS's networks pooled with its seeds)."""
+    if Path(source).is_dir():
+        from dac import analysis
+
+        df = analysis.load_kind(source, "airspace", verbose=False)
+        if "nmac_casim_order" not in df:
+            df["nmac_casim_order"] = np.nan
+        return df.assign(tag="study", mode=analysis.sim_mode(df))
+    return pd.read_csv(source)
+
+
 def fmt(m: float, se: float, dec: int) -> str:
     if not np.isfinite(m):
         return "-"
@@ -46,10 +61,11 @@ def fmt(m: float, se: float, dec: int) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("csv")
+    ap.add_argument("csv", help="casim_cells.py's CSV, or a folder of airspace parquet (a "
+                    "study's: both simulator modes, the w_c selection runs left out)")
     ap.add_argument("--tag", action="append", default=[])
     args = ap.parse_args()
-    df = with_d_tv(pd.read_csv(args.csv))
+    df = with_d_tv(read_cells(args.csv))
     if args.tag:
         df = df[df["tag"].isin(args.tag)]
     ref = paper.performance_wide().set_index(["cas", "rate"])
