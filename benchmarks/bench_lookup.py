@@ -1,6 +1,7 @@
 """Cost of one pair lookup (Q-table interpolation + fusion) against a measured gather bound.
 
-    python benchmarks/bench_lookup.py [--aircraft 2000] [--repeats 30] [hydra overrides]
+    python benchmarks/bench_lookup.py [--aircraft 2000] [--repeats 30]
+        [--q-dtype float64|float32] [hydra overrides]
 
 The pairs are those of one dense airspace snapshot: `--aircraft` aircraft uniform in the
 10 km square, all at the cruise speed, every pair within the sensing range. Timed:
@@ -13,6 +14,11 @@ CPU time of this thread, best of `--repeats` (wall clock also printed), ns per p
   vertex indices, precomputed) and forms the same weighted sums, with nothing else: the
   memory traffic and arithmetic that any lookup of these states must do. The ratio
   "fused / bound" is the figure of merit (target: within 3x).
+
+`--q-dtype` stores the table as `cas.q_dtype` does (float32: the tables of every row above,
+the gather bound's included, are float32; weights and sums stay float64). `--speeds random`
+gives each aircraft its own speed, so the lookups read the whole 5-axis table instead of the
+cache-resident speed sub-table.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from numba import njit
 from dac.cas import TableCAS
 from dac.config import compose
 from dac.sim.traffic import observe, sense_pairs
-from dac.vi import QTable, table_from_config
+from dac.vi import Q_DTYPES, QTable, table_from_config
 
 
 @njit(cache=True)
@@ -69,18 +75,27 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--aircraft", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=30)
+    ap.add_argument("--q-dtype", default="float64", choices=Q_DTYPES,
+                    help="storage of the Q table for the lookups (cas.q_dtype)")
+    ap.add_argument("--speeds", default="cruise", choices=("cruise", "random"),
+                    help="cruise: every aircraft at sim.speed (the 3-axis sub-table, as the "
+                         "airspace); random: uniform over the speed axis (the whole table)")
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args()
     cfg = compose(args.overrides)
     table = table_from_config(cfg, progress=False)
-    ref = QTable(table.grid, table.model, table.q, backend="numpy")
-    fast = QTable(table.grid, table.model, table.q, backend="numba")
+    ref = QTable(table.grid, table.model, table.q, backend="numpy", q_dtype=args.q_dtype)
+    fast = QTable(table.grid, table.model, table.q, backend="numba", q_dtype=args.q_dtype)
     rng = np.random.default_rng(0)
     n = args.aircraft
     xy = rng.uniform(0.0, float(cfg.sim.square_m), size=(n, 2))
     heading = rng.uniform(0.0, 2 * np.pi, n)
-    obs = observe(xy, heading, np.full(n, float(cfg.sim.speed)), xy,
-                  sense_pairs(xy, float(cfg.sim.sensing_range)))
+    if args.speeds == "cruise":
+        speed = np.full(n, float(cfg.sim.speed))
+    else:   # each aircraft its own speed over the table's speed axis: the 5-axis path
+        v = table.grid.axes[3]
+        speed = rng.uniform(v.lo, v.hi, n)
+    obs = observe(xy, heading, speed, xy, sense_pairs(xy, float(cfg.sim.sensing_range)))
     m = obs.states.shape[0]
     sub = fast._speed_slice(obs.states)
     grid, q = sub if sub is not None else (fast.grid, fast.q)
@@ -97,8 +112,10 @@ def main():
         "gather bound": best_ns(lambda: gather_bound(q, idx, w), args.repeats, m),
     }
     bound = rows["gather bound"][0]
-    print(f"mdp={cfg.mdp.name} pairs={m} vertices/pair={idx.shape[1]} "
-          f"sub-table={'yes' if sub is not None else 'no'} ({q.nbytes / 1e6:.1f} MB) "
+    print(f"mdp={cfg.mdp.name} q_dtype={q.dtype} speeds={args.speeds} pairs={m} "
+          f"vertices/pair={idx.shape[1]} "
+          f"sub-table={'yes' if sub is not None else 'no'} ({q.nbytes / 1e6:.1f} MB; "
+          f"whole table {fast.q.nbytes / 1e6:.1f} MB) "
           f"load={os.getloadavg()}")
     for name, (cpu, wall) in rows.items():
         print(f"{name:>34}: {cpu:8.1f} ns/pair CPU ({cpu / bound:5.2f}x bound), "

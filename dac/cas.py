@@ -113,14 +113,16 @@ class TableCAS:
         return greedy(*self.fused_q(obs))
 
 
-def _table(cfg):
+def _table(cfg, q_dtype: str = "float64"):
     from dac.vi import table_from_config
 
-    return table_from_config(cfg, progress=False)
+    return table_from_config(cfg, progress=False, q_dtype=q_dtype)
 
 
 def _table_cas(cfg) -> TableCAS:
-    return TableCAS(str(cfg.cas.name), _table(cfg), str(cfg.cas.fusion))
+    # cas.q_dtype: the table's storage for lookups (float64 unless the config says float32)
+    return TableCAS(str(cfg.cas.name), _table(cfg, str(cfg.cas.get("q_dtype", "float64"))),
+                    str(cfg.cas.fusion))
 
 
 def lazy(target: str) -> Callable:

@@ -318,6 +318,10 @@ def _check_dqn(cfg) -> None:
 
 def _check_cas(cfg) -> None:
     cas = cfg.cas
+    if "q_dtype" in cas:
+        from dac.vi import check_q_dtype
+
+        check_q_dtype(str(cas.q_dtype))
     if "encoding" in cas and "correction" in cfg:
         require(str(cas.encoding) == str(cfg.correction.encoding), "correction",
                 f"cas={cas.name} flies the {cas.encoding} encoding; drop the correction= "

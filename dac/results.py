@@ -53,6 +53,10 @@ NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progres
                    "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
                    "correction.dqn.log_every", "correction.dqn.checkpoint_every",
                    "cas.threads", "cas.train_if_missing")
+# keys added after results had been made: at their default value (which flies exactly what
+# was flown before the key existed) they are left out of the result config, so those results
+# keep their result_key; any other value is part of it
+DEFAULT_FREE_KEYS = {"cas.q_dtype": "float64"}
 # CAS options that fly no solved table (every other one is keyed by the table it reads)
 TABLE_FREE_CAS = ("nocas",)
 
@@ -70,12 +74,24 @@ def _drop(tree: dict, dotted: str) -> None:
     tree.pop(leaf, None)
 
 
+def _get(tree: dict, dotted: str):
+    for p in dotted.split("."):
+        if not isinstance(tree, dict) or p not in tree:
+            return None
+        tree = tree[p]
+    return tree
+
+
 def result_config(cfg) -> dict:
-    """The resolved config less `NON_RESULT_KEYS` (a plain dict)."""
+    """The resolved config less `NON_RESULT_KEYS` and the `DEFAULT_FREE_KEYS` that hold
+    their default (a plain dict)."""
     data = cfg if isinstance(cfg, dict) else OmegaConf.to_container(cfg, resolve=True)
     data = copy.deepcopy(data)
     for key in NON_RESULT_KEYS:
         _drop(data, key)
+    for key, default in DEFAULT_FREE_KEYS.items():
+        if _get(data, key) == default:
+            _drop(data, key)
     return data
 
 

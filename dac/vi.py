@@ -40,6 +40,18 @@ def check_backend(backend: str) -> str:
     return backend
 
 
+# storage of the Q table for lookups (`cas.q_dtype`): float64 (the solved values, the
+# default) or float32 (half the bytes; the interpolation weights and sums stay float64)
+Q_DTYPES = ("float64", "float32")
+
+
+def check_q_dtype(q_dtype: str) -> str:
+    """`cas.q_dtype` config key: "float64" (the default) or "float32"."""
+    if q_dtype not in Q_DTYPES:
+        raise ConfigError(f"cas.q_dtype={q_dtype!r}: must be one of {', '.join(Q_DTYPES)}")
+    return q_dtype
+
+
 def table_key(mdp_cfg: dict) -> dict:
     """The part of the mdp config that determines the table (what its artifact is keyed by)."""
     key = {k: v for k, v in mdp_cfg.items() if k not in _NON_MODEL_KEYS}
@@ -203,15 +215,23 @@ class QTable:
     `backend` picks how lookups are computed: "numba" (one compiled pass per state, no
     (states x vertices x actions) temporary) or "numpy" (the reference: `Grid.interpolants`,
     a gather and an einsum). Both give the same rows up to float rounding.
+
+    `q_dtype` ("float64" or "float32", the `cas.q_dtype` key) is how the table is stored for
+    lookups: "float64" keeps `q` as given (the default, unchanged); "float32" keeps a float32
+    copy only (every stored value rounded to nearest, so within 2^-24 of its magnitude);
+    the weights, the weighted sums, the fusion and the returned rows stay float64.
     """
 
     def __init__(self, grid: Grid, model: PairwiseModel, q: np.ndarray, meta: dict | None = None,
-                 backend: str = "numba"):
+                 backend: str = "numba", q_dtype: str = "float64"):
         require(q.shape == (grid.n_states, N_ACTIONS), "q", "table shape does not match the grid",
                 q.shape)
         self.backend = check_backend(backend)
+        self.q_dtype = check_q_dtype(q_dtype)
         self.grid = grid
         self.model = model
+        if q_dtype == "float32":
+            q = np.ascontiguousarray(q, dtype=np.float32)
         self.q = q                      # (n_states, 6)
         # the absorbing state is worth 0 (COC is free there), so its Q is its one-step reward
         self.q_terminal = model.terminal_reward()
@@ -344,14 +364,17 @@ def _is_valid(path, grid: Grid) -> bool:
         return False
 
 
-def table_from_config(cfg, progress: bool = True) -> QTable:
-    """The solved table for `cfg.mdp`, from the artifact cache or solved and cached now."""
+def table_from_config(cfg, progress: bool = True, q_dtype: str = "float64") -> QTable:
+    """The solved table for `cfg.mdp`, from the artifact cache or solved and cached now.
+
+    `q_dtype`: how the returned table stores Q for lookups (the artifact is float64 always)."""
     mdp_dict = subtree(cfg, "mdp")
     key = table_key(mdp_dict)
     grid = Grid.from_config(cfg.mdp.grid)
     model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
     path = artifact_path(cfg.paths.artifacts, "qtable", key, "npz")
     backend = check_backend(str(cfg.get("backend", "numba")))
+    check_q_dtype(q_dtype)
     solved = {}
 
     def build(tmp):
@@ -364,7 +387,7 @@ def table_from_config(cfg, progress: bool = True) -> QTable:
         q = data["q"]
         info = json.loads(str(data["info"]))
     info.update(cached=cached, path=str(path))
-    return QTable(grid, model, q, info, backend)
+    return QTable(grid, model, q, info, backend, q_dtype)
 
 
 def load_table(overrides: list[str] | None = None, progress: bool = True) -> QTable:

@@ -123,7 +123,8 @@ def test_every_cas_config_option_is_registered():
 @pytest.fixture(scope="module")
 def small_cfg(tmp_path_factory):
     art = tmp_path_factory.mktemp("artifacts")
-    return lambda cas: compose([f"cas={cas}", "mdp=small", f"paths.artifacts={art}"])
+    return lambda cas, *more: compose([f"cas={cas}", "mdp=small", f"paths.artifacts={art}",
+                                       *more])
 
 
 def test_vicas_turns_away_from_a_head_on_intruder(small_cfg):
@@ -140,3 +141,19 @@ def test_vicas_turns_away_from_a_head_on_intruder(small_cfg):
             heading = np.array([own_heading, own_heading + np.pi])
             obs = observe(xy, heading, np.full(2, 50.0), xy + 1e4 * u, np.array([[0, 1]]))
             assert int(cas.advise(obs)[0]) in expected
+
+
+@pytest.mark.parametrize("name", ["vicas_multi", "vicas_closest", "vicas_sum"])
+def test_q_dtype_key_reaches_the_table(small_cfg, name):
+    """`cas.q_dtype`: float64 (the default) keeps the solved array as loaded; float32 stores
+    a float32 copy that the CAS's lookups read, and the advisories of a dense snapshot agree
+    (the solved table has no near ties there; tests/test_kernels.py holds the bound)."""
+    default, f32 = make_cas(small_cfg(name)), make_cas(small_cfg(name, "cas.q_dtype=float32"))
+    assert str(small_cfg(name).cas.q_dtype) == "float64"
+    assert default.table.q.dtype == np.float64 and default.table.q_dtype == "float64"
+    assert f32.table.q.dtype == np.float32 and f32.table.q_dtype == "float32"
+    assert np.array_equal(f32.table.q, default.table.q.astype(np.float32))
+    obs = random_obs(np.random.default_rng(5), n=200, square=3000.0)
+    np.testing.assert_array_equal(f32.advise(obs), default.advise(obs))
+    with pytest.raises(ConfigError, match=r"cas\.q_dtype='float16'.*float64, float32"):
+        make_cas(small_cfg(name, "cas.q_dtype=float16"))

@@ -8,7 +8,7 @@ same sparse transition.
 import numpy as np
 import pytest
 
-from dac.cas import TableCAS
+from dac.cas import TableCAS, closest_rows
 from dac.config import ConfigError, compose
 from dac.grid import Grid
 from dac.mdp import COC, PairwiseModel
@@ -298,3 +298,121 @@ def test_stress_episodes_same_on_both_observe_backends(small_table, monkeypatch)
     assert seen == {"numba", "numpy"}
     assert rows[0] == rows[1]
     assert rows[0]["p_nmac"] < 1.0
+
+
+# --- cas.q_dtype=float32: the table stored in float32 for the lookups ---
+#
+# The rounding bound. Storing q in float32 rounds each value to nearest: |fl32(q) - q| <=
+# 2^-24 |q| (q is far inside float32's normal range). Both lookups use the same float64
+# weights w_j >= 0 (sum 1) and float64 sums, so a looked-up Q(s, a) moves by at most
+# E(s, a) = 2^-24 sum_j w_j |q_ja|, the lookup of the table |Q| scaled by 2^-24 (plus the
+# float64 rounding of the two sums of <= 32 terms, below 2^-45 of the same sum: the cushion
+# in U32). A min over intruders moves by at most the max of their E, a sum by the sum of
+# their E, the closest fusion by its one pair's E. So where the float64 argmax a and the
+# float32 argmax b differ, Q64(a) - Q64(b) <= E(a) + E(b): the advisories agree wherever the
+# float64 top-2 gap exceeds 2 max_a E(s, a) (<= 2^-23 max |q| over the state's vertices).
+
+U32 = 2.0 ** -24 + 2.0 ** -45
+
+
+def near_tie_table(cfg, seed=0):
+    """Random Q over many magnitudes; at the vertices of theta < pi (a region, so that the
+    states inside it have near ties on every corner) actions 1 and 3 are the top two, within
+    float32 rounding of each other (so float32 flips some advisories); at every 7th vertex
+    exactly tied."""
+    grid = Grid.from_config(cfg.mdp.grid)
+    model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
+    rng = np.random.default_rng(seed)
+    n = grid.n_states
+    q = rng.normal(size=(n, 6)) * 10.0 ** rng.uniform(-3, 3, (n, 1))
+    near = grid.states()[:, 1] < np.pi
+    top = np.abs(q).max(axis=1) + q[:, 1]
+    q[near, 1] = top[near]
+    q[near, 3] = top[near] * (1.0 + rng.uniform(-3e-8, 3e-8, near.sum()))
+    q[::7, 3] = q[::7, 1]
+    return grid, model, q
+
+
+def fused_bound(abs_rows, obs, fusion):
+    """E of each aircraft's fused row from the per-pair E rows (see above)."""
+    has = obs.counts > 0
+    out = np.zeros((obs.n, 6))
+    if fusion == "closest":
+        _, rows = closest_rows(obs)
+        out[has] = abs_rows[rows]
+    else:
+        ufunc = np.maximum if fusion == "min" else np.add
+        out[has] = ufunc.reduceat(abs_rows, obs.starts[has], axis=0)
+    return out
+
+
+@pytest.mark.parametrize("fusion", TableCAS.FUSIONS)
+@pytest.mark.parametrize("speeds", ["node", "random"])
+def test_float32_q_agrees_with_float64_except_within_the_rounding_bound(fusion, speeds):
+    cfg = compose(SPEED_GRID)
+    grid, model, q = near_tie_table(cfg)
+    t64 = QTable(grid, model, q, backend="numba")
+    t32 = QTable(grid, model, q, backend="numba", q_dtype="float32")
+    tabs = QTable(grid, model, np.abs(q), backend="numpy")    # the bound, by the reference
+    assert t64.q is q and t32.q.dtype == np.float32 and t32.q.nbytes * 2 == q.nbytes
+    rng = np.random.default_rng(3)
+    differ = safe_total = aircraft = 0
+    for _ in range(30):
+        n = 80
+        v = np.full(n, 50.0) if speeds == "node" else rng.uniform(40.0, 60.0, n)
+        obs = random_obs(rng, n, 2500.0, v)
+        if speeds == "node":   # the speed sub-table path: it is float32 too
+            assert t32._speed_slice(obs.states)[1].dtype == np.float32
+        f64, a64 = t64.fused_advice(obs.states, obs.starts, obs.counts, fusion)
+        f32, a32 = t32.fused_advice(obs.states, obs.starts, obs.counts, fusion)
+        e = fused_bound(U32 * tabs.q_values(obs.states), obs, fusion)
+        has = obs.counts > 0
+        assert (np.abs(f32 - f64) <= e).all()
+        assert (f32 != f64)[has].any()                  # the float32 table is what was read
+        top = np.sort(f64, axis=1)
+        safe = has & (top[:, -1] - top[:, -2] > 2 * e.max(axis=1))
+        np.testing.assert_array_equal(a32[safe], a64[safe])
+        d = np.flatnonzero(a32 != a64)
+        gap = f64[d, a64[d]] - f64[d, a32[d]]
+        assert (gap <= e[d, a64[d]] + e[d, a32[d]]).all()
+        assert (a64[~has] == COC).all() and (a32[~has] == COC).all()
+        # the rows-only lookup (numba) and the numpy reference path read float32 alike
+        r64, r32 = t64.q_values(obs.states), t32.q_values(obs.states)
+        e_rows = U32 * tabs.q_values(obs.states)
+        assert (np.abs(r32 - r64) <= e_rows).all()
+        ref32 = QTable(grid, model, q, backend="numpy", q_dtype="float32")
+        np.testing.assert_allclose(ref32.q_values(obs.states), r32, rtol=0, atol=1e-12)
+        differ += d.size
+        safe_total += int(safe.sum())
+        aircraft += int(has.sum())
+    assert differ > 0                      # the near ties did flip: the bound was exercised
+    assert safe_total > 0.3 * aircraft     # and most advisories were held to agree
+
+
+def test_float32_q_on_the_solved_table_changes_no_advisory(small_table):
+    """The solved small table (no planted ties), random airspace states: no advisory moves."""
+    t32 = QTable(small_table.grid, small_table.model, small_table.q, q_dtype="float32")
+    rng = np.random.default_rng(4)
+    for fusion in TableCAS.FUSIONS:
+        obs = random_obs(rng, 300, 4000.0, np.full(300, 50.0))
+        _, a64 = small_table.fused_advice(obs.states, obs.starts, obs.counts, fusion)
+        _, a32 = t32.fused_advice(obs.states, obs.starts, obs.counts, fusion)
+        np.testing.assert_array_equal(a32, a64)
+
+
+def test_bad_q_dtype_names_the_key_and_the_choices():
+    from dac.config import validate
+    from dac.vi import check_q_dtype
+
+    with pytest.raises(ConfigError, match=r"cas\.q_dtype='float16': must be one of float64, "
+                                          r"float32"):
+        validate(compose(["cas.q_dtype=float16"]))
+    with pytest.raises(ConfigError, match=r"cas\.q_dtype='half'"):
+        check_q_dtype("half")
+    cfg = compose(SPEED_GRID)
+    grid = Grid.from_config(cfg.mdp.grid)
+    model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
+    with pytest.raises(ConfigError, match=r"cas\.q_dtype"):
+        QTable(grid, model, np.zeros((grid.n_states, 6)), q_dtype="float16")
+    for name in ("vicas_multi", "vicas_closest", "vicas_sum"):
+        validate(compose([f"cas={name}", "cas.q_dtype=float32"]))

@@ -169,3 +169,22 @@ def test_report_and_load_table_honour_dac_outputs_from_notebooks_folder(sweep_di
     assert lt.returncode == 0, lt.stderr
     assert lt.stdout.strip().splitlines()[-1].startswith(str(out / "artifacts" / "qtable"))
     assert not (ROOT / "notebooks" / "outputs").exists()
+
+
+def test_q_dtype_at_its_default_leaves_every_result_key_as_before_the_key():
+    """Results made before `cas.q_dtype` existed keep their keys at its default (float64);
+    float32 flies a different table storage, so it is part of the key."""
+    from omegaconf import open_dict
+
+    from dac.config import compose
+
+    for cas in ("vicas_multi", "vicas_closest", "vicas_sum"):
+        cfg = compose([f"cas={cas}", "rate=60"])
+        keys = results.result_keys(cfg)
+        before = cfg.copy()
+        with open_dict(before):
+            del before.cas["q_dtype"]
+        assert results.result_keys(before) == keys
+        f32 = results.result_keys(compose([f"cas={cas}", "rate=60", "cas.q_dtype=float32"]))
+        assert f32["result_key"] != keys["result_key"]
+        assert f32["table_key"] == keys["table_key"]

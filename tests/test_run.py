@@ -73,6 +73,8 @@ def test_cli_writes_one_parquet_with_columns_and_config(tmp_path, artifacts):
     (["rate=-5", "cas=nocas"], "rate"),
     (["cas=no_such_cas"], "valid cas options: .*nocas.*vicas_closest.*vicas_multi"),
     (["sim=stress", "cas=nocas", "sim.n_aircraft=1"], "sim.n_aircraft"),
+    (["cas=vicas_multi", "cas.q_dtype=float16"],
+     r"cas\.q_dtype='float16': must be one of float64, float32"),
 ])
 def test_bad_input_fails_clearly_and_writes_nothing(tmp_path, args, message):
     out = run_cli(args, tmp_path)
