@@ -14,8 +14,9 @@ VICASMulti (min fusion), VICASClosest and VICASSum compared on
     (uniform);
 (b) every step of an airspace run (`rate`, `--duration` s, flown by VICASMulti on the
     float64 table): each step's observations, every fusion (the traffic is VICASMulti's).
-    Unless `--no-fly`, the same run is then flown by VICASMulti on the float32 table and
-    the two summaries compared.
+    Unless `--no-fly`, each of the three CAS then flies the run on the float64 and on the
+    float32 table, and the trajectories (every step's positions and headings, bitwise) and
+    summaries are compared.
 
 For every advisory that differs, the float64 fused row's gap between its own argmax a and
 the float32 argmax b, and the top-2 gap, relative: (q(1) - q(2)) / max(|q(1)|, |q(2)|)
@@ -33,6 +34,7 @@ Q(a) - Q(b) <= E(a) + E(b). Every differing advisory is checked against it.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import time
 
@@ -83,8 +85,11 @@ class Tally:
         self.max_err_ratio = 0.0    # max |Q32 - Q64| / E over every entry
         # exposure: float64 rows tied, near-tied, and within the bound (could flip)
         self.ties64 = self.near64 = self.could_flip = 0
+        self.calls = 0
+        self.examples = []   # (call, rel top-2 gap, Q64(a64) - Q64(a32), bound), first 5
 
     def add(self, has, f64, a64, f32, a32, bound):
+        self.calls += 1
         self.advisories += int(has.sum())
         err = np.abs(f32 - f64)[has]
         e = bound[has]
@@ -109,8 +114,10 @@ class Tally:
         self.near += int((g <= NEAR).sum())
         self.max_rel_gap = max(self.max_rel_gap, float(g.max()))
         a, b = a64[d], a32[d]
-        slack = f64[d, a] - f64[d, b] - (bound[d, a] + bound[d, b])
-        self.beyond_bound += int((slack > 0).sum())
+        gap, lim = f64[d, a] - f64[d, b], bound[d, a] + bound[d, b]
+        self.beyond_bound += int((gap > lim).sum())
+        for k in range(min(d.size, 5 - len(self.examples))):
+            self.examples.append((self.calls, float(g[k]), float(gap[k]), float(lim[k])))
 
     def line(self, name):
         return (f"{name:>13}: {self.advisories:>10,} advisories, {self.differ:>5} differ "
@@ -130,13 +137,32 @@ def random_box_states(rng, grid, m):
         rng.uniform(v_int.lo, v_int.hi, m)])
 
 
-def compare(t64, t32, tabs, states, starts, counts, tallies):
+def compare(t64, t32, tabs, states, starts, counts, tallies, fusions=FUSIONS):
     abs_rows = tabs.q_values(states) * U32
-    for fusion in FUSIONS:
+    for fusion in fusions:
         f64, a64 = t64.fused_advice(states, starts, counts, fusion)
         f32, a32 = t32.fused_advice(states, starts, counts, fusion)
         bound = fused_bound(abs_rows, states, starts, counts, fusion)
         tallies[fusion].add(counts > 0, f64, a64, f32, a32, bound)
+
+
+def fly(cfg, table, fusion, on_obs=None):
+    """(digest of every step's positions and headings, summary) of one airspace run;
+    `on_obs(obs)` sees each step's observations before the CAS advises."""
+
+    class Hooked(TableCAS):
+        def advise(self, obs):
+            if on_obs is not None and obs.states.shape[0]:
+                on_obs(obs)
+            return super().advise(obs)
+
+    sim = Airspace(cfg, Hooked(NAMES[fusion], table, fusion))
+    digest = hashlib.sha256()
+    while sim.t < sim.n_steps:
+        sim.step()
+        digest.update(sim.xy.tobytes())
+        digest.update(sim.heading.tobytes())
+    return digest.hexdigest(), sim.summary()
 
 
 def main():
@@ -188,32 +214,37 @@ def main():
     tallies = {f: Tally() for f in FUSIONS}
     pairs = []
 
-    class Recording(TableCAS):
-        def advise(self, obs):
-            if obs.states.shape[0]:
-                pairs.append(obs.states.shape[0])
-                compare(t64, t32, tabs, obs.states, obs.starts, obs.counts, tallies)
-            return super().advise(obs)
+    def record(obs):
+        pairs.append(obs.states.shape[0])
+        compare(t64, t32, tabs, obs.states, obs.starts, obs.counts, tallies)
 
     t0 = time.perf_counter()
-    sim = Airspace(fly_cfg, Recording("vicas_multi", t64, "min"))
-    while sim.t < sim.n_steps:
-        sim.step()
-    s64 = sim.summary()
+    fly(fly_cfg, t64, "min", record)
     print(f"(b) airspace rate={args.rate:g} {args.duration:g} s flown by VICASMulti float64: "
           f"{len(pairs)} steps with pairs, {np.mean(pairs):,.0f} directed pairs per step "
-          f"(max {max(pairs):,}) ({time.perf_counter() - t0:.1f} s)")
+          f"(max {max(pairs):,}) ({time.perf_counter() - t0:.1f} s); every fusion on its steps:")
     for f in FUSIONS:
         print("  " + tallies[f].line(NAMES[f]))
-    if not args.no_fly:
-        sim32 = Airspace(fly_cfg, TableCAS("vicas_multi", t32, "min"))
-        while sim32.t < sim32.n_steps:
-            sim32.step()
-        s32 = sim32.summary()
+    if args.no_fly:
+        return
+    print("  each CAS on its own airspace (flown on float64; float32 compared every step), "
+          "then flown on float32:")
+    for f in FUSIONS:
+        own = {g: Tally() for g in FUSIONS}
+
+        def record_own(obs, own=own, f=f):
+            compare(t64, t32, tabs, obs.states, obs.starts, obs.counts, own, (f,))
+
+        (h64, s64), (h32, s32) = fly(fly_cfg, t64, f, record_own), fly(fly_cfg, t32, f)
+        print("  " + own[f].line(NAMES[f]))
+        for ex in own[f].examples:
+            print(f"{'':>17}differs at the {ex[0]}-th step with pairs: rel top-2 gap {ex[1]:.2e}, "
+                  f"Q64(a64) - Q64(a32) = {ex[2]:.3e} <= bound E(a64) + E(a32) = {ex[3]:.3e}")
         keys = [k for k in s64 if k != "wall_s"]
-        same = all(s64[k] == s32[k] for k in keys)
-        print(f"  flown by VICASMulti float32 instead: summary {'identical' if same else 'differs'}"
-              f" ({', '.join(f'{k}={s64[k]!r}/{s32[k]!r}' for k in keys if s64[k] != s32[k])})")
+        diff = [f"{k}={s64[k]!r}/{s32[k]!r}" for k in keys if s64[k] != s32[k]]
+        print(f"{'':>17}flown on float32: trajectories (positions and headings of every step) "
+              f"{'bitwise identical' if h64 == h32 else 'differ'}, summary "
+              f"{'identical' if not diff else 'differs: ' + ', '.join(diff)}")
     sub = t32._speed_slice(np.array([[100.0, 0.0, 0.0, 50.0, 50.0]]))
     sub64 = t64._speed_slice(np.array([[100.0, 0.0, 0.0, 50.0, 50.0]]))
     print(f"(d) speed sub-table (cruise 50 m/s, what the airspace reads): float64 "
