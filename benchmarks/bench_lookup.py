@@ -18,7 +18,8 @@ CPU time of this thread, best of `--repeats` (wall clock also printed), ns per p
 `--q-dtype` stores the table as `cas.q_dtype` does (float32: the tables of every row above,
 the gather bound's included, are float32; weights and sums stay float64). `--speeds random`
 gives each aircraft its own speed, so the lookups read the whole 5-axis table instead of the
-cache-resident speed sub-table.
+cache-resident speed sub-table. With float32 one more row: the gather bound computed in
+float32 throughout (float32 weights and sums), for comparison only.
 """
 
 from __future__ import annotations
@@ -43,6 +44,28 @@ def gather_bound(q, idx, w):
     out = np.empty((m, q.shape[1]))
     for p in range(m):
         a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for j in range(k):
+            r = idx[p, j]
+            wj = w[p, j]
+            a0 += wj * q[r, 0]
+            a1 += wj * q[r, 1]
+            a2 += wj * q[r, 2]
+            a3 += wj * q[r, 3]
+            a4 += wj * q[r, 4]
+            a5 += wj * q[r, 5]
+        out[p, 0], out[p, 1], out[p, 2] = a0, a1, a2
+        out[p, 3], out[p, 4], out[p, 5] = a3, a4, a5
+    return out
+
+
+@njit(cache=True)
+def gather_bound_f32(q, idx, w):
+    """`gather_bound` with float32 weights and sums (a float32 table): what a lookup would
+    cost in float32 arithmetic throughout (the kernels keep float64 weights and sums)."""
+    m, k = idx.shape
+    out = np.empty((m, q.shape[1]), dtype=np.float32)
+    for p in range(m):
+        a0 = a1 = a2 = a3 = a4 = a5 = np.float32(0.0)
         for j in range(k):
             r = idx[p, j]
             wj = w[p, j]
@@ -111,6 +134,10 @@ def main():
                                             max(3, args.repeats // 5), m),
         "gather bound": best_ns(lambda: gather_bound(q, idx, w), args.repeats, m),
     }
+    if q.dtype == np.float32:
+        w32 = w.astype(np.float32)
+        rows["gather, float32 weights+sums"] = best_ns(lambda: gather_bound_f32(q, idx, w32),
+                                                        args.repeats, m)
     bound = rows["gather bound"][0]
     print(f"mdp={cfg.mdp.name} q_dtype={q.dtype} speeds={args.speeds} pairs={m} "
           f"vertices/pair={idx.shape[1]} "
@@ -120,6 +147,15 @@ def main():
     for name, (cpu, wall) in rows.items():
         print(f"{name:>34}: {cpu:8.1f} ns/pair CPU ({cpu / bound:5.2f}x bound), "
               f"{wall:8.1f} wall")
+    if q.dtype == np.float32:
+        # error against the float64 gather of the float64 table, relative to max |Q|
+        sub64 = table._speed_slice(obs.states)
+        exact = gather_bound(sub64[1] if sub64 is not None else table.q, idx, w)
+        scale = np.abs(exact).max()
+        for name, got in (("float32 table, float64 sums", gather_bound(q, idx, w)),
+                          ("float32 throughout", gather_bound_f32(q, idx, w32))):
+            print(f"{'max |error| / max |Q|':>34}: {np.abs(got - exact).max() / scale:.1e} "
+                  f"({name})")
 
 
 if __name__ == "__main__":
