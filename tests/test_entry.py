@@ -42,6 +42,11 @@ BAD = [
     ("dac.study", ["study.seeds=[0,-1]"], "seed -1", ">= 0"),
     ("dac.study", ["study.rates=[5,1e9]"], "sim.max_airborne", "0 < rate <="),
     ("dac.run", ["cas=bogus"], "cas option 'bogus'", "nocas"),
+    # a choice key (not a number): the table's storage for the lookups
+    ("dac.run", ["cas=vicas_multi", "cas.q_dtype=float16"], "cas.q_dtype='float16'",
+     "must be one of float64, float32"),
+    ("dac.run", ["-m", "cas=vicas_sum", "cas.q_dtype=float32,half"], "cas.q_dtype='half'",
+     "job #1"),
     # a cross-key check of a module (the model's sigma-point weights), for a CAS without table
     ("dac.run", ["cas=nocas", "mdp.noise.w_other=0.1"], "mdp.noise.w_other=0.1",
      "w_nominal + 10 * w_other must be 1"),
