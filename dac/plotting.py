@@ -96,6 +96,14 @@ def skip(message: str) -> None:
     print(f"[skip] {message}", flush=True)
 
 
+def route_ticks(lo: float, hi: float) -> list[float]:
+    """Ticks of a log route-length axis spanning [lo, hi]: 1.1-1.3 only on a narrow span
+    (over a 2.5x span they would print on top of each other)."""
+    fine = (1.0, 1.1, 1.2, 1.3, 1.5, 2, 3, 5, 8, 10, 20)
+    coarse = (1.0, 1.5, 2, 3, 5, 8, 10, 20)
+    return [t for t in (fine if hi <= 2.5 * lo else coarse) if lo <= t <= hi]
+
+
 def setup_plots() -> None:
     """Seaborn's whitegrid look (matplotlib's bundled copy of the style, which spares the
     notebooks seaborn's 2 s import of scipy.stats) and print-friendly defaults."""

@@ -234,7 +234,7 @@ if not summary.empty:
         if m == "route_len_norm":
             ax.set_yscale("log")
             lo, hi = ax.get_ylim()
-            ticks = [t for t in (1.0, 1.1, 1.2, 1.3, 1.5, 2, 3, 5, 8, 10, 20) if lo <= t <= hi]
+            ticks = plotting.route_ticks(lo, hi)
             ax.yaxis.set_major_locator(FixedLocator(ticks))
             ax.yaxis.set_major_formatter(ScalarFormatter())
             ax.yaxis.set_minor_formatter(NullFormatter())
@@ -291,7 +291,7 @@ if not summary.empty:
         xs = pd.concat([g["route_len_norm"], p["route_len_norm"]]).dropna()
         lo, hi = 0.98, max(1.1, float(xs.max()) * 1.08) if len(xs) else 2.0
         ax.set_xlim(lo, hi)
-        ticks = [t for t in (1.0, 1.1, 1.2, 1.3, 1.5, 2, 3, 5, 8, 10, 20) if lo <= t <= hi]
+        ticks = plotting.route_ticks(lo, hi)
         ax.xaxis.set_major_locator(FixedLocator(ticks))
         ax.xaxis.set_major_formatter(ScalarFormatter())
         ax.xaxis.set_minor_formatter(NullFormatter())

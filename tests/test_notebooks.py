@@ -307,3 +307,17 @@ def test_variants_and_repeats(tmp_path):
                                    "CorrectedClosest [cas.w_c=0.05]"]
     # the repeated w_c=0.05 cell keeps the newest file's row
     assert df.set_index("variant").loc["cas.w_c=0.05", "nmac_paper"] == 3.0
+
+
+@pytest.mark.parametrize("lo, hi", [(1.0, 1.9), (1.05, 2.4), (1.0, 10.0), (1.3, 9.0)])
+def test_route_ticks_stay_in_range_and_spaced(lo, hi):
+    """Log route-length ticks: inside [lo, hi], and on a log axis never closer than ~4 %
+    of its span (1.1, 1.2, 1.3 overlap on a 10x axis; they are the ticks of a narrow one)."""
+    from dac.plotting import route_ticks
+
+    ticks = route_ticks(lo, hi)
+    assert ticks and all(lo <= t <= hi for t in ticks)
+    gaps = np.diff(np.log(ticks)) / np.log(hi / lo)
+    assert gaps.min() > 0.04
+    if hi <= 2.5 * lo:
+        assert any(1.0 < t < 1.5 for t in ticks)
