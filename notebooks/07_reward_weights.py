@@ -91,6 +91,11 @@ def with_settings(df: pd.DataFrame) -> pd.DataFrame:
                                         else f" (w_a {a:g}, w_nmac {n:g})")
                      for r, c, a, n in zip(df["w_rho"], df["w_conflict"], df["w_a"],
                                            df["w_nmac"], strict=True)]
+    # the authors' simulator mode (README "Why the paper's low-density numbers differ") is
+    # compared with the paper's weights in the same mode, never pooled with ours
+    df["mode"] = df["mode"] if "mode" in df else "default"
+    casim = df["mode"] == analysis.CASIM_MODE
+    df.loc[casim, "setting"] = df.loc[casim, "setting"] + " [CASIM]"
     return df
 
 
@@ -118,7 +123,7 @@ else:
 # ## Grid summary and the comparison with the paper's weights
 
 # %%
-KEYS = ["cas", "rate", "mdp", "duration_s", *WEIGHTS, "setting", "is_paper"]
+KEYS = ["cas", "rate", "mdp", "duration_s", "mode", *WEIGHTS, "setting", "is_paper"]
 VALUES = ("nmac_paper", "route_len_norm", "alert_frac", "nmac_events_per_fh")
 
 
@@ -143,7 +148,7 @@ dominance = []
 if not grid.empty:
     grid["pareto"] = False
     grid["dominates_paper"] = False
-    for _, idx in grid.groupby(["cas", "rate", "mdp", "duration_s"]).groups.items():
+    for _, idx in grid.groupby(["cas", "rate", "mdp", "duration_s", "mode"]).groups.items():
         g = grid.loc[idx]
         grid.loc[idx, "pareto"] = analysis.pareto_mask(g["route_len_norm"], g["nmac_paper"])
         ref = g[g["is_paper"]]
@@ -156,7 +161,8 @@ if not grid.empty:
                 se_n = np.hypot(r.nmac_paper_se, p.nmac_paper_se)
                 se_r = np.hypot(r.route_len_norm_se, p.route_len_norm_se)
                 dominance.append({
-                    "source": "grid", "cas": r.cas, "rate": r.rate, "mdp": r.mdp,
+                    "source": "grid" + (" [CASIM]" if r["mode"] == analysis.CASIM_MODE else ""),
+                    "cas": r.cas, "rate": r.rate, "mdp": r.mdp,
                     "duration_s": r.duration_s, "seeds": r.seeds, "setting": r.setting,
                     "nmac": r.nmac_paper, "nmac_paper_weights": p.nmac_paper,
                     "d_nmac_pct": 100 * (r.nmac_paper / p.nmac_paper - 1),
@@ -165,7 +171,8 @@ if not grid.empty:
                     "d_route_pct": 100 * (r.route_len_norm / p.route_len_norm - 1),
                     "d_route_z": ((r.route_len_norm - p.route_len_norm) / se_r
                                   if se_r > 0 else np.nan)})
-    cols = [c for c in ["cas", "rate", "mdp", "duration_s", "setting", "seeds", "nmac_paper",
+    cols = [c for c in ["cas", "rate", "mdp", "duration_s", "mode", "setting", "seeds",
+                        "nmac_paper",
                         "nmac_paper_se", "route_len_norm", "route_len_norm_se", "alert_frac",
                         "alert_frac_se", "pareto", "dominates_paper", *WEIGHTS] if c in grid]
     plotting.save_table(grid[cols], "reward_grid", FIGURES)
@@ -226,23 +233,25 @@ if not (grid.empty and trials.empty):
 # ## Figure "reward_tradeoff"
 
 # %%
-panels = sorted({(c, r) for c, r in zip(grid.get("cas", []), grid.get("rate", []),
-                                        strict=True)}
-                | {(c, r) for c, r in zip(trials.get("cas", []), trials.get("rate", []),
-                                          strict=True)},
-                key=lambda cr: (plotting.cas_sort_key(cr[0]), cr[1]))
+# one row of panels per CAS and simulator mode (the search runs in ours), one column per rate
+panels = sorted({(c, r, m) for c, r, m in zip(grid.get("cas", []), grid.get("rate", []),
+                                              grid.get("mode", []), strict=True)}
+                | {(c, r, "default") for c, r in zip(trials.get("cas", []),
+                                                     trials.get("rate", []), strict=True)},
+                key=lambda crm: (plotting.cas_sort_key(crm[0]), crm[2] != "default", crm[1]))
 if panels:
-    cas_list = sorted({c for c, _ in panels}, key=plotting.cas_sort_key)
-    rates = sorted({r for _, r in panels})
-    fig, axes = plt.subplots(len(cas_list), len(rates), squeeze=False,
-                             figsize=(5.6 * len(rates), 4.6 * len(cas_list)))
-    for i, cas in enumerate(cas_list):
+    row_keys = list(dict.fromkeys((c, m) for c, _, m in panels))
+    rates = sorted({r for _, r, _ in panels})
+    fig, axes = plt.subplots(len(row_keys), len(rates), squeeze=False,
+                             figsize=(5.6 * len(rates), 4.6 * len(row_keys)))
+    for i, (cas, mode) in enumerate(row_keys):
         for j, rate in enumerate(rates):
             ax = axes[i, j]
             color = plotting.CAS_COLORS.get(cas, "0.3")
-            g = grid[(grid["cas"] == cas) & (grid["rate"] == rate)] if len(grid) else grid
-            t = trials[(trials["cas"] == cas) & (trials["rate"] == rate)] if len(trials) \
-                else trials
+            g = grid[(grid["cas"] == cas) & (grid["rate"] == rate)
+                     & (grid["mode"] == mode)] if len(grid) else grid
+            t = trials[(trials["cas"] == cas) & (trials["rate"] == rate)] \
+                if len(trials) and mode == "default" else trials.iloc[0:0]
             if g.empty and t.empty:
                 ax.set_visible(False)
                 continue
@@ -275,7 +284,8 @@ if panels:
             if len(ys) and ys.min() > 0 and ys.max() / ys.min() > 8:  # gridlocked points
                 ax.set_yscale("log")
                 ax.set_xscale("log")
-            ax.set_title(f"{plotting.cas_label(cas)}, take-off rate {rate:g}")
+            where = " [CASIM]" if mode == analysis.CASIM_MODE else ""
+            ax.set_title(f"{plotting.cas_label(cas)}{where}, take-off rate {rate:g}")
             ax.set_xlabel("Normalized route length")
             ax.set_ylabel("NMAC / flight hour (×10⁻³)")
     handles = [Line2D([], [], color="0.3", marker="o", ls="none", label="grid (± s.e.)"),
@@ -298,14 +308,16 @@ if panels:
 if not grid.empty:
     held = grid[np.isclose(grid["w_a"], PAPER_WEIGHTS["w_a"])
                 & np.isclose(grid["w_nmac"], PAPER_WEIGHTS["w_nmac"])]
-    cells = sorted({(c, r) for c, r in zip(held["cas"], held["rate"], strict=True)},
-                   key=lambda cr: (plotting.cas_sort_key(cr[0]), cr[1]))
+    cells = sorted({(c, r, m) for c, r, m in zip(held["cas"], held["rate"], held["mode"],
+                                                 strict=True)},
+                   key=lambda crm: (plotting.cas_sort_key(crm[0]), crm[2] != "default", crm[1]))
     metrics = [("nmac_paper", "NMAC / fh (×10⁻³)", "Reds"),
                ("route_len_norm", "route length", "Blues"),
                ("alert_frac", "alert fraction", "Greens")]
     fig, axes = plt.subplots(len(cells), 3, figsize=(13, 3.3 * len(cells)), squeeze=False)
-    for i, (cas, rate) in enumerate(cells):
-        g = held[(held["cas"] == cas) & (held["rate"] == rate)]
+    for i, (cas, rate, mode) in enumerate(cells):
+        g = held[(held["cas"] == cas) & (held["rate"] == rate) & (held["mode"] == mode)]
+        where = " [CASIM]" if mode == analysis.CASIM_MODE else ""
         for j, (m, title, cmap) in enumerate(metrics):
             ax = axes[i, j]
             tab = g.pivot_table(index="w_conflict", columns="w_rho", values=m, aggfunc="mean")
@@ -323,7 +335,8 @@ if not grid.empty:
             ax.set_xlabel("w_rho")
             ax.set_ylabel("w_conflict")
             ax.grid(False)
-            ax.set_title(f"{plotting.cas_label(cas)}, rate {rate:g}: {title}", fontsize=10)
+            ax.set_title(f"{plotting.cas_label(cas)}{where}, rate {rate:g}: {title}",
+                         fontsize=10)
     fig.suptitle("Reward-weight grid (boxed: the paper's weights)")
     fig.tight_layout()
     plotting.save_figure(fig, "reward_grid_heatmaps", FIGURES)

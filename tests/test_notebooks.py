@@ -43,10 +43,29 @@ def _cells(sim: str, cas: str, **extra) -> dict:
 REWARD_SETTINGS = ((500.0, 50.0), (250.0, 25.0), (1000.0, 100.0), (250.0, 100.0))
 
 
-def write_reward_results(root: Path, rate=10, seeds=(0, 1)) -> None:
+def write_reward_results(root: Path, rate=10, seeds=(0, 1), casim_offset=None) -> None:
     """FIXTURE: a fake reward-weight grid (airspace, alerts, slices per (w_rho, w_conflict),
-    the config with the weights in each file's metadata) and a fake Optuna trial table."""
+    the config with the weights in each file's metadata) and a fake Optuna trial table.
+    With `casim_offset`, also the grid's airspace runs in the authors' simulator mode (its
+    `casim_*` flags on), their NMAC rate shifted by that offset."""
     rng = np.random.default_rng(13)
+    if casim_offset is not None:
+        for w_rho, w_conf in REWARD_SETTINGS:
+            cfg = ("mdp:\n  name: small\n  reward: {w_a: 3.0, "
+                   f"w_conflict: {w_conf:g}, w_rho: {w_rho:g}, w_nmac: 7000.0}}\n")
+            extra = {"mdp.reward.w_rho": f"{w_rho:g}", "mdp.reward.w_conflict": f"{w_conf:g}"}
+            for seed in seeds:
+                row = dict(cas="vicas_multi", rate=rate, seed=seed, duration_s=300.0,
+                           nmac_paper=2.0 + 500 / w_rho + casim_offset + seed,
+                           nmac_events_per_fh=1.0, alert_frac=0.1, route_len_norm=1.1,
+                           flight_hours=20.0, flights_created=200, flights_arrived=150,
+                           mean_airborne=50.0, wall_s=1.0, casim_shared_sensor=True,
+                           casim_unwrapped_heading_error=True, alerts_dropped_frac=0.4,
+                           **dict(zip(report.ENCOUNTER_BINS, np.full(6, 1 / 6), strict=True)))
+                df = pd.DataFrame([row]).assign(**_cells("airspace", "vicas_multi", rate=rate,
+                                                         seed=seed, **extra))
+                _write(df, Path(root) / "reward_grid_casim" / f"w{w_rho:g}_{w_conf:g}_{seed}"
+                       / "airspace.parquet", cfg + "sim:\n  name: airspace\n")
     root = Path(root) / "reward_grid"
     for w_rho, w_conf in REWARD_SETTINGS:
         cfg = ("mdp:\n  name: small\n  reward: {w_a: 3.0, "
@@ -321,3 +340,23 @@ def test_route_ticks_stay_in_range_and_spaced(lo, hi):
     assert gaps.min() > 0.04
     if hi <= 2.5 * lo:
         assert any(1.0 < t < 1.5 for t in ticks)
+
+
+def test_reward_grid_keeps_the_simulator_modes_apart(tmp_path):
+    """A grid flown in both modes: each mode's setting is its own mean (never pooled), and a
+    CASIM setting is compared with the paper's weights in the CASIM mode."""
+    write_reward_results(tmp_path, seeds=(0, 1), casim_offset=100.0)
+    figures = tmp_path / "figures"
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    assert report.main(["--results", str(tmp_path), "--figures", str(figures), "--only", "07",
+                        "--inprocess"]) == 0
+    grid = pd.read_csv(figures / "reward_grid.csv")
+    multi = grid[(grid["cas"] == "vicas_multi") & (grid["setting"].str.startswith("250/25"))]
+    by_mode = dict(zip(multi["mode"], multi["nmac_paper"], strict=True))
+    # CASIM rows: 2 + 500/250 + 100 + seed, mean over seeds 0, 1
+    assert by_mode["casim"] == pytest.approx(104.5)
+    assert by_mode["default"] < 10
+    dom = (figures / "reward_dominance.md").read_text()
+    # 1000/100 [CASIM] (2 + 0.5 + 100 + 0.5 = 103.0) against the paper's weights in CASIM mode
+    # (2 + 1 + 100 + 0.5 = 103.5, printed to 3 digits); pooled modes would compare with ~53
+    assert "| grid [CASIM] | 2 | 300 | 1000/100 [CASIM] | 103 vs 104 (-0%" in dom
