@@ -39,33 +39,14 @@ from dac.vi import Q_DTYPES, QTable, table_from_config
 
 @njit(cache=True)
 def gather_bound(q, idx, w):
-    """Weighted sum of the rows q[idx[p, :]] for every pair p (the lookup's data movement)."""
+    """Weighted sum of the rows q[idx[p, :]] for every pair p (the lookup's data movement),
+    in the precision of the weights `w`: float64 weights give float64 sums whatever the
+    table's dtype (what the kernels do); float32 weights on a float32 table give a float32
+    lookup throughout (what a lookup would cost in float32 arithmetic)."""
     m, k = idx.shape
-    out = np.empty((m, q.shape[1]))
+    out = np.empty((m, q.shape[1]), w.dtype)
     for p in range(m):
-        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-        for j in range(k):
-            r = idx[p, j]
-            wj = w[p, j]
-            a0 += wj * q[r, 0]
-            a1 += wj * q[r, 1]
-            a2 += wj * q[r, 2]
-            a3 += wj * q[r, 3]
-            a4 += wj * q[r, 4]
-            a5 += wj * q[r, 5]
-        out[p, 0], out[p, 1], out[p, 2] = a0, a1, a2
-        out[p, 3], out[p, 4], out[p, 5] = a3, a4, a5
-    return out
-
-
-@njit(cache=True)
-def gather_bound_f32(q, idx, w):
-    """`gather_bound` with float32 weights and sums (a float32 table): what a lookup would
-    cost in float32 arithmetic throughout (the kernels keep float64 weights and sums)."""
-    m, k = idx.shape
-    out = np.empty((m, q.shape[1]), dtype=np.float32)
-    for p in range(m):
-        a0 = a1 = a2 = a3 = a4 = a5 = np.float32(0.0)
+        a0 = a1 = a2 = a3 = a4 = a5 = w[p, 0] - w[p, 0]   # a zero of the weights' dtype
         for j in range(k):
             r = idx[p, j]
             wj = w[p, j]
@@ -136,7 +117,7 @@ def main():
     }
     if q.dtype == np.float32:
         w32 = w.astype(np.float32)
-        rows["gather, float32 weights+sums"] = best_ns(lambda: gather_bound_f32(q, idx, w32),
+        rows["gather, float32 weights+sums"] = best_ns(lambda: gather_bound(q, idx, w32),
                                                         args.repeats, m)
     bound = rows["gather bound"][0]
     print(f"mdp={cfg.mdp.name} q_dtype={q.dtype} speeds={args.speeds} pairs={m} "
@@ -153,7 +134,7 @@ def main():
         exact = gather_bound(sub64[1] if sub64 is not None else table.q, idx, w)
         scale = np.abs(exact).max()
         for name, got in (("float32 table, float64 sums", gather_bound(q, idx, w)),
-                          ("float32 throughout", gather_bound_f32(q, idx, w32))):
+                          ("float32 throughout", gather_bound(q, idx, w32))):
             print(f"{'max |error| / max |Q|':>34}: {np.abs(got - exact).max() / scale:.1e} "
                   f"({name})")
 
