@@ -49,6 +49,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
 from dac import analysis, paper, plotting
+from dac import results as results_io
 
 plotting.setup_plots()
 raw = analysis.load_kind(RESULTS, "airspace", QUERY)
@@ -167,8 +168,6 @@ if not summary.empty:
 # pooled mean of `study.wc_selection.metric` (`wc_selection.json`).
 
 # %%
-from dac import results as results_io
-
 if not raw.empty and "train_seed" in raw and raw["train_seed"].notna().any():
     spread = pd.concat([results_io.network_spread(g, "nmac_paper").assign(mode=mode)
                         for mode, g in raw.groupby("mode", sort=True)], ignore_index=True)
