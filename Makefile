@@ -44,6 +44,7 @@ bench: venv
 
 lint: venv
 	$(BIN)/ruff check dac tests benchmarks hydra_plugins
+	$(BIN)/lint-imports
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis .jupyter

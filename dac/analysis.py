@@ -124,11 +124,6 @@ def drop_repeats(df: pd.DataFrame, kind: str, verbose: bool = True) -> pd.DataFr
     return out.sort_index()
 
 
-def read_config(path):
-    """The resolved config stored in a result file's metadata (None if absent)."""
-    return results.read_config(path)
-
-
 def _variant_tokens(overrides: str) -> tuple[str, ...]:
     out = []
     for tok in str(overrides or "").split():
@@ -336,3 +331,37 @@ def pareto_mask(x, y) -> np.ndarray:
     for i in range(x.size):
         keep[i] = not np.any((x <= x[i]) & (y <= y[i]) & ((x < x[i]) | (y < y[i])))
     return keep
+
+
+def network_spread(df: pd.DataFrame, value: str = "nmac_paper") -> pd.DataFrame:
+    """Variance decomposition of a corrected CAS's `value` over trained networks
+    (`train_seed`) x traffic seeds (`seed`), per (cas, rate): a two-way crossed random-effects
+    ANOVA without replication. Columns: networks, seeds, mean, se (over every row), se_networks
+    (s.e. of the network means), se_traffic (of the traffic-seed means), var_networks and
+    var_traffic (the variance components, >= 0), var_residual, and `dominant`."""
+    rows = []
+    if "train_seed" not in df:
+        return pd.DataFrame(rows)
+    d = df[df["train_seed"].notna()]
+    for (cas, rate), g in d.groupby(["cas", "rate"], sort=True):
+        x = g.pivot_table(index="train_seed", columns="seed", values=value, aggfunc="mean")
+        x = x.dropna(axis=1).to_numpy(float)
+        n_net, n_seed = x.shape
+        mean, se = mean_se(x.ravel())
+        row = {"cas": cas, "rate": rate, "networks": n_net, "seeds": n_seed, "mean": mean,
+               "se": se}
+        if n_net > 1 and n_seed > 1:
+            net_means, seed_means = x.mean(axis=1), x.mean(axis=0)
+            resid = x - net_means[:, None] - seed_means[None, :] + x.mean()
+            ms_net = n_seed * net_means.var(ddof=1)
+            ms_seed = n_net * seed_means.var(ddof=1)
+            ms_res = (resid**2).sum() / ((n_net - 1) * (n_seed - 1))
+            row.update(se_networks=float(net_means.std(ddof=1) / np.sqrt(n_net)),
+                       se_traffic=float(seed_means.std(ddof=1) / np.sqrt(n_seed)),
+                       var_networks=max(0.0, (ms_net - ms_res) / n_seed),
+                       var_traffic=max(0.0, (ms_seed - ms_res) / n_net),
+                       var_residual=float(ms_res))
+            row["dominant"] = ("networks" if row["var_networks"] > row["var_traffic"]
+                               else "traffic")
+        rows.append(row)
+    return pd.DataFrame(rows)

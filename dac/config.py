@@ -1,9 +1,11 @@
-"""Config composition and validation shared by every entry point.
+"""The ground layer of the config: its errors, composition and the rule table.
 
 `compose(overrides)` gives the same config as the command line does, for notebooks and
-tests; `validate(cfg)` and `check_overrides(overrides)` (every cell of a sweep) turn bad
-values into errors that name the key and the allowed range; `project_path` and `paths()`
-resolve the study's folders against the project root.
+tests; `RULES` / `check_values(cfg)` state the type and range of every numeric key once;
+`cells(overrides)` / `compose_many(jobs)` enumerate and compose a sweep's cells;
+`project_path` and `paths()` resolve the study's folders against the project root. This
+module imports no dac module: the cross-module checks are `dac.checks` (`validate(cfg)`,
+`check_overrides(overrides)`), called by `dac.entry`.
 """
 
 from __future__ import annotations
@@ -117,7 +119,7 @@ def paths(overrides: list[str] | None = None) -> dict[str, Path]:
 # type of its default (so `sim.duration_s=abc` or an empty value fails for any numeric key,
 # listed here or not); the keys listed here must also lie in their range. Other sessions add
 # their keys with `add_rules({...})`; cross-key checks live in each module's `validate(cfg)`
-# and are collected by `VALIDATORS`.
+# and are collected by `dac.checks.VALIDATORS`.
 
 
 @dataclass(frozen=True)
@@ -295,94 +297,6 @@ def check_values(cfg, reference=None) -> None:
                 raise ConfigError(f"{key}={value!r}: out of range; expected {allowed}")
 
 
-def _check_mdp(cfg) -> None:
-    from dac.grid import Grid
-    from dac.mdp import PairwiseModel
-
-    grid = Grid.from_config(cfg.mdp.grid)
-    PairwiseModel.from_config(cfg.mdp, grid.rho_max)
-
-
-def _check_sim(cfg) -> None:
-    from dac.sim import validate
-
-    validate(cfg)
-
-
-def _check_dqn(cfg) -> None:
-    if "correction" in cfg and "dqn" in cfg.correction:
-        from dac.correction.dqn import validate
-
-        validate(cfg.correction.dqn)
-
-
-def _check_cas(cfg) -> None:
-    cas = cfg.cas
-    if "q_dtype" in cas:
-        from dac.vi import check_q_dtype
-
-        check_q_dtype(str(cas.q_dtype))
-    if "encoding" in cas and "correction" in cfg:
-        require(str(cas.encoding) == str(cfg.correction.encoding), "correction",
-                f"cas={cas.name} flies the {cas.encoding} encoding; drop the correction= "
-                f"override (cas={cas.name} selects correction={cas.encoding})",
-                str(cfg.correction.name))
-
-
-# every cross-key check run on each composed cell, in this order (extend by appending)
-VALIDATORS: list = [_check_mdp, _check_sim, _check_dqn, _check_cas]
-
-
-def validate(cfg, reference=None) -> None:
-    """Every check of a composed config (numbers first, then the modules' own checks);
-    raises ConfigError naming the first bad key."""
-    from omegaconf.errors import OmegaConfBaseException
-
-    check_values(cfg, reference)
-    for check in VALIDATORS:
-        try:
-            check(cfg)
-        except ConfigError:
-            raise
-        except (TypeError, ValueError, KeyError, AttributeError,
-                OmegaConfBaseException) as err:  # a value of the wrong kind, a missing key
-            text = " ".join(str(err).split())[:300]
-            raise ConfigError(f"{check.__name__[7:]}: invalid config ({text})") from None
-
-
-# mean distance between two points drawn uniformly in a unit square (closed form)
-_MEAN_SQUARE_DISTANCE = (2 + math.sqrt(2) + 5 * math.log(1 + math.sqrt(2))) / 15
-
-
-def expected_airborne(cfg) -> float:
-    """Expected number of aircraft in the air in an airspace run (Little's law): the initial
-    ones plus take-offs per second times the mean straight flight time (or the run's
-    duration, if shorter). A CAS lengthens routes a little; this is the guard's scale."""
-    sim = cfg.sim
-    per_s = float(cfg.rate) * (float(sim.square_m) / 1000.0) ** 2 / 3600.0
-    flight_s = _MEAN_SQUARE_DISTANCE * float(sim.square_m) / float(sim.speed)
-    return float(sim.n_initial) + per_s * min(flight_s, float(sim.duration_s))
-
-
-def _check_airborne(cfg) -> None:
-    """Memory guard: refuse an airspace run whose expected airborne count exceeds
-    `sim.max_airborne` (each aircraft costs state, and pairs grow with its square)."""
-    sim = cfg.sim
-    if str(sim.name) != "airspace" or "max_airborne" not in sim:
-        return
-    n = expected_airborne(cfg)
-    if n > sim.max_airborne:
-        per_rate = (n - float(sim.n_initial)) / float(cfg.rate)
-        rate_max = (float(sim.max_airborne) - float(sim.n_initial)) / per_rate
-        raise ConfigError(
-            f"rate={cfg.rate!r}: expected {n:.3g} aircraft airborne, more than "
-            f"sim.max_airborne={sim.max_airborne}; allowed with these sim settings: "
-            f"0 < rate <= {rate_max:.4g} (or raise sim.max_airborne)")
-
-
-VALIDATORS.insert(1, _check_airborne)
-
-
 def compose_many(jobs: list[list[str]]):
     """Yield (overrides, cfg, reference) per job. Hydra composes each distinct set of group
     choices once (that is the reference: the job's typed defaults); a job's value overrides
@@ -477,19 +391,3 @@ def cells(overrides: list[str], multirun: bool) -> list[list[str]]:
             raise ConfigError(f"{o.input_line}: the sweep has no values")
         axes.append([f"{key}={v}" for v in values])
     return [list(c) for c in itertools.product(*axes)]
-
-
-def check_jobs(jobs: list[list[str]]) -> None:
-    """Compose and validate every job; ConfigError naming the job (of several) and the key."""
-    for i, (cell, cfg, reference) in enumerate(compose_many(jobs)):
-        try:
-            validate(cfg, reference)
-        except ConfigError as err:
-            where = f" (job #{i}: {' '.join(cell)})" if len(jobs) > 1 else ""
-            raise ConfigError(f"{err}{where}") from None
-
-
-def check_overrides(overrides: list[str], multirun: bool = True) -> None:
-    """Validate a command line's overrides (every cell of a sweep) without running anything."""
-    check_jobs(cells([o for o in overrides if not o.lstrip("+~").startswith("hydra")],
-                     multirun))

@@ -2,7 +2,7 @@
 
 `guard(argv, doc)` runs before Hydra starts any job: it expands `cas=all`, enumerates EVERY
 cell of a multirun (comma lists, `range()`, `choice()`, `glob()`), composes each one and
-validates the whole composed config (`dac.config.validate`: types and ranges of every number,
+validates the whole composed config (`dac.checks.validate`: types and ranges of every number,
 the grid, the model, the reward, the simulator, the correction, the CAS, the airborne-count
 memory guard). A bad value ends the command with one line on stderr naming the key and the
 allowed range, exit code 2, no traceback. `--help` prints the command's own help.
@@ -17,7 +17,8 @@ import os
 import signal
 import sys
 
-from dac.config import ConfigError, cells, check_jobs, group_options
+from dac.checks import check_jobs
+from dac.config import ConfigError, cells, group_options
 
 EXIT_BAD_INPUT = 2
 # overrides that configure Hydra or the launcher, not the result (not composed into cells)

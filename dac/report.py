@@ -48,18 +48,6 @@ def default_folders() -> dict[str, Path]:
     return {"results": p["multirun"], "figures": p["figures"]}
 
 
-
-def __getattr__(name: str):
-    """Old homes of the notebook helpers (now `dac.analysis` and `dac.plotting`): forwarded,
-    so a notebook written against `report.<helper>` keeps working; there is one definition."""
-    from dac import analysis, plotting
-
-    for module in (plotting, analysis):
-        if hasattr(module, name):
-            return getattr(module, name)
-    raise AttributeError(f"module 'dac.report' has no attribute {name!r}")
-
-
 def notebook_paths(only: Iterable[str] = ()) -> list[Path]:
     paths = sorted(NOTEBOOKS.glob("[0-9]*.py"))
     only = list(only)

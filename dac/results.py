@@ -25,7 +25,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -240,49 +239,3 @@ def load_results(root, pattern: str = "**/*.parquet", strict: bool = True,
     `read_results`: a missing or empty folder, unreadable files unless `strict=False`)."""
     frames = [df for _, df in read_results(root, pattern, strict, columns)]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-
-
-def airspace_table(df: pd.DataFrame, values=("nmac_paper", "nmac_events_per_fh",
-                                             "route_len_norm", "d_tv", "alert_frac")):
-    """Mean and standard error over seeds per (cas, variant, rate): `dac.analysis`'s
-    airspace summary (variants kept apart, repeats counted once, one D_TV)."""
-    from dac import analysis
-
-    if "label" not in df:
-        df = analysis.drop_repeats(analysis.add_labels(df, verbose=False), "airspace",
-                                   verbose=False)
-    return analysis.airspace_summary(df, values)
-
-
-def network_spread(df: pd.DataFrame, value: str = "nmac_paper") -> pd.DataFrame:
-    """Variance decomposition of a corrected CAS's `value` over trained networks
-    (`train_seed`) x traffic seeds (`seed`), per (cas, rate): a two-way crossed random-effects
-    ANOVA without replication. Columns: networks, seeds, mean, se (over every row), se_networks
-    (s.e. of the network means), se_traffic (of the traffic-seed means), var_networks and
-    var_traffic (the variance components, >= 0), var_residual, and `dominant`."""
-    rows = []
-    if "train_seed" not in df:
-        return pd.DataFrame(rows)
-    d = df[df["train_seed"].notna()]
-    for (cas, rate), g in d.groupby(["cas", "rate"], sort=True):
-        x = g.pivot_table(index="train_seed", columns="seed", values=value, aggfunc="mean")
-        x = x.dropna(axis=1).to_numpy(float)
-        n_net, n_seed = x.shape
-        mean, se = metrics.mean_se(x.ravel())
-        row = {"cas": cas, "rate": rate, "networks": n_net, "seeds": n_seed, "mean": mean,
-               "se": se}
-        if n_net > 1 and n_seed > 1:
-            net_means, seed_means = x.mean(axis=1), x.mean(axis=0)
-            resid = x - net_means[:, None] - seed_means[None, :] + x.mean()
-            ms_net = n_seed * net_means.var(ddof=1)
-            ms_seed = n_net * seed_means.var(ddof=1)
-            ms_res = (resid**2).sum() / ((n_net - 1) * (n_seed - 1))
-            row.update(se_networks=float(net_means.std(ddof=1) / np.sqrt(n_net)),
-                       se_traffic=float(seed_means.std(ddof=1) / np.sqrt(n_seed)),
-                       var_networks=max(0.0, (ms_net - ms_res) / n_seed),
-                       var_traffic=max(0.0, (ms_seed - ms_res) / n_net),
-                       var_residual=float(ms_res))
-            row["dominant"] = ("networks" if row["var_networks"] > row["var_traffic"]
-                               else "traffic")
-        rows.append(row)
-    return pd.DataFrame(rows)

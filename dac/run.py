@@ -28,8 +28,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from dac import entry, results, search
-from dac.config import CONF_DIR, ConfigError, validate
-from dac.entry import expand_all  # noqa: F401  (re-exported: part of this command's API)
+from dac.checks import validate
+from dac.config import CONF_DIR, ConfigError
 
 SUMMARY = {
     "airspace": ("nmac_paper", "nmac_events_per_fh", "route_len_norm", "alert_frac",

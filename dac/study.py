@@ -33,7 +33,8 @@ from omegaconf import OmegaConf
 
 from dac import entry
 from dac.artifacts import atomic_write
-from dac.config import ConfigError, check_jobs, compose, group_options, require, rule_for
+from dac.checks import check_jobs
+from dac.config import ConfigError, compose, group_options, require, rule_for
 
 # experiments that depend on the take-off rate (the others run once per CAS and seed)
 RATE_SIMS = ("airspace",)

@@ -49,7 +49,6 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
 from dac import analysis, paper, plotting
-from dac import results as results_io
 
 plotting.setup_plots()
 raw = analysis.load_kind(RESULTS, "airspace", QUERY)
@@ -162,14 +161,14 @@ if not summary.empty:
 # Table "network_spread": per simulator mode, CAS and rate, the NMAC rate's mean ± s.e. over
 # all networks x seeds, the s.e. of the network means and of the traffic-seed means, and
 # which variance component dominates (a two-way random-effects ANOVA,
-# `dac.results.network_spread`). Table "wc_selection": the evaluation weight's sweep on
+# `dac.analysis.network_spread`). Table "wc_selection": the evaluation weight's sweep on
 # held-out traffic seeds (the study's `wc_selection/` runs, kept out of every other table),
 # mean ± s.e. over those seeds x networks, pooled over its rates; the chosen w_c is the lowest
 # pooled mean of `study.wc_selection.metric` (`wc_selection.json`).
 
 # %%
 if not raw.empty and "train_seed" in raw and raw["train_seed"].notna().any():
-    spread = pd.concat([results_io.network_spread(g, "nmac_paper").assign(mode=mode)
+    spread = pd.concat([analysis.network_spread(g, "nmac_paper").assign(mode=mode)
                         for mode, g in raw.groupby("mode", sort=True)], ignore_index=True)
     if not spread.empty:
         spread["CAS"] = spread["cas"].map(plotting.cas_label)

@@ -37,7 +37,7 @@ import numpy as np
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.patches import Circle, Patch
 
-from dac import analysis, plotting
+from dac import analysis, plotting, results
 
 plotting.setup_plots()
 raw = analysis.load_kind(RESULTS, "slices", QUERY)
@@ -56,7 +56,7 @@ norm = BoundaryNorm(np.arange(-0.5, 6.5), cmap.N)
 
 def fixed_aircraft(path):
     """(ownship, intruders, free heading deg, sensing range) from a file's stored config."""
-    cfg = analysis.read_config(path)
+    cfg = results.read_config(path)
     try:
         sim = cfg.sim
         own = (float(sim.ownship.x), float(sim.ownship.y), float(sim.ownship.heading_deg))

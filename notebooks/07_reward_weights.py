@@ -58,7 +58,7 @@ from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from dac import analysis, plotting
+from dac import analysis, plotting, results
 
 plotting.setup_plots()
 WEIGHTS = ("w_a", "w_conflict", "w_rho", "w_nmac")
@@ -68,7 +68,7 @@ _configs: dict = {}
 def run_settings(path) -> dict:
     """Weights, mdp name, duration and whether it is a search job, from a file's config."""
     if path not in _configs:
-        cfg = analysis.read_config(path)
+        cfg = results.read_config(path)
         out = {w: np.nan for w in WEIGHTS} | {"mdp": "", "search": False}
         if cfg is not None:
             reward = cfg.get("mdp", {}).get("reward", {})

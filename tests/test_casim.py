@@ -250,7 +250,7 @@ def test_report_keeps_the_two_modes_apart():
 def test_results_table_keeps_the_two_modes_apart():
     import pandas as pd
 
-    from dac import metrics, results
+    from dac import analysis, metrics
 
     rows = []
     for flag in (False, True):
@@ -262,7 +262,9 @@ def test_results_table_keeps_the_two_modes_apart():
                 rows.append({"cas": cas, "rate": 5.0, "seed": seed, "casim_shared_sensor": flag,
                              "casim_unwrapped_heading_error": flag, "nmac_paper": 1.0 + 4 * flag,
                              **dict(zip(metrics.ENCOUNTER_BINS, enc, strict=True))})
-    table = results.airspace_table(pd.DataFrame(rows), values=("nmac_paper", "d_tv"))
+    df = analysis.add_labels(pd.DataFrame(rows), verbose=False)
+    table = analysis.airspace_summary(analysis.drop_repeats(df, "airspace", verbose=False),
+                                      values=("nmac_paper", "d_tv"))
     assert len(table) == 4
     multi = table[table["cas"] == "vicas_multi"]
     multi = multi.set_index(multi["mode"].map({"default": False, "casim": True}))

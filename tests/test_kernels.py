@@ -401,7 +401,7 @@ def test_float32_q_on_the_solved_table_changes_no_advisory(small_table):
 
 
 def test_bad_q_dtype_names_the_key_and_the_choices():
-    from dac.config import validate
+    from dac.checks import validate
     from dac.vi import check_q_dtype
 
     with pytest.raises(ConfigError, match=r"cas\.q_dtype='float16': must be one of float64, "

@@ -61,7 +61,7 @@ def write_reward_results(root: Path, rate=10, seeds=(0, 1), casim_offset=None) -
                            flight_hours=20.0, flights_created=200, flights_arrived=150,
                            mean_airborne=50.0, wall_s=1.0, casim_shared_sensor=True,
                            casim_unwrapped_heading_error=True, alerts_dropped_frac=0.4,
-                           **dict(zip(report.ENCOUNTER_BINS, np.full(6, 1 / 6), strict=True)))
+                           **dict(zip(analysis.ENCOUNTER_BINS, np.full(6, 1 / 6), strict=True)))
                 df = pd.DataFrame([row]).assign(**_cells("airspace", "vicas_multi", rate=rate,
                                                          seed=seed, **extra))
                 _write(df, Path(root) / "reward_grid_casim" / f"w{w_rho:g}_{w_conf:g}_{seed}"
@@ -80,7 +80,7 @@ def write_reward_results(root: Path, rate=10, seeds=(0, 1), casim_offset=None) -
                            route_len_norm=1.05 + w_rho / 5000 + rng.normal(0, 0.005),
                            flight_hours=20.0, flights_created=200, flights_arrived=150,
                            mean_airborne=50.0, wall_s=1.0,
-                           **dict(zip(report.ENCOUNTER_BINS, np.full(6, 1 / 6), strict=True)))
+                           **dict(zip(analysis.ENCOUNTER_BINS, np.full(6, 1 / 6), strict=True)))
                 df = pd.DataFrame([row]).assign(**_cells("airspace", c, rate=rate, seed=seed,
                                                          **extra))
                 _write(df, root / f"cas={c},{tag},seed={seed}" / "airspace.parquet",

@@ -117,13 +117,10 @@ def test_airspace_table_keeps_durations_apart_and_counts_a_repeat_once(tmp_path)
     write(tmp_path, "long_vicas", [airspace_row("vicas_multi", 5, 0, 5000, 20.0, ref)])
     # the short seed-0 cell run again (a second sweep with the same settings)
     write(tmp_path, "repeat_vicas_0", [airspace_row("vicas_multi", 5, 0, 300, 2.0, alt)])
-    table = results.airspace_table(results.load_results(tmp_path))
-    # the notebooks' loader drops the repeat too (7 files, 6 distinct cells)
+    # the notebooks' loader drops the repeat (7 files, 6 distinct cells)
     rows = analysis.load_kind(tmp_path, "airspace", verbose=False)
     assert len(rows) == 6
-    cols = ["label", "rate", "seeds", "nmac_paper", "nmac_paper_se", "d_tv"]
-    pd.testing.assert_frame_equal(analysis.airspace_summary(analysis.add_d_tv(rows))[cols],
-                                  table[cols])
+    table = analysis.airspace_summary(analysis.add_d_tv(rows))
     v = table[table["cas"] == "vicas_multi"].set_index("label")
     assert len(v) == 2  # one row per duration, never averaged together
     short = v.loc["VICASMulti [duration_s=300]"]

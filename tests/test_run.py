@@ -12,7 +12,7 @@ import pytest
 
 from dac import analysis, results
 from dac.config import ConfigError, compose, group_options
-from dac.run import expand_all
+from dac.entry import expand_all
 from dac.sim import run_experiment
 
 ROOT = Path(__file__).resolve().parent.parent

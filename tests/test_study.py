@@ -7,7 +7,8 @@ import sys
 
 import pytest
 
-from dac.config import ConfigError, check_overrides, compose, group_options
+from dac.checks import check_overrides
+from dac.config import ConfigError, compose, group_options
 from dac.results import load_results
 
 GROUPS = ("mdp", "cas", "sim", "correction", "experiment")

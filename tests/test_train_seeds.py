@@ -7,8 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from dac.analysis import network_spread
 from dac.config import ConfigError
-from dac.results import network_spread, write_parquet
+from dac.results import write_parquet
 from dac.study import choose_wc, stage_commands
 
 

@@ -24,6 +24,7 @@ same traffic for the same seed.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -59,6 +60,20 @@ class Traffic:
 def takeoff_mean(rate: float, square_m: float, dt: float) -> float:
     """Mean number of take-offs per step: rate (flights / km^2 / h) x area x dt / 3600 s."""
     return rate * (square_m / 1000.0) ** 2 * dt / 3600.0
+
+
+# mean distance between two points drawn uniformly in a unit square (closed form)
+_MEAN_SQUARE_DISTANCE = (2 + math.sqrt(2) + 5 * math.log(1 + math.sqrt(2))) / 15
+
+
+def expected_airborne(cfg) -> float:
+    """Expected number of aircraft in the air in an airspace run (Little's law): the initial
+    ones plus take-offs per second times the mean straight flight time (or the run's
+    duration, if shorter). A CAS lengthens routes a little; this is the guard's scale."""
+    sim = cfg.sim
+    per_s = takeoff_mean(float(cfg.rate), float(sim.square_m), 1.0)
+    flight_s = _MEAN_SQUARE_DISTANCE * float(sim.square_m) / float(sim.speed)
+    return float(sim.n_initial) + per_s * min(flight_s, float(sim.duration_s))
 
 
 def draw_traffic(sim, rate: float, seed: int, n_steps: int) -> Traffic:
