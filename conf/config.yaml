@@ -80,10 +80,15 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        # settings that do not change a result stay out of the cell folder names
+        # settings that do not change a result stay out of the cell folder names: the
+        # non-result keys of dac.config.NON_RESULT_KEYS (a test checks the two agree)
         exclude_keys: [sweep_id, experiment, hydra/launcher, hydra.launcher.n_jobs,
                        paths.outputs, paths.artifacts, paths.multirun, paths.figures,
                        device, sim.progress, mdp.solver.threads, correction.dqn.threads,
                        cas.threads, study.name, study.seeds, study.rates, study.cas,
                        study.sims, study.encodings, study.jobs, study.modes,
-                       study.train_seeds]
+                       study.train_seeds, study.wc_selection.values, study.wc_selection.seeds,
+                       study.wc_selection.rates, study.wc_selection.metric,
+                       study.mode_overrides.default, study.mode_overrides.casim,
+                       mdp.solver.chunk_states, correction.dqn.log_every,
+                       correction.dqn.checkpoint_every, cas.train_if_missing]

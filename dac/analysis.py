@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from dac import results
-from dac.config import project_path
+from dac.config import is_non_result, project_path
 from dac.metrics import ENCOUNTER_BINS, mean_se, total_variation
 from dac.plotting import cas_label, cas_sort_key
 
@@ -46,8 +46,7 @@ _CELL_KEYS = {"cas", "rate", "seed", "sim", "sweep_id", "cas.train_seed"}
 def _is_cell_key(key: str) -> bool:
     """Whether an override key names a sweep cell or a setting that changes no result (so
     it does not make a variant of the study)."""
-    return key in _CELL_KEYS or key.startswith("hydra") or any(
-        key == k or key.startswith(k + ".") for k in results.NON_RESULT_KEYS)
+    return key in _CELL_KEYS or key.startswith("hydra") or is_non_result(key)
 
 
 

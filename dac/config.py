@@ -79,6 +79,45 @@ def subtree(cfg: DictConfig, key: str) -> dict:
     return OmegaConf.to_container(cfg[key], resolve=True)
 
 
+# ---------------------------------------------------------------- result keys -------------
+# The config keys that change no result, stated once: where files go, Hydra and its launcher,
+# the study's bookkeeping (its stage lists, seeds and rates to sweep: each cell has its own
+# seed and rate), progress bars, thread counts and logging cadence. The result key
+# (`dac.results.result_config`), the table key (`dac.vi.table_key`), the network key and the
+# training checkpoint's key (`dac.correction.policy.network_key`) all drop them; conf/config.yaml's
+# `override_dirname.exclude_keys` is checked against them (tests/test_results.py).
+NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progress",
+                   "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
+                   "correction.dqn.log_every", "correction.dqn.checkpoint_every",
+                   "cas.threads", "cas.train_if_missing")
+# names that label a subtree: the artifact built from it (table, network) does not depend
+# on them (a result still records them)
+NAME_KEYS = ("mdp.name", "correction.name")
+
+
+def is_non_result(key: str) -> bool:
+    """Whether the dotted `key` (or a Hydra group such as `hydra/launcher`) is, or lies
+    under, one of `NON_RESULT_KEYS`."""
+    return any(key == k or key.startswith((k + ".", k + "/")) for k in NON_RESULT_KEYS)
+
+
+def without(tree: dict, keys, prefix: str = "") -> dict:
+    """A copy of the plain dict `tree` less the dotted `keys`; with `prefix` (e.g. "mdp"),
+    `tree` is that subtree and only the keys under it apply."""
+    out = copy.deepcopy(tree)
+    head = prefix + "." if prefix else ""
+    for key in keys:
+        if not key.startswith(head):
+            continue
+        *parents, leaf = key[len(head):].split(".")
+        node = out
+        for p in parents:
+            node = node.get(p) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            node.pop(leaf, None)
+    return out
+
+
 # ---------------------------------------------------------------- paths -------------------
 
 PROJECT_ROOT = CONF_DIR.parent

@@ -20,7 +20,6 @@ summary tables) is in `dac.analysis`.
 
 from __future__ import annotations
 
-import copy
 import json
 import sys
 from pathlib import Path
@@ -32,6 +31,7 @@ from omegaconf import OmegaConf
 
 from dac import metrics
 from dac.artifacts import atomic_write, config_hash
+from dac.config import NON_RESULT_KEYS, without
 
 CONFIG_KEY = b"dac.config"
 KEYS_KEY = b"dac.keys"
@@ -45,13 +45,6 @@ STRESS_COLUMNS = ("cas", "n_aircraft", "seed", "episodes", "p_nmac", "p_nmac_se"
 ALERTS_COLUMNS = ("cas", "n_intruders", "samples", "alert_freq")
 COLUMNS = {"airspace": AIRSPACE_COLUMNS, "stress": STRESS_COLUMNS, "alerts": ALERTS_COLUMNS}
 
-# config keys that do not change a result: where files go, Hydra and its launcher, the
-# study's bookkeeping (its stage lists, seeds and rates to sweep: each cell has its own
-# seed and rate), progress bars, thread counts and logging cadence
-NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progress",
-                   "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
-                   "correction.dqn.log_every", "correction.dqn.checkpoint_every",
-                   "cas.threads", "cas.train_if_missing")
 # sub-folder of a study's sweep folder holding the evaluation-weight selection runs (held-out
 # traffic seeds, several cas.w_c): inputs to a choice, not results to report beside the rest
 WC_SELECTION_DIR = "wc_selection"
@@ -67,15 +60,6 @@ class ResultsError(RuntimeError):
     """Results that cannot be used as they are: a missing or empty folder, unreadable files."""
 
 
-def _drop(tree: dict, dotted: str) -> None:
-    *parents, leaf = dotted.split(".")
-    for p in parents:
-        tree = tree.get(p)
-        if not isinstance(tree, dict):
-            return
-    tree.pop(leaf, None)
-
-
 def _get(tree: dict, dotted: str):
     for p in dotted.split("."):
         if not isinstance(tree, dict) or p not in tree:
@@ -85,16 +69,11 @@ def _get(tree: dict, dotted: str):
 
 
 def result_config(cfg) -> dict:
-    """The resolved config less `NON_RESULT_KEYS` and the `DEFAULT_FREE_KEYS` that hold
-    their default (a plain dict)."""
+    """The resolved config less `dac.config.NON_RESULT_KEYS` and the `DEFAULT_FREE_KEYS`
+    that hold their default (a plain dict)."""
     data = cfg if isinstance(cfg, dict) else OmegaConf.to_container(cfg, resolve=True)
-    data = copy.deepcopy(data)
-    for key in NON_RESULT_KEYS:
-        _drop(data, key)
-    for key, default in DEFAULT_FREE_KEYS.items():
-        if _get(data, key) == default:
-            _drop(data, key)
-    return data
+    data = without(data, NON_RESULT_KEYS)
+    return without(data, [k for k, v in DEFAULT_FREE_KEYS.items() if _get(data, k) == v])
 
 
 def flies_table(cfg) -> bool:

@@ -19,13 +19,10 @@ import scipy.sparse as sp
 from tqdm.auto import tqdm
 
 from dac.artifacts import artifact_path, get_or_build
-from dac.config import ConfigError, compose, require, subtree
+from dac.config import NAME_KEYS, NON_RESULT_KEYS, ConfigError, compose, require, subtree, without
 from dac.grid import Grid
 from dac.mdp import COC, N_ACTIONS, PairwiseModel
 
-# keys of the mdp config that do not change the solved table
-_NON_MODEL_KEYS = ("name",)
-_SOLVER_NON_MODEL_KEYS = ("chunk_states", "threads")
 # bump when a change to the model's code changes the solved table, so old caches are not reused
 MODEL_VERSION = 2
 
@@ -54,8 +51,7 @@ def check_q_dtype(q_dtype: str) -> str:
 
 def table_key(mdp_cfg: dict) -> dict:
     """The part of the mdp config that determines the table (what its artifact is keyed by)."""
-    key = {k: v for k, v in mdp_cfg.items() if k not in _NON_MODEL_KEYS}
-    key["solver"] = {k: v for k, v in key["solver"].items() if k not in _SOLVER_NON_MODEL_KEYS}
+    key = without(mdp_cfg, NON_RESULT_KEYS + NAME_KEYS, "mdp")
     key["model_version"] = MODEL_VERSION
     return key
 

@@ -408,6 +408,27 @@ def test_interrupted_training_resumes(tmp_path, small_table):
     pd.testing.assert_frame_equal(log[cols], ref_log[cols])
 
 
+def test_resume_ignores_the_solver_thread_count(tmp_path, small_table):
+    """The thread count of the table's solver changes no network (it is not in the network
+    key), so a training interrupted under one count resumes under another from its last
+    checkpoint instead of starting again from step 0."""
+    over = ["experiment=correction_smoke", "correction.dqn.total_steps=600",
+            "correction.dqn.checkpoint_every=200", f"paths.outputs={tmp_path}"]
+    cfg = compose(over + ["mdp.solver.threads=1"])
+
+    def stop(step):
+        if step >= 450:
+            raise _Interrupt
+
+    with pytest.raises(_Interrupt):
+        load_or_train(cfg, small_table, progress=False, on_step=stop)
+    again = compose(over + ["mdp.solver.threads=2"])
+    assert network_path(again) == network_path(cfg)
+    _, path, _ = load_or_train(again, small_table, progress=False)
+    _, extra = load_network(path)
+    assert extra["complete"] and extra["steps"] == 600 and extra["resumed_from"] == 400
+
+
 # -- Q_lo over every sensed intruder ----------------------------------------------------------
 
 @pytest.mark.parametrize("encoding", ["sector", "closest"])

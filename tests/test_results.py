@@ -185,3 +185,31 @@ def test_q_dtype_at_its_default_leaves_every_result_key_as_before_the_key():
         f32 = results.result_keys(compose([f"cas={cas}", "rate=60", "cas.q_dtype=float32"]))
         assert f32["result_key"] != keys["result_key"]
         assert f32["table_key"] == keys["table_key"]
+
+
+def _leaf_keys(node, prefix=""):
+    for k, v in node.items():
+        if isinstance(v, dict) and v:
+            yield from _leaf_keys(v, f"{prefix}{k}.")
+        else:
+            yield f"{prefix}{k}"
+
+
+def test_folder_names_leave_out_exactly_the_non_result_keys():
+    """conf/config.yaml's override_dirname.exclude_keys (Hydra reads it as a list, it cannot
+    derive from code) against dac.config.NON_RESULT_KEYS: every excluded key changes no
+    result (but `experiment`, whose sweep has its own folder), and every non-result key a
+    command line can override is excluded (so overriding it never moves a cell's folder)."""
+    from omegaconf import OmegaConf
+
+    from dac.config import CONF_DIR, NON_RESULT_KEYS, compose, is_non_result
+
+    root = OmegaConf.load(CONF_DIR / "config.yaml")
+    excluded = set(root.hydra.job.config.override_dirname.exclude_keys)
+    assert {k for k in excluded if not is_non_result(k)} == {"experiment"}
+    overridable = set()
+    for over in ([], ["cas=corrected_closest"], ["experiment=paper"]):
+        cfg = OmegaConf.to_container(compose(over))
+        overridable |= {k for k in _leaf_keys(cfg) if is_non_result(k)}
+    assert overridable, NON_RESULT_KEYS
+    assert sorted(overridable - excluded) == []

@@ -192,14 +192,15 @@ class TrainLog:
 
 
 def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None = None,
-          checkpoint_path: str | os.PathLike | None = None,
+          checkpoint_path: str | os.PathLike | None = None, checkpoint_key: dict | None = None,
           on_step: Callable[[int], None] | None = None) -> TrainResult:
     """Train the correction network of `cfg.correction` against the Q table `table`.
 
     With `checkpoint_path`, the whole training state (networks, optimiser, replay buffer,
     environments mid-episode, epsilon schedule position, step and every RNG) is written there
     every `correction.dqn.checkpoint_every` environment steps, and a run that finds a
-    checkpoint of the same configuration resumes from it: the resumed run is step-for-step
+    checkpoint written with the same `checkpoint_key` (the network key,
+    `dac.correction.policy.network_key`) resumes from it: the resumed run is step-for-step
     the uninterrupted one. `on_step(step)` is called after every iteration (tests interrupt
     a run from it).
     """
@@ -229,7 +230,9 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     buffer = make_buffer(dqn, buf_rng, str(device))
     it0, updates, update_credit = 0, 0, 0.0
     envs.reset()
-    resume = _load_checkpoint(checkpoint_path, _run_key(cfg)) if ckpt_every else None
+    if ckpt_every and checkpoint_key is None:
+        raise ValueError("train: a checkpoint_path needs its checkpoint_key")
+    resume = _load_checkpoint(checkpoint_path, checkpoint_key) if ckpt_every else None
     if resume is not None:
         q_net.load_state_dict(resume["q_net"])
         target_net.load_state_dict(resume["target_net"])
@@ -298,7 +301,7 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                 t_log, step_log, upd_log = now, next_step, updates
             if ckpt_every and next_step // ckpt_every > step // ckpt_every and it < n_iters - 1:
                 _save_checkpoint(checkpoint_path, {
-                    "key": _run_key(cfg), "iteration": it + 1, "updates": updates,
+                    "key": checkpoint_key, "iteration": it + 1, "updates": updates,
                     "credit": update_credit, "q_net": q_net.state_dict(),
                     "target_net": target_net.state_dict(), "optimizer": optimizer.state_dict(),
                     "buffer": buffer.state_dict(), "envs": envs,
@@ -312,17 +315,6 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     q_net.eval()
     return TrainResult(q_net, log.frame(), n_iters * n_envs, updates, wall, buffer,
                        resumed_from)
-
-
-def _run_key(cfg) -> dict:
-    """What a checkpoint must match to be resumed: the correction and mdp configs, seed."""
-    from omegaconf import OmegaConf
-
-    corr = OmegaConf.to_container(cfg.correction, resolve=True)
-    corr["dqn"] = {k: v for k, v in corr["dqn"].items()
-                   if k not in ("threads", "log_every", "checkpoint_every")}
-    return {"correction": corr, "mdp": OmegaConf.to_container(cfg.mdp, resolve=True),
-            "seed": int(cfg.seed)}
 
 
 def _save_checkpoint(path, state: dict) -> None:

@@ -25,23 +25,19 @@ import torch
 from omegaconf import OmegaConf
 
 from dac.artifacts import artifact_path, get_or_build
-from dac.config import ConfigError, require, subtree
+from dac.config import NAME_KEYS, NON_RESULT_KEYS, ConfigError, require, subtree, without
 from dac.correction.network import CorrectionNet, load_network, save_network
 from dac.encoding import Encoder, destination_features, empty_q, slot_q_lo
 from dac.mdp import COC
 
-# correction keys that do not change the trained network
-_NON_RESULT_KEYS = ("name",)
-_DQN_NON_RESULT_KEYS = ("threads", "log_every", "checkpoint_every")
-
 
 def network_key(cfg) -> dict:
     """What the trained network is keyed by: correction config, Q-table config, the
-    simulator's kinematics the training environment flies (sim.dt, sim.steering), seed."""
+    simulator's kinematics the training environment flies (sim.dt, sim.steering), seed; also
+    what an interrupted training's checkpoint must match to be resumed."""
     from dac.vi import table_key
 
-    corr = {k: v for k, v in subtree(cfg, "correction").items() if k not in _NON_RESULT_KEYS}
-    corr["dqn"] = {k: v for k, v in corr["dqn"].items() if k not in _DQN_NON_RESULT_KEYS}
+    corr = without(subtree(cfg, "correction"), NON_RESULT_KEYS + NAME_KEYS, "correction")
     sim = subtree(cfg, "sim")
     kinematics = {"dt": sim["dt"], "steering": sim["steering"]}
     return {"correction": corr, "mdp": table_key(subtree(cfg, "mdp")),
@@ -89,7 +85,8 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
     def build(tmp):
         tab = table if table is not None else table_from_config(cfg, progress=progress)
         result = train(cfg, tab, progress=progress, log_path=log_path_of(path),
-                       checkpoint_path=partial_path_of(path), on_step=on_step)
+                       checkpoint_path=partial_path_of(path), checkpoint_key=key,
+                       on_step=on_step)
         save_network(result.net, tmp, {"complete": True, "steps": result.steps,
                                        "updates": result.updates, "wall_s": result.wall_s,
                                        "resumed_from": result.resumed_from, "key": key})
