@@ -106,7 +106,7 @@ def route_ticks(lo: float, hi: float) -> list[float]:
 
 def setup_plots() -> None:
     """Seaborn's whitegrid look (matplotlib's bundled copy of the style, which spares the
-    notebooks seaborn's 2 s import of scipy.stats) and print-friendly defaults."""
+    notebooks seaborn's slow import of scipy.stats) and print-friendly defaults."""
     import matplotlib
     import matplotlib.pyplot as plt
 

@@ -18,9 +18,9 @@ and checkpoint. A checkpoint (every `checkpoint_every` steps) holds networks, ta
 optimiser, replay buffer, the environments mid-episode, step, update credit and every RNG
 state, so a resumed run is step for step the uninterrupted one (tests/test_correction.py).
 
-Speed (benchmarks/bench_train.py): every config number is read once, before the loop (an
-OmegaConf attribute with an interpolation took ~1 ms to resolve here, under load, and the old
-loop read six per gradient step); one torch thread (more only contend on 2 shared cores).
+Speed (benchmarks/bench_train.py; figures in docs/benchmarks.md): every config number is read
+once, before the loop (resolving an OmegaConf interpolation is slow, and the old loop read six
+per gradient step); one torch thread (more only contend with the simulations for the cores).
 """
 
 from __future__ import annotations
