@@ -1,0 +1,158 @@
+"""Guards of the DQN loop and the replay buffer: each test fails on one change to the source
+that would move trained networks while the other tests stay green (docs/testing.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from scipy import stats
+
+import dac.correction.dqn as dqn_mod
+from dac.config import compose
+from dac.correction.env import TrafficBatch
+from dac.correction.replay import PrioritizedReplayBuffer, ReplayBuffer
+from dac.encoding import OBS_DIM
+from dac.mdp import N_ACTIONS
+
+
+class FlatTable:
+    """A stand-in Q table: every state has the same Q row (fast, and no solve needed)."""
+
+    def __init__(self, row=(0.0, -0.1, -0.2, -0.1, 0.0, 0.05)):
+        self.q_terminal = np.asarray(row, dtype=float)
+
+    def q_values(self, states):
+        return np.tile(self.q_terminal, (np.asarray(states).reshape(-1, 5).shape[0], 1))
+
+
+# a short loop: 4 envs x 150 iterations, learning from step 100, a target copy every 48 steps
+LOOP = ["experiment=correction_smoke", "correction.env.n_envs=4", "correction.env.max_steps=7",
+        "correction.dqn.total_steps=600", "correction.dqn.learning_starts=100",
+        "correction.dqn.batch_size=16", "correction.dqn.train_freq=4",
+        "correction.dqn.target_update=48", "correction.dqn.log_every=4",
+        "correction.dqn.hidden=[8]", "correction.dqn.discount=0.77",
+        "correction.dqn.eps_start=0.9", "correction.dqn.eps_end=0.2",
+        "correction.dqn.eps_fraction=0.5", "correction.dqn.lr=1e-2"]
+
+
+@pytest.fixture(scope="module")
+def loop_run(tmp_path_factory):
+    """Train the short loop once, recording the networks after every iteration, the gamma
+    of every gradient step and what each step stored."""
+    cfg = compose(LOOP + [f"paths.outputs={tmp_path_factory.mktemp('loop')}"])
+    rec = {"gammas": [], "nets": None, "after": [], "env": [], "stored": []}
+    real_make, real_step, real_grad = (dqn_mod.make_networks, TrafficBatch.step,
+                                       dqn_mod.gradient_step)
+    real_add = ReplayBuffer.add
+
+    def make_networks(dqn, device):
+        rec["nets"] = real_make(dqn, device)
+        return rec["nets"]
+
+    def gradient_step(batch, q_net, target_net, optimizer, w_c, gamma, *args):
+        rec["gammas"].append(gamma)
+        return real_grad(batch, q_net, target_net, optimizer, w_c, gamma, *args)
+
+    def step(self, actions):
+        out = real_step(self, actions)
+        rec["env"].append((out[1].copy(), out[2].copy()))
+        return out
+
+    def add(self, *args):
+        rec["stored"].append(np.asarray(args[-1]).copy())
+        return real_add(self, *args)
+
+    def on_step(step):
+        q_net, target, _ = rec["nets"]
+        same = all(torch.equal(a, b) for a, b in zip(q_net.state_dict().values(),
+                                                     target.state_dict().values(), strict=True))
+        rec["after"].append((step, same))
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(dqn_mod, "make_networks", make_networks)
+    mp.setattr(dqn_mod, "gradient_step", gradient_step)
+    mp.setattr(TrafficBatch, "step", step)
+    mp.setattr(ReplayBuffer, "add", add)
+    try:
+        result = dqn_mod.train(cfg, FlatTable(), progress=False, on_step=on_step)
+    finally:
+        mp.undo()
+    return cfg, result, rec
+
+
+def test_target_equals_online_right_after_each_sync(loop_run):
+    cfg, result, rec = loop_run
+    d = cfg.correction.dqn
+    n_envs, sync = int(cfg.correction.env.n_envs), int(d.target_update)
+    checked = 0
+    for step, same in rec["after"]:
+        prev = step - n_envs
+        if step > int(d.learning_starts) and step // sync > prev // sync:
+            assert same, f"target not synced at step {step}"
+            checked += 1
+        elif step > int(d.learning_starts) + n_envs:
+            # between copies the online network has moved on
+            assert not same, f"target equals online between syncs at step {step}"
+    assert checked >= 8 and result.updates > 50
+
+
+def test_discount_is_passed_through(loop_run):
+    cfg, result, rec = loop_run
+    assert len(rec["gammas"]) == result.updates > 0
+    np.testing.assert_allclose(rec["gammas"], 0.77, rtol=1e-12)
+
+
+def test_epsilon_reaches_eps_end_at_eps_fraction(loop_run):
+    cfg, result, _ = loop_run
+    d = cfg.correction.dqn
+    log = result.log
+    eps_steps = float(d.eps_fraction) * int(d.total_steps)     # 300 environment steps
+    # a log row at step s records the epsilon of the iteration that began at s - n_envs
+    begin = log["step"] - int(cfg.correction.env.n_envs)
+    expect = np.where(begin >= eps_steps, float(d.eps_end),
+                      float(d.eps_start) + (float(d.eps_end) - float(d.eps_start))
+                      * np.minimum(begin / eps_steps, 1.0))
+    np.testing.assert_allclose(log["epsilon"], expect, rtol=0, atol=1e-12)
+    assert log["epsilon"].iloc[0] == pytest.approx(0.9)
+    assert log.loc[begin == 148, "epsilon"].item() == pytest.approx(0.9 - 0.7 * 148 / 300)
+    np.testing.assert_allclose(log.loc[begin >= 300, "epsilon"], 0.2, rtol=1e-12)
+
+
+def test_truncation_is_not_stored_as_terminal(loop_run):
+    _, _, rec = loop_run
+    term = np.concatenate([t for t, _ in rec["env"]])
+    trunc = np.concatenate([u for _, u in rec["env"]])
+    stored = np.concatenate(rec["stored"])
+    assert trunc.sum() >= 50                    # max_steps = 7: many truncated episodes
+    np.testing.assert_array_equal(stored, term.astype(stored.dtype))
+    assert not stored[trunc].any()
+
+
+def fill(buf, n, rng):
+    for _ in range(n // 10):
+        buf.add(rng.random((10, OBS_DIM)), rng.random((10, N_ACTIONS)),
+                rng.integers(0, N_ACTIONS, 10), rng.random(10), rng.random((10, OBS_DIM)),
+                rng.random((10, N_ACTIONS)), np.zeros(10))
+
+
+@pytest.mark.parametrize("prioritized", [False, True])
+@pytest.mark.parametrize("added", [300, 1300])      # part full, and wrapped around
+def test_replay_samples_uniformly_over_the_stored_indices(prioritized, added):
+    """Chi-square goodness of fit of 60 000 sampled indices against uniform over the stored
+    ones (equal priorities: the prioritized buffer is uniform too); fixed seed."""
+    capacity, batch = 1000, 64
+    rng = np.random.default_rng(12)
+    buf = (PrioritizedReplayBuffer(capacity, rng) if prioritized
+           else ReplayBuffer(capacity, rng))
+    fill(buf, added, np.random.default_rng(3))
+    n = min(added, capacity)
+    assert len(buf) == n
+    idx = np.concatenate([buf.sample(batch)["index"] for _ in range(60_000 // batch)])
+    assert idx.min() >= 0 and idx.max() < n
+    counts = np.bincount(idx, minlength=n)
+    chi2 = stats.chisquare(counts).statistic
+    assert chi2 < stats.chi2.ppf(0.999, n - 1), chi2
+    # both halves of the stored range are drawn about equally (not only the newest/oldest)
+    half = counts[: n // 2].sum() / counts.sum()
+    assert abs(half - (n // 2) / n) < 0.02
