@@ -1,0 +1,108 @@
+"""Guards of the flown correction: the corrected value at an inner weight, the encoder's
+configured scales, and the network artifact keys (docs/testing.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from dac.config import compose
+from dac.correction.network import corrected_q
+from dac.correction.policy import (
+    CorrectedCAS,
+    flown_network_key,
+    flown_train_cfg,
+    network_key,
+    network_path,
+)
+from dac.encoding import Encoder
+
+
+class KnownDelta(nn.Module):
+    """A 'network' whose correction is a fixed row, whatever the input."""
+
+    def __init__(self, row):
+        super().__init__()
+        self.row = torch.tensor(row, dtype=torch.float32)
+
+    def forward(self, obs):
+        return self.row.expand(obs.shape[0], -1)
+
+
+class RhoTable:
+    """Q row depending on rho only: q = -(1000 / rho) * [1, 2, 3, 4, 5, 0.5]."""
+
+    q_terminal = np.zeros(6)
+
+    def q_values(self, states):
+        s = np.asarray(states, dtype=float).reshape(-1, 5)
+        return -(1000.0 / s[:, :1]) * np.array([1.0, 2.0, 3.0, 4.0, 5.0, 0.5])
+
+
+Q_LO_ROW = -(1000.0 / 500.0) * np.array([1.0, 2.0, 3.0, 4.0, 5.0, 0.5])
+DELTA = np.array([0.0, 3.0, 8.0, 1.0, 1.0, -1.0])
+
+
+def test_flown_formula_at_inner_weight():
+    """w_c = 0.3: q = 0.7 Q_lo + 0.3 delta, worked out by hand; its argmax differs from the
+    one with the weights swapped (0.3 Q_lo + 0.7 delta)."""
+    enc = Encoder("closest", sensing_range=1000.0)
+    cas = CorrectedCAS("corrected_closest", RhoTable(), enc, KnownDelta(DELTA), 0.3,
+                       q_lo="slots")
+    states = np.array([[500.0, 1.0, 2.0, 50.0, 50.0]])
+    dest = np.array([[0.1, 4000.0, 4050.0]])
+    q, sensed = cas.corrected_values(states, np.array([0]), 1, dest)
+    # hand-worked: 0.7 * (-2, -4, -6, -8, -10, -1) + 0.3 * (0, 3, 8, 1, 1, -1)
+    expect = np.array([-1.4, -1.9, -1.8, -5.3, -6.7, -1.0])
+    np.testing.assert_allclose(q[0], expect, atol=1e-6)
+    np.testing.assert_allclose(q[0], 0.7 * Q_LO_ROW + 0.3 * DELTA, atol=1e-6)
+    assert sensed[0]
+    assert np.argmax(expect) == 5 and np.argmax(0.3 * Q_LO_ROW + 0.7 * DELTA) == 2
+    # and the training's corrected value, the same formula
+    got = corrected_q(KnownDelta(DELTA), torch.zeros(1, 23),
+                      torch.tensor(Q_LO_ROW[None], dtype=torch.float32), 0.3)
+    np.testing.assert_allclose(got.numpy()[0], expect, atol=1e-6)
+
+
+def test_encoder_from_config_honours_every_scale():
+    cfg = compose(["correction=closest", "correction.scale.rho=700",
+                   "correction.scale.speed=20", "correction.scale.dest=5000",
+                   "correction.sensing_range=900"])
+    enc = Encoder.from_config(cfg.correction)
+    assert (enc.scheme, enc.sensing_range, enc.rho_scale, enc.speed_scale, enc.dest_scale) == (
+        "closest", 900.0, 700.0, 20.0, 5000.0)
+    states = np.array([[350.0, np.pi / 2, np.pi, 40.0, 30.0],
+                       [950.0, 0.0, 0.0, 50.0, 50.0]])      # beyond the 900 m range
+    obs, _, present = enc.encode(states, np.array([0, 0]), 1,
+                                 np.array([[np.pi / 2, 2500.0, 3000.0]]))
+    hand = [350 / 700, 0.25, 0.5, 40 / 20, 30 / 20] + [0.0] * 15 + [0.5, 0.5, 0.6]
+    np.testing.assert_allclose(obs[0], hand, rtol=1e-6)
+    assert present[0].tolist() == [True, False, False, False]
+
+
+def test_training_seeds_get_their_own_network():
+    base = ["experiment=correction_smoke", "paths.outputs=/tmp/x"]
+    p0 = network_path(compose(base + ["seed=0"]))
+    p1 = network_path(compose(base + ["seed=1"]))
+    assert p0 != p1
+    assert network_path(compose(base + ["seed=0"])) == p0      # deterministic
+
+
+def test_flown_network_follows_train_seed_not_traffic_seed():
+    fly = ["experiment=correction_smoke", "cas=corrected_closest"]
+    k = flown_network_key(compose(fly + ["seed=5", "cas.train_seed=0"]))
+    assert k == network_key(compose(fly + ["seed=0"]))
+    assert k != network_key(compose(fly + ["seed=5"]))
+    # another traffic seed flies the same network; another training seed does not
+    assert k == flown_network_key(compose(fly + ["seed=6", "cas.train_seed=0"]))
+    assert k != flown_network_key(compose(fly + ["seed=5", "cas.train_seed=1"]))
+    assert int(flown_train_cfg(compose(fly + ["seed=5", "cas.train_seed=2"])).seed) == 2
+
+
+@pytest.mark.parametrize("w_c", [0.3])
+def test_corrected_q_weights_are_not_swapped(w_c):
+    q_lo = torch.tensor([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    got = corrected_q(KnownDelta([0.0, 1.0, 0.0, 0.0, 0.0, 0.0]), torch.zeros(1, 23), q_lo, w_c)
+    np.testing.assert_allclose(got.numpy()[0], [1 - w_c, w_c, 0, 0, 0, 0], atol=1e-7)
