@@ -1,0 +1,110 @@
+"""Guards of the training environment's intruders and NMAC count (docs/testing.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from dac.config import compose
+from dac.correction.env import EnvParams, TrafficBatch
+from dac.geometry import relative_state
+from dac.mdp import COC
+
+
+class BearingTable:
+    """Q rows whose best action depends on the bearing and whose max falls with closeness:
+    q[a] = -1000 / rho + 0.01 cos(theta - a)."""
+
+    q_terminal = np.zeros(6)
+
+    def q_values(self, states):
+        s = np.asarray(states, dtype=float).reshape(-1, 5)
+        return -1000.0 / s[:, :1] + 0.01 * np.cos(s[:, 1:2] - np.arange(6.0))
+
+
+class FixedRow:
+    def __init__(self, row):
+        self.q_terminal = np.asarray(row, dtype=float)
+
+    def q_values(self, states):
+        return np.tile(self.q_terminal, (np.asarray(states).reshape(-1, 5).shape[0], 1))
+
+
+def batch(overrides, table, n_envs, seed=0):
+    cfg = compose(["experiment=correction_smoke"] + overrides)
+    env = TrafficBatch(EnvParams.from_config(cfg), table, n_envs, np.random.default_rng(seed))
+    env.reset()
+    return env
+
+
+def test_greedy_intruder_is_vicas_against_its_lowest_max_q_neighbour():
+    """Brute force over every intruder and every neighbour (ownship included) in range."""
+    env = batch(["correction.env.intruder_policy=greedy", "correction.env.n_intruders.min=4",
+                 "correction.env.n_intruders.max=4"], BearingTable(), 30)
+    rng = np.random.default_rng(5)
+    env.int_xy = rng.uniform(-700, 700, size=env.int_xy.shape)
+    env.int_h = rng.uniform(0, 2 * np.pi, size=env.int_h.shape)
+    adv = env.intruder_advisories()
+    p, tab = env.p, env.table
+    expect = np.full(adv.shape, COC)
+    picked_not_nearest_max = 0
+    for e in range(env.E):
+        xy = np.vstack([env.int_xy[e], env.own_xy[e][None]])
+        h = np.append(env.int_h[e], env.own_h[e])
+        v = np.append(env.int_v[e], p.own_speed)
+        for k in np.flatnonzero(env.alive[e]):
+            best_row, best_max, maxes = None, np.inf, []
+            for j in range(env.K + 1):
+                if j == k or (j < env.K and not env.alive[e, j]):
+                    continue
+                if np.hypot(*(xy[j] - xy[k])) > p.sensing_range:
+                    continue
+                s = relative_state(xy[k][None], h[k:k + 1], v[k:k + 1], xy[j][None],
+                                   h[j:j + 1], v[j:j + 1])
+                row = tab.q_values(s)[0]
+                maxes.append(row.max())
+                if row.max() < best_max:
+                    best_row, best_max = row, row.max()
+            if best_row is not None:
+                expect[e, k] = int(np.argmax(best_row))
+                picked_not_nearest_max += len(maxes) > 1
+    assert picked_not_nearest_max > 50        # most intruders chose among several
+    np.testing.assert_array_equal(adv, expect)
+
+
+def test_softmax_intruder_divides_by_the_temperature():
+    """One intruder beside each ownship, every Q row (0, .5, 1, .25, -.5, .75): the advisory
+    frequencies over 6000 environments follow softmax(q / T) at T = 0.5 (chi-square, fixed
+    seed), which differs clearly from softmax(q * T)."""
+    row = np.array([0.0, 0.5, 1.0, 0.25, -0.5, 0.75])
+    env = batch(["correction.env.intruder_policy=softmax", "correction.env.n_intruders.min=1",
+                 "correction.env.n_intruders.max=1", "correction.env.softmax_temperature=0.5"],
+                FixedRow(row), 6000, seed=1)
+    env.int_xy = env.own_xy[:, None] + np.array([300.0, 0.0])
+    counts = np.bincount(env.intruder_advisories()[:, 0], minlength=6)
+    p = np.exp(row / 0.5) / np.exp(row / 0.5).sum()
+    assert stats.chisquare(counts, counts.sum() * p).pvalue > 1e-3
+    wrong = np.exp(row * 0.5) / np.exp(row * 0.5).sum()
+    assert stats.chisquare(counts, counts.sum() * wrong).pvalue < 1e-12
+
+
+def test_env_nmac_count_sums_the_close_intruders():
+    """Environments with 0, 1, 2 and 3 intruders inside the NMAC radius, all flying with the
+    ownship: the step's NMAC count is that number (pair-steps), and the episode tally adds."""
+    env = batch(["correction.env.n_intruders.min=3", "correction.env.n_intruders.max=3"],
+                FixedRow(np.zeros(6)), 4)
+    rho = float(env.p.rho_nmac)
+    for e in range(4):
+        for k in range(3):
+            near = k < e
+            off = np.array([0.3 * rho * (k + 1) / 3, 0.0]) if near else np.array([0, 900.0])
+            env.int_xy[e, k] = env.own_xy[e] + off
+            env.int_h[e, k] = env.own_h[e]
+            env.int_v[e, k] = env.p.own_speed
+            env.int_goal[e, k] = env.dest[e] + off
+    _, _, _, info = env.step(np.full(4, COC))
+    assert info["nmac"].tolist() == [0, 1, 2, 3]
+    _, _, _, info = env.step(np.full(4, COC))
+    assert env.ep_nmac.tolist() == [0, 2, 4, 6]
+    assert pytest.approx(info["nmac"].sum()) == 6
