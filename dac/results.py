@@ -61,7 +61,10 @@ WC_SELECTION_DIR = "wc_selection"
 # keep their result_key; any other value is part of it
 DEFAULT_FREE_KEYS = {"cas.q_dtype": "float64"}
 # CAS options that fly no solved table (every other one is keyed by the table it reads)
-TABLE_FREE_CAS = ("nocas",)
+TABLE_FREE_CAS = ("nocas", "mvp")
+# what a cell flying no table still reads of `mdp`: the simulator's step and advisory turn
+# rates (dac.sim.traffic.Kinematics, MVP's rate limit)
+KINEMATIC_MDP_KEYS = ("dt", "turn_rates_deg_s")
 
 
 class ResultsError(RuntimeError):
@@ -120,8 +123,20 @@ def result_keys(cfg) -> dict:
         from dac.correction.policy import flown_network_key
 
         network = config_hash(flown_network_key(cfg))
-    result = config_hash({"config": result_config(cfg), "table": table, "network": network})
+    result = config_hash({"config": cell_config(cfg), "table": table, "network": network})
     return {"result_key": result, "table_key": table, "network_key": network}
+
+
+def cell_config(cfg) -> dict:
+    """`result_config` less what the cell's CAS does not fly: of `mdp` only the kinematic
+    keys for a CAS without a table (No CAS, MVP), no `correction` for a CAS without a network
+    (the table's and the network's own keys stand for the rest)."""
+    data = result_config(cfg)
+    if not flies_table(cfg) and isinstance(data.get("mdp"), dict):
+        data["mdp"] = {k: data["mdp"][k] for k in KINEMATIC_MDP_KEYS if k in data["mdp"]}
+    if not flies_network(cfg):
+        data.pop("correction", None)
+    return data
 
 
 def with_config_columns(df: pd.DataFrame, choices: dict, overrides: list[str],

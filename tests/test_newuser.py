@@ -1,0 +1,48 @@
+"""What a new user hits, driven as a user would (subprocess): resume keys, hints, damaged
+checkpoints, unwritable outputs, early validation (issue 22)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def cli(module, args, outputs, timeout=300, **env):
+    env = dict(os.environ, DAC_OUTPUTS=str(outputs), **env)
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def skipped_cells(out) -> set[str]:
+    return {line.split(":")[0].split(" cas=")[1].split()[0]
+            for line in out.stdout.splitlines() if "complete, skipped" in line}
+
+
+def test_resume_reruns_only_the_cells_that_fly_a_change(tmp_path):
+    """No CAS flies no table and no network; VICASMulti flies the table, not the network."""
+    base = ["-m", "sim=airspace", "mdp=small", "rate=20", "seed=1", "sim.duration_s=20",
+            "sim.n_initial=10", "sweep_id=resume",
+            # one folder per CAS whatever the other overrides: as if the change were made in
+            # conf/ (an override would otherwise name a new folder)
+            "hydra.sweep.subdir=${cas.name}"]
+    first = cli("dac.run", base + ["cas=nocas,vicas_multi"], tmp_path)
+    assert first.returncode == 0, first.stderr
+    # a change to the correction: neither cell flies it
+    again = cli("dac.run", base + ["cas=nocas,vicas_multi", "correction.w_c=0.3"], tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert skipped_cells(again) == {"nocas", "vicas_multi"}, again.stdout + again.stderr
+    # a change to the table's mdp: No CAS does not fly it
+    mdp = cli("dac.run", base + ["cas=nocas", "mdp.solver.discount=0.9"], tmp_path)
+    assert mdp.returncode == 0, mdp.stderr
+    assert skipped_cells(mdp) == {"nocas"}, mdp.stdout + mdp.stderr
+    # ... but it does fly the advisories' turn rates (the simulator's kinematics)
+    rates = cli("dac.run", base + ["cas=nocas", "mdp.turn_rates_deg_s=[-9,-5,0,5,9]"],
+                tmp_path)
+    assert rates.returncode == 0, rates.stderr
+    assert skipped_cells(rates) == set(), rates.stdout
