@@ -46,3 +46,21 @@ def test_resume_reruns_only_the_cells_that_fly_a_change(tmp_path):
                 tmp_path)
     assert rates.returncode == 0, rates.stderr
     assert skipped_cells(rates) == set(), rates.stdout
+
+
+def test_damaged_checkpoint_prints_that_training_restarts(tmp_path, small_outputs, small_table):
+    from dac.config import compose
+    from dac.correction.policy import network_path, partial_path_of
+
+    args = ["experiment=correction_smoke", "correction.dqn.total_steps=200",
+            "correction.dqn.learning_starts=100", "correction.dqn.batch_size=32",
+            "correction.dqn.hidden=[8]", "correction.dqn.checkpoint_every=100",
+            f"paths.artifacts={small_outputs / 'artifacts'}"]    # the session's small table
+    partial = partial_path_of(network_path(compose(args)))
+    partial.parent.mkdir(parents=True, exist_ok=True)
+    partial.write_bytes(b"PK\x03\x04 truncated at 800k steps")
+    out = cli("dac.train", args, tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert f"[note] {partial}: damaged checkpoint" in out.stderr
+    assert "training restarts from step 0" in out.stderr
+    assert "trained correction network" in out.stdout

@@ -340,6 +340,16 @@ def _load_checkpoint(path, key: dict) -> dict | None:
         return None
     try:
         state = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception:
+    except Exception as err:
+        _restart_note(path, f"damaged checkpoint ({type(err).__name__})")
         return None
-    return state if state.get("key") == key else None
+    if not isinstance(state, dict) or state.get("key") != key:
+        _restart_note(path, "checkpoint of another configuration")
+        return None
+    return state
+
+
+def _restart_note(path, why: str) -> None:
+    import sys
+
+    print(f"[note] {path}: {why}; training restarts from step 0", file=sys.stderr, flush=True)
