@@ -6,6 +6,10 @@ defaults:
   - sim: airspace
   - _self_
   - experiment: null
+  # a multirun runs one job per core (joblib, hydra.launcher.n_jobs: -1 = every core); joblib
+  # caps each worker's OMP/MKL/OpenBLAS/NUMBA threads at cores // n_jobs, so jobs do not
+  # oversubscribe. Another launcher on the command line replaces it (hydra/launcher=basic).
+  - override hydra/launcher: joblib
 
 # Take-off rate of the airspace experiment, flights per km^2 per hour (swept: rate=5,10,20,40,60).
 rate: 20

@@ -119,14 +119,24 @@ def test_study_commands_cover_every_stage():
     assert len(commands["train"]) == 2
 
 
-@pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
+@pytest.mark.parametrize("launcher", [None, "basic", "joblib", "submitit_local"])
 def test_sweep_runs_under_hydra_launchers(launcher, tmp_path):
-    # the cluster launchers run the same jobs; submitit's local executor stands in for SLURM
-    res = run_cli(["dac.run", "-m", "cas=nocas,vicas_closest", "rate=5", *TINY,
-                   f"hydra/launcher={launcher}", f"paths.outputs={tmp_path}", "sweep_id=l"])
+    # the cluster launchers run the same jobs; submitit's local executor stands in for SLURM;
+    # None: the default launcher (joblib, one job per core), as Hydra recorded it
+    from omegaconf import OmegaConf
+
+    pick = [] if launcher is None else [f"hydra/launcher={launcher}"]
+    res = run_cli(["dac.run", "-m", "cas=nocas,vicas_closest", "rate=5", *TINY, *pick,
+                   f"paths.outputs={tmp_path}", "sweep_id=l"])
     assert res.returncode == 0, res.stderr[-2000:]
     df = load_results(tmp_path / "multirun" / "l")
     assert sorted(df.cas) == ["nocas", "vicas_closest"]
+    used = OmegaConf.load(tmp_path / "multirun" / "l" / "multirun.yaml").hydra.launcher
+    expected = {None: "JoblibLauncher", "basic": "BasicLauncher", "joblib": "JoblibLauncher",
+                "submitit_local": "LocalLauncher"}[launcher]
+    assert used._target_.endswith(expected)
+    if launcher is None:
+        assert used.n_jobs == -1  # every core
 
 
 @pytest.mark.slow
