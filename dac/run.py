@@ -103,7 +103,10 @@ def main(cfg: DictConfig) -> dict | tuple[float, ...] | None:
 
 
 def cli() -> None:
-    sys.argv[1:] = entry.guard(sys.argv[1:], __doc__, "python -m dac.run")
+    from hydra_plugins.dac_sweeper.sweeper import with_skip_done
+
+    # a multirun's done cells are skipped here, before any job starts for them
+    sys.argv[1:] = with_skip_done(entry.guard(sys.argv[1:], __doc__, "python -m dac.run"))
     entry.handle_signals()
     main()
 

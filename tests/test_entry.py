@@ -135,7 +135,9 @@ def test_resume_ignores_paths_and_notices_a_changed_model_version(tmp_path):
     assert again.returncode == 0, again.stderr
     assert again.stdout.count("complete, skipped") == 2, again.stdout
     # a new MODEL_VERSION changes the table key: the table-flying cell runs again, No CAS not
-    bumped = sweep([], tmp_path / "p4", python_prefix="import dac.vi as v; v.MODEL_VERSION += 1")
+    # (in-process jobs: the bump is made in the launching process only)
+    bumped = sweep(["hydra/launcher=basic"], tmp_path / "p4",
+                   python_prefix="import dac.vi as v; v.MODEL_VERSION += 1")
     assert bumped.returncode == 0, bumped.stderr
     assert bumped.stdout.count("complete, skipped") == 1, bumped.stdout
     assert "airspace cas=nocas seed=0 rate=20: complete, skipped" in bumped.stdout
@@ -144,6 +146,29 @@ def test_resume_ignores_paths_and_notices_a_changed_model_version(tmp_path):
            for f in (tmp_path / "p4" / "multirun" / "r").rglob("*.parquet")}
     assert new["nocas"] == table_key["nocas"] == ""
     assert new["vicas_multi"] != table_key["vicas_multi"] != ""
+
+
+def test_done_cells_are_skipped_before_a_job_starts(tmp_path):
+    # a job writes its .hydra/ folder when it starts: a done cell's must stay untouched
+    args = ["-m", "cas=nocas", "rate=20", *TINY, "sweep_id=d"]
+    first = cli("dac.run", [*args, "seed=0"], tmp_path)
+    assert first.returncode == 0, first.stderr
+    (done,) = (tmp_path / "multirun" / "d").rglob(".hydra/hydra.yaml")
+    stamp = done.stat().st_mtime_ns
+    two = cli("dac.run", [*args, "seed=0,1"], tmp_path)
+    assert two.returncode == 0, two.stderr
+    assert two.stdout.count("complete, skipped") == 1, two.stdout
+    assert done.stat().st_mtime_ns == stamp
+    assert len(list((tmp_path / "multirun" / "d").rglob("airspace.parquet"))) == 2
+    # everything done: nothing launched at all
+    again = cli("dac.run", [*args, "seed=0,1"], tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert again.stdout.count("complete, skipped") == 2, again.stdout
+    assert "Launching" not in again.stdout + again.stderr
+    # Hydra's basic sweeper (picked by the user) starts the job, which skips itself
+    basic = cli("dac.run", [*args, "seed=0", "hydra/sweeper=basic"], tmp_path)
+    assert basic.returncode == 0, basic.stderr
+    assert basic.stdout.count("complete, skipped") == 1 and done.stat().st_mtime_ns != stamp
 
 
 def test_study_settings_stay_out_of_cells_and_an_added_seed_runs_only_new_cells(tmp_path):

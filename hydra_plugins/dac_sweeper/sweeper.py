@@ -1,0 +1,98 @@
+"""Hydra's basic sweeper, less the cells already done (the default sweeper of `dac.run -m`).
+
+Before each batch goes to the launcher, the launching process composes every cell, finds its
+job folder (`hydra.sweep.dir/subdir`) and skips the cell when its parquet is complete with
+the same result key (`dac.results.stored_state`, the check a job makes itself): no job starts
+for it, so rerunning a finished sweep only reads file metadata. The rest run as under
+`hydra/sweeper=basic`.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper, BasicSweeperConf
+from hydra.core.config_store import ConfigStore
+from omegaconf import OmegaConf, open_dict
+
+
+@dataclass
+class SkipDoneSweeperConf(BasicSweeperConf):
+    _target_: str = "hydra_plugins.dac_sweeper.sweeper.SkipDoneSweeper"
+
+
+ConfigStore.instance().store(group="hydra/sweeper", name="skip_done",
+                             node=SkipDoneSweeperConf, provider="dac")
+
+
+def cell_done(sweep_config) -> bool:
+    """Whether the cell of `sweep_config` (a composed job config, `hydra` node included) has
+    a complete parquet of its result key in its job folder; prints the skip line if so."""
+    from dac.results import result_keys, stored_state
+    from dac.run import cell_name
+
+    hydra = sweep_config.hydra
+    task = OmegaConf.masked_copy(sweep_config, [k for k in sweep_config if k != "hydra"])
+    if "sim" not in task or "name" not in task.sim:
+        return False
+    path = Path(str(hydra.sweep.dir)) / str(hydra.sweep.subdir) / f"{task.sim.name}.parquet"
+    if not path.exists() or stored_state(path, result_keys(task)) != "complete":
+        return False
+    print(f"{cell_name(task)}: complete, skipped -> {path}", flush=True)
+    return True
+
+
+class SkipDoneSweeper(BasicSweeper):
+    """BasicSweeper whose launcher gets only the cells not done yet."""
+
+    def setup(self, *, hydra_context, task_function, config) -> None:
+        super().setup(hydra_context=hydra_context, task_function=task_function, config=config)
+        inner = self.launcher
+        loader = hydra_context.config_loader
+
+        class _Pending:
+            """The configured launcher, handed only the batch's cells not done yet."""
+
+            def launch(self, job_overrides, initial_job_idx):
+                from hydra.core.hydra_config import HydraConfig
+
+                saved = HydraConfig.instance().cfg
+                pending = []
+                for idx, overrides in enumerate(job_overrides):
+                    cfg = loader.load_sweep_config(config, list(overrides))
+                    with open_dict(cfg):
+                        cfg.hydra.job.id = f"check_{initial_job_idx + idx}"
+                        cfg.hydra.job.num = initial_job_idx + idx
+                    HydraConfig.instance().set_config(cfg)
+                    if not cell_done(cfg):
+                        pending.append(overrides)
+                HydraConfig.instance().cfg = saved
+                return inner.launch(pending, initial_job_idx) if pending else []
+
+        self.launcher = _Pending()
+
+
+def with_skip_done(argv: list[str]) -> list[str]:
+    """`argv` (a validated `dac.run` command line) with `hydra/sweeper=skip_done` added when
+    it is a multirun that would use Hydra's basic sweeper: no sweeper on the command line and
+    none picked by its `experiment` (an Optuna search keeps its own sweeper)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from dac.config import CONF_DIR
+    from dac.entry import split_argv
+
+    flags, overrides = split_argv(argv)
+    if not {"-m", "--multirun"} & set(flags) or \
+            any(o.lstrip("+~").startswith("hydra/sweeper") for o in overrides):
+        return argv
+    experiment = [o for o in overrides if o.lstrip("+~").split("=", 1)[0] == "experiment"]
+    if any("," in o for o in experiment):
+        return argv  # a sweep over experiments: leave the sweeper as it is
+    if GlobalHydra.instance().is_initialized():
+        GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=experiment, return_hydra_config=True)
+    GlobalHydra.instance().clear()
+    if cfg.hydra.runtime.choices.get("hydra/sweeper") != "basic":
+        return argv
+    return [*argv, "hydra/sweeper=skip_done"]
