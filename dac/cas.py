@@ -105,6 +105,16 @@ class TableCAS:
         ufunc = np.minimum if self.fusion == "min" else np.add
         return segment_reduce(obs, q, ufunc)
 
+    def airspace_step(self, xy, heading, speed, sensing_range: float, nmac_radius: float):
+        """(counts, close pairs, advisory) of a whole airspace step from positions alone,
+        in one compiled kernel (no pair arrays); None on the numpy backend (then the
+        simulator senses, observes and calls `advise`)."""
+        if getattr(self.table, "backend", "numpy") != "numba":
+            return None
+        counts, close, _, adv = self.table.airspace_advice(xy, heading, speed, sensing_range,
+                                                           nmac_radius, self.fusion)
+        return counts, close, adv
+
     def advise(self, obs) -> np.ndarray:
         if getattr(self.table, "backend", "numpy") == "numba":
             if obs.states.shape[0] == 0:

@@ -292,6 +292,25 @@ class QTable:
                             np.asarray(counts, dtype=np.int64), q, *self._axes(grid),
                             self.grid.rho_max, self.q_terminal, FUSION_CODES[fusion], COC)
 
+    def airspace_advice(self, xy, heading, speed, sensing_range: float, nmac_radius: float,
+                        fusion: str):
+        """A table CAS's whole airspace step in one compiled kernel
+        (`dac.kernels_airspace.airspace_advice`): (counts (n,), close pairs (k, 2),
+        fused Q (n, 6), advisory (n,)) for aircraft at xy (n, 2) m, heading (n,) rad,
+        speed (n,) m/s."""
+        from dac.kernels import FUSION_CODES
+        from dac.kernels_airspace import airspace_advice
+
+        xy = np.ascontiguousarray(xy, dtype=np.float64)
+        speed = np.ascontiguousarray(speed, dtype=np.float64)
+        probe = np.zeros((1 if speed.size and (speed == speed[0]).all() else 0, 5))
+        probe[:, 3:] = speed[:1, None]
+        sub = self._speed_slice(probe)   # every pair flies the same node speeds
+        grid, q = sub if sub is not None else (self.grid, self.q)
+        return airspace_advice(xy, np.ascontiguousarray(heading, dtype=np.float64), speed,
+                               float(sensing_range), float(nmac_radius), q, *self._axes(grid),
+                               self.grid.rho_max, self.q_terminal, FUSION_CODES[fusion], COC)
+
     def _speed_slice(self, states: np.ndarray):
         """(grid over rho, theta, psi; its Q (k, 6)) when all states share speeds that sit
         on grid nodes, else None. Sub-tables are cached per speed pair."""

@@ -251,6 +251,8 @@ def test_airspace_lock_step_observe_backends(small_table, monkeypatch):
                        "sim.square_m=6000", f"backend={b}"]) for b in ("numba", "numpy")}
 
     class Recording(TableCAS):
+        airspace_step = None   # the sense/observe/advise path (not the one-kernel step)
+
         def advise(self, obs):
             adv = super().advise(obs)
             self.log.append((obs, adv))

@@ -172,21 +172,29 @@ class Airspace:
         n = self.n
         dest = self.dest
         speed = np.full(n, self.speed)
-        pairs = sense_pairs(self.xy, self.sensing_range)
-        obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
-                      ids=self.ids, backend=self.backend)
+        # a table CAS on the compiled backend does sense + observe + decide in one kernel
+        whole = getattr(self.cas, "airspace_step", None) if self.backend == "numba" else None
+        fused = whole(self.xy, self.heading, speed, self.sensing_range, self.nmac_radius) \
+            if whole is not None else None
+        if fused is None:
+            pairs = sense_pairs(self.xy, self.sensing_range)
+            obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
+                          ids=self.ids, backend=self.backend)
+            counts = obs.counts
+            d = self.xy[pairs[:, 1]] - self.xy[pairs[:, 0]]
+            close = pairs[np.hypot(d[:, 0], d[:, 1]) < self.nmac_radius]
+        else:
+            counts, close, _ = fused
         # metrics of this step's geometry
         self.aircraft_steps += n
-        self.enc_counts += metrics.encounter_counts(obs.counts)
-        d = self.xy[pairs[:, 1]] - self.xy[pairs[:, 0]]
-        close = pairs[np.hypot(d[:, 0], d[:, 1]) < self.nmac_radius]
+        self.enc_counts += metrics.encounter_counts(counts)
         new_nmac = self.nmac.update(metrics.pair_keys(self.ids[close[:, 0]],
                                                       self.ids[close[:, 1]]))
         # decide, then everyone moves
-        advisory, turn_rate = decide(self.cas, obs)
+        advisory, turn_rate = decide(self.cas, obs) if fused is None else (fused[2], None)
         issued = int(np.count_nonzero(advisory != COC))
         dropped = 0
-        if self.shared_sensor and issued and obs.counts[-1] == 0:
+        if self.shared_sensor and issued and counts[-1] == 0:
             # CASIM's shared sensor holds the newest flight's (empty) observations: all fly
             # COC (which overrides any continuous turn command)
             advisory = np.full_like(advisory, COC)
@@ -194,7 +202,7 @@ class Airspace:
         alerts = issued - dropped
         self.issued_steps += issued
         self.alert_steps += alerts
-        dist_now = obs.dest_dist
+        dist_now = np.hypot(*(dest - self.xy).T)   # Observations.dest_dist
         self.heading = kin.new_headings(self.xy, self.heading, dest, advisory, turn_rate)
         self.xy = kin.move(self.xy, self.heading, speed)
         self.flown = self.flown + speed * kin.dt

@@ -1,0 +1,312 @@
+"""One compiled kernel for a table CAS's whole airspace step (sense, observe, look up, fuse).
+
+`airspace_advice` does, per ownship and without materialising any pair array, what
+`traffic.sense_pairs` (k-d tree) + `traffic.observe` + `kernels.fused_advice` + the step's
+NMAC pair test do together: a uniform grid of cells at least one sensing range wide holds the
+aircraft; each ownship visits the 3 x 3 cells around its own, forms the relative state of
+every intruder within the sensing range, interpolates the Q table there (`kernels._corners`,
+the same arithmetic as `fused_advice`) and fuses the rows (min, sum or nearest). Ownships run
+in parallel (numba prange; each is independent, so the result does not depend on the thread
+count).
+
+Against the reference path (tests/test_kernels_airspace.py): the sensed pairs and counts are
+the same; theta takes libm's atan2 where the reference takes numpy's (which differs from it
+by an ulp at some inputs), and the intruders of an ownship come in another order (this
+changes the last bits of a "sum" fusion, never a "min" one). Fused Q rows agree to 1e-9
+relative and the advisories are the same up to ties at that level.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from dac.geometry import TWO_PI
+from dac.grid import _SNAP
+from dac.kernels import MAX_CORNERS, _corners, _wrap_2pi_diff
+from dac.mdp import N_ACTIONS
+
+# ownships per parallel block (each block allocates its scratch arrays once)
+BLOCK = 64
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def cell_grid(xy, cell):
+    """Aircraft bucketed into square cells of side >= `cell` (m) over their bounding box.
+
+    Returns (ncx, ncy, size, x0, y0, start (ncx * ncy + 1,), members (n,)): the aircraft of
+    cell c = cx * ncy + cy are members[start[c]:start[c + 1]], in index order. The side grows
+    beyond `cell` only if the box would need more than 4 n + 16 cells.
+    """
+    n = xy.shape[0]
+    x0, y0 = xy[:, 0].min(), xy[:, 1].min()
+    wx, wy = xy[:, 0].max() - x0, xy[:, 1].max() - y0
+    size = cell
+    while (int(wx / size) + 1) * (int(wy / size) + 1) > 4 * n + 16:
+        size *= 2.0
+    ncx, ncy = int(wx / size) + 1, int(wy / size) + 1
+    which = np.empty(n, dtype=np.int64)
+    start = np.zeros(ncx * ncy + 1, dtype=np.int64)
+    for i in range(n):
+        cx = min(int((xy[i, 0] - x0) / size), ncx - 1)
+        cy = min(int((xy[i, 1] - y0) / size), ncy - 1)
+        which[i] = cx * ncy + cy
+        start[which[i] + 1] += 1
+    for c in range(ncx * ncy):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    members = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        members[fill[which[i]]] = i
+        fill[which[i]] += 1
+    return ncx, ncy, size, x0, y0, start, members
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _bracket(xi, lo, hi, sp, n, per):
+    """(lower node, upper node, fraction) of xi on one axis: `kernels._corners`' arithmetic."""
+    if n == 1:
+        return 0, 0, 0.0
+    if per:
+        u = (xi if 0.0 <= xi < TWO_PI else xi % TWO_PI) / sp
+    else:
+        u = (min(max(xi, lo), hi) - lo) / sp
+    nearest = math.floor(u + 0.5)
+    if abs(u - nearest) < _SNAP:
+        u = nearest
+    if per:
+        base = math.floor(u)
+        frac = u - base
+        lower = int(base)
+        if lower < 0 or lower >= n:
+            lower %= n
+        upper = lower + 1
+        if upper == n:
+            upper = 0
+    else:
+        lower = min(max(int(math.floor(u)), 0), n - 2)
+        frac = min(max(u - lower, 0.0), 1.0)
+        upper = lower + 1
+    return lower, upper, frac
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _interp3(q, r0, r1, r2, lo, hi, sp, nn, per, strides):
+    """The Q row at (rho, theta, psi) on a 3-axis grid, bit for bit `kernels.q_rows`.
+
+    `_corners` visits the corners in the order of a 3-bit counter (bit a: the upper node of
+    axis a) and multiplies their weights axis by axis from 1.0; an axis whose fraction is
+    exactly 0 or 1 has one node (its other corners are skipped). So does this, unrolled."""
+    l0, u0, f0 = _bracket(r0, lo[0], hi[0], sp[0], nn[0], per[0])
+    l1, u1, f1 = _bracket(r1, lo[1], hi[1], sp[1], nn[1], per[1])
+    l2, u2, f2 = _bracket(r2, lo[2], hi[2], sp[2], nn[2], per[2])
+    s0, s1, s2 = strides[0], strides[1], strides[2]
+    # an axis with one node: its "lower" is that node, and it has no upper corner
+    one0 = f0 == 0.0 or f0 == 1.0
+    one1 = f1 == 0.0 or f1 == 1.0
+    one2 = f2 == 0.0 or f2 == 1.0
+    if f0 == 1.0:
+        l0 = u0
+    if f1 == 1.0:
+        l1 = u1
+    if f2 == 1.0:
+        l2 = u2
+    if not (one0 or one1 or one2):
+        # the usual case, all eight corners: straight-line code (1.0 * g0 is g0 exactly)
+        g0, h0 = 1.0 - f0, f0
+        g1, h1 = 1.0 - f1, f1
+        g2, h2 = 1.0 - f2, f2
+        p0, p1 = l0 * s0, u0 * s0
+        q0, q1 = l1 * s1, u1 * s1
+        t0, t1 = l2 * s2, u2 * s2
+        w0, w1, w2, w3 = g0 * g1 * g2, h0 * g1 * g2, g0 * h1 * g2, h0 * h1 * g2
+        w4, w5, w6, w7 = g0 * g1 * h2, h0 * g1 * h2, g0 * h1 * h2, h0 * h1 * h2
+        r0, r1, r2, r3 = p0 + q0 + t0, p1 + q0 + t0, p0 + q1 + t0, p1 + q1 + t0
+        r4, r5, r6, r7 = p0 + q0 + t1, p1 + q0 + t1, p0 + q1 + t1, p1 + q1 + t1
+        out0 = out1 = out2 = out3 = out4 = out5 = 0.0
+        for a in range(N_ACTIONS):
+            v = (0.0 + w0 * q[r0, a] + w1 * q[r1, a] + w2 * q[r2, a] + w3 * q[r3, a]
+                 + w4 * q[r4, a] + w5 * q[r5, a] + w6 * q[r6, a] + w7 * q[r7, a])
+            if a == 0:
+                out0 = v
+            elif a == 1:
+                out1 = v
+            elif a == 2:
+                out2 = v
+            elif a == 3:
+                out3 = v
+            elif a == 4:
+                out4 = v
+            else:
+                out5 = v
+        return out0, out1, out2, out3, out4, out5
+    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+    for c in range(8):
+        b0, b1, b2 = c & 1, (c >> 1) & 1, (c >> 2) & 1
+        if (b0 and one0) or (b1 and one1) or (b2 and one2):
+            continue
+        w = 1.0
+        r = 0
+        if not one0:
+            w = w * (f0 if b0 else 1.0 - f0)
+        r += (u0 if b0 else l0) * s0
+        if not one1:
+            w = w * (f1 if b1 else 1.0 - f1)
+        r += (u1 if b1 else l1) * s1
+        if not one2:
+            w = w * (f2 if b2 else 1.0 - f2)
+        r += (u2 if b2 else l2) * s2
+        a0 += w * q[r, 0]
+        a1 += w * q[r, 1]
+        a2 += w * q[r, 2]
+        a3 += w * q[r, 3]
+        a4 += w * q[r, 4]
+        a5 += w * q[r, 5]
+    return a0, a1, a2, a3, a4, a5
+
+
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, sp, nn, per,
+                    strides, rho_max, q_term, fusion, coc):
+    """One step of a table CAS over all n aircraft: (counts, close, fused, advisory).
+
+    xy (n, 2) m, heading (n,) rad, speed (n,) m/s. counts (n,): intruders each aircraft
+    senses (range <= sensing_range); close (k, 2): the pairs i < j closer than nmac_radius,
+    by i then j; fused (n, 6): the fused Q row (fusion 0 = min over intruders, 1 = sum,
+    2 = the nearest intruder's row, first on a tie); advisory (n,): its argmax (first on
+    ties), `coc` for an aircraft that senses nobody. The grid arrays are those of
+    `kernels.axis_arrays` (a 3-axis grid reads states' first three columns).
+    """
+    n = xy.shape[0]
+    counts = np.zeros(n, dtype=np.int64)
+    n_close = np.zeros(n, dtype=np.int64)
+    fused = np.zeros((n, N_ACTIONS))
+    adv = np.full(n, coc, dtype=np.int64)
+    if n == 0:
+        return counts, np.empty((0, 2), dtype=np.int64), fused, adv
+    ncx, ncy, size, x0, y0, start, members = cell_grid(xy, sensing_range)
+    n_blocks = (n + BLOCK - 1) // BLOCK
+    three = lo.shape[0] == 3
+    far = sensing_range * sensing_range * (1.0 + 1e-9)
+    for b in prange(n_blocks):
+        idx = np.empty(MAX_CORNERS, dtype=np.int64)
+        w = np.empty(MAX_CORNERS)
+        x = np.empty(5)
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            xi, yi, hi_ = xy[i, 0], xy[i, 1], heading[i]
+            cx = min(int((xi - x0) / size), ncx - 1)
+            cy = min(int((yi - y0) / size), ncy - 1)
+            c = 0
+            nc = 0
+            best = math.inf
+            f0 = f1 = f2 = f3 = f4 = f5 = 0.0
+            for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
+                for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
+                    g = gx * ncy + gy
+                    for t in range(start[g], start[g + 1]):
+                        j = members[t]
+                        if j == i:
+                            continue
+                        dx = xy[j, 0] - xi
+                        dy = xy[j, 1] - yi
+                        if dx * dx + dy * dy > far:   # surely out of range: skip the hypot
+                            continue
+                        rho = math.hypot(dx, dy)
+                        if rho > sensing_range:
+                            continue
+                        if j > i and rho < nmac_radius:
+                            nc += 1
+                        if fusion == 2 and not rho < best:
+                            c += 1
+                            continue
+                        if rho > rho_max:
+                            a0, a1, a2 = q_term[0], q_term[1], q_term[2]
+                            a3, a4, a5 = q_term[3], q_term[4], q_term[5]
+                        elif three:
+                            a0, a1, a2, a3, a4, a5 = _interp3(
+                                q, rho, _wrap_2pi_diff(math.atan2(dy, dx) - hi_),
+                                _wrap_2pi_diff(heading[j] - hi_), lo, hi, sp, nn, per, strides)
+                        else:
+                            x[0] = rho
+                            x[1] = _wrap_2pi_diff(math.atan2(dy, dx) - hi_)
+                            x[2] = _wrap_2pi_diff(heading[j] - hi_)
+                            x[3] = speed[i]
+                            x[4] = speed[j]
+                            k = _corners(x, lo, hi, sp, nn, per, strides, idx, w)
+                            a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+                            for m in range(k):
+                                wm = w[m]
+                                r = idx[m]
+                                a0 += wm * q[r, 0]
+                                a1 += wm * q[r, 1]
+                                a2 += wm * q[r, 2]
+                                a3 += wm * q[r, 3]
+                                a4 += wm * q[r, 4]
+                                a5 += wm * q[r, 5]
+                        if c == 0 or fusion == 2:
+                            f0, f1, f2, f3, f4, f5 = a0, a1, a2, a3, a4, a5
+                            best = rho
+                        elif fusion == 0:
+                            f0, f1, f2 = min(f0, a0), min(f1, a1), min(f2, a2)
+                            f3, f4, f5 = min(f3, a3), min(f4, a4), min(f5, a5)
+                        else:
+                            f0, f1, f2 = f0 + a0, f1 + a1, f2 + a2
+                            f3, f4, f5 = f3 + a3, f4 + a4, f5 + a5
+                        c += 1
+            counts[i] = c
+            n_close[i] = nc
+            if c == 0:
+                continue
+            fused[i, 0], fused[i, 1], fused[i, 2] = f0, f1, f2
+            fused[i, 3], fused[i, 4], fused[i, 5] = f3, f4, f5
+            best_a, best_v = 0, f0
+            if f1 > best_v:
+                best_a, best_v = 1, f1
+            if f2 > best_v:
+                best_a, best_v = 2, f2
+            if f3 > best_v:
+                best_a, best_v = 3, f3
+            if f4 > best_v:
+                best_a, best_v = 4, f4
+            if f5 > best_v:
+                best_a = 5
+            adv[i] = best_a
+    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
+    return counts, close, fused, adv
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members):
+    """The pairs (i, j), i < j, closer than nmac_radius (n_close[i] of them per i), by i, j."""
+    total = 0
+    for i in range(n_close.shape[0]):
+        total += n_close[i]
+    out = np.empty((total, 2), dtype=np.int64)
+    row = 0
+    for i in range(n_close.shape[0]):
+        if n_close[i] == 0:
+            continue
+        first = row
+        cx = min(int((xy[i, 0] - x0) / size), ncx - 1)
+        cy = min(int((xy[i, 1] - y0) / size), ncy - 1)
+        for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
+            for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
+                g = gx * ncy + gy
+                for t in range(start[g], start[g + 1]):
+                    j = members[t]
+                    if j > i and math.hypot(xy[j, 0] - xy[i, 0],
+                                            xy[j, 1] - xy[i, 1]) < nmac_radius:
+                        out[row, 0] = i
+                        out[row, 1] = j
+                        row += 1
+        # by j within i (a short insertion sort)
+        for a in range(first + 1, row):
+            v = out[a, 1]
+            b = a - 1
+            while b >= first and out[b, 1] > v:
+                out[b + 1, 1] = out[b, 1]
+                b -= 1
+            out[b + 1, 1] = v
+    return out

@@ -1,0 +1,121 @@
+"""The one-kernel airspace step (dac.kernels_airspace) against the sense -> observe ->
+lookup -> fuse reference: the same sensed counts and NMAC pairs, fused Q rows within 1e-9
+relative (theta takes libm's atan2, the reference numpy's), the same advisories wherever
+the reference's best two actions are not tied at that level."""
+
+import numpy as np
+import pytest
+
+from dac.cas import TableCAS
+from dac.config import compose
+from dac.kernels import q_rows
+from dac.mdp import COC
+from dac.sim.airspace import Airspace
+from dac.sim.traffic import observe, sense_pairs
+from dac.vi import QTable
+
+pytest.importorskip("numba")
+
+RANGE, NMAC = 1000.0, 150.0
+
+
+def reference(table, fusion, xy, heading, speed):
+    """(counts, close pairs by i then j, has, fused Q rows, advisory) the slow way."""
+    pairs = sense_pairs(xy, RANGE)
+    obs = observe(xy, heading, speed, xy, pairs, backend="numpy")
+    ref = TableCAS("ref", QTable(table.grid, table.model, table.q, backend="numpy"), fusion)
+    has, q = ref.fused_q(obs)
+    d = xy[pairs[:, 1]] - xy[pairs[:, 0]]
+    close = pairs[np.hypot(d[:, 0], d[:, 1]) < NMAC]
+    close = close[np.lexsort((close[:, 1], close[:, 0]))]
+    return obs.counts, close, has, q, ref.advise(obs)
+
+
+def not_tied(q, rel=1e-9):
+    top = np.sort(q, axis=1)
+    return top[:, -1] - top[:, -2] > rel * np.maximum(1.0, np.abs(top[:, -1]))
+
+
+def test_interp3_is_bitwise_q_rows(small_table):
+    # states on nodes (fraction 0), between, clamped beyond either end of rho, wrapped angles
+    from dac.kernels_airspace import _interp3
+
+    probe = np.array([[0.0, 0.0, 0.0, 50.0, 50.0]])
+    grid, q = small_table._speed_slice(probe)
+    axes = small_table._axes(grid)
+    rng = np.random.default_rng(3)
+    s = np.column_stack([rng.uniform(-20, 1.1 * grid.axes[0].hi, 3000),
+                         rng.uniform(-1, 7.5, 3000), rng.uniform(-1, 7.5, 3000)])
+    s[:500, 0] = np.round(s[:500, 0] / grid.axes[0].spacing) * grid.axes[0].spacing
+    s[500:1000, 1] = np.round(s[500:1000, 1] / grid.axes[1].spacing) * grid.axes[1].spacing
+    s[1000:1200, 2] = 0.0
+    want = q_rows(s, q, *axes, np.inf, np.zeros(6))
+    got = np.array([_interp3.py_func(q, *row, *axes) for row in s])
+    assert got.tobytes() == want.tobytes()
+
+
+@pytest.mark.parametrize("fusion", TableCAS.FUSIONS)
+@pytest.mark.parametrize("speeds", ["node", "random"])
+def test_one_kernel_step_matches_the_reference(small_table, fusion, speeds):
+    rng = np.random.default_rng(4)
+    n = 600
+    for _ in range(3):
+        xy = rng.uniform(0, 6000.0, (n, 2))
+        xy[:20] = xy[20:40] + rng.normal(0, 60.0, (20, 2))   # some NMAC pairs
+        heading = rng.uniform(0, 2 * np.pi, n)
+        speed = np.full(n, 50.0) if speeds == "node" else rng.uniform(40.0, 60.0, n)
+        counts, close, fused, adv = small_table.airspace_advice(xy, heading, speed, RANGE,
+                                                                NMAC, fusion)
+        r_counts, r_close, has, q, r_adv = reference(small_table, fusion, xy, heading, speed)
+        np.testing.assert_array_equal(counts, r_counts)
+        np.testing.assert_array_equal(close, r_close)
+        assert close.shape[0] >= 10
+        scale = np.maximum(1.0, np.abs(q).max(axis=1, keepdims=True))
+        assert (np.abs(fused[has] - q) <= 1e-9 * scale).all()
+        assert (adv[~has] == COC).all() and (fused[~has] == 0).all()
+        ok = np.flatnonzero(has)[not_tied(q)]
+        assert ok.size > 0.9 * has.sum()
+        np.testing.assert_array_equal(adv[ok], r_adv[ok])
+
+
+def test_one_kernel_step_thread_count_changes_nothing(small_table):
+    import numba
+
+    rng = np.random.default_rng(5)
+    xy = rng.uniform(0, 6000.0, (800, 2))
+    heading = rng.uniform(0, 2 * np.pi, 800)
+    speed = np.full(800, 50.0)
+    runs = []
+    for threads in (1, numba.config.NUMBA_NUM_THREADS):
+        numba.set_num_threads(threads)
+        runs.append(small_table.airspace_advice(xy, heading, speed, RANGE, NMAC, "sum"))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    for a, b in zip(*runs, strict=True):
+        assert a.tobytes() == b.tobytes()
+
+
+def test_airspace_one_kernel_against_the_reference_run(small_table):
+    """Lock-step: the reference run's state fed to the one-kernel step at every step; the
+    same advisories (up to ties), then both whole runs give the same metrics."""
+    cfg = compose(["mdp=small", "rate=60", "sim.duration_s=150", "sim.n_initial=300",
+                   "sim.square_m=6000", "backend=numpy"])
+    ref = Airspace(cfg, TableCAS("vicas_multi",
+                                 QTable(small_table.grid, small_table.model, small_table.q,
+                                        backend="numpy"), "min"))
+    fast = TableCAS("vicas_multi", small_table, "min")
+    compared = alerts = 0
+    while ref.t < ref.n_steps:
+        ref._take_off()
+        speed = np.full(ref.n, ref.speed)
+        counts, _, adv = fast.airspace_step(ref.xy, ref.heading, speed, RANGE, NMAC)
+        r_counts, _, has, q, r_adv = reference(small_table, "min", ref.xy, ref.heading, speed)
+        np.testing.assert_array_equal(counts, r_counts)
+        ok = np.flatnonzero(has)[not_tied(q)]
+        np.testing.assert_array_equal(adv[ok], r_adv[ok])
+        compared += ok.size
+        alerts += ref.step().alerts
+    assert compared > 1000 and alerts > 100
+    one = Airspace(compose(["mdp=small", "rate=60", "sim.duration_s=150", "sim.n_initial=300",
+                            "sim.square_m=6000"]), fast).run()
+    assert one.backend == "numba"
+    assert one.summary() == ref.summary()
