@@ -43,6 +43,9 @@ study:
     rates: [20, 60]
     metric: nmac_paper
   jobs: 2
+  # the airspace sweeps write a time series per run, one row every this many seconds
+  # (sim.timeseries.every_s; 0 = off)
+  timeseries_every_s: 10
   # simulator modes of the airspace sweep: "default" (ours) into <study.name>/airspace,
   # any other mode into <study.name>/airspace_<mode>, with that mode's overrides below
   # (the other experiments do not depend on them and run once, in the first mode)
@@ -86,4 +89,4 @@ hydra:
                        device, sim.progress, mdp.solver.threads, correction.dqn.threads,
                        cas.threads, study.name, study.seeds, study.rates, study.cas,
                        study.sims, study.encodings, study.jobs, study.modes,
-                       study.train_seeds]
+                       study.train_seeds, sim.timeseries.every_s]

@@ -336,3 +336,19 @@ def pareto_mask(x, y) -> np.ndarray:
     for i in range(x.size):
         keep[i] = not np.any((x <= x[i]) & (y <= y[i]) & ((x < x[i]) | (y < y[i])))
     return keep
+
+
+def load_timeseries(path, query: str | None = None, strict: bool = True) -> pd.DataFrame:
+    """Every airspace run's time series under `path` (`<sim>_timeseries.parquet` beside its
+    row, `dac.sim.record.SERIES_COLUMNS` plus cas, rate, seed and the config columns), with
+    `path`, `label` and `variant` columns; the w_c selection runs are left out. Errors as
+    `load_kind` (a missing folder, or one without any time series, raises ResultsError)."""
+    pattern = "**/*" + results.SERIES_SUFFIX
+    frames = [df for p, df in results.read_results(resolve(path), pattern, strict=strict)
+              if not df.empty and not is_selection_run(p)]
+    if not frames:
+        return pd.DataFrame()
+    df = pd.concat(frames, ignore_index=True)
+    if query:
+        df = df.query(query)
+    return add_labels(df, verbose=False)

@@ -37,10 +37,14 @@ from dac.artifacts import atomic_write, config_hash
 CONFIG_KEY = b"dac.config"
 KEYS_KEY = b"dac.keys"
 KEY_COLUMNS = ("result_key", "table_key", "network_key")
+# a run's time series (dac.sim.record) lies beside its row as <sim>_timeseries.parquet; the
+# result loaders skip these files (dac.analysis.load_timeseries reads them)
+SERIES_SUFFIX = "_timeseries.parquet"
 
 AIRSPACE_COLUMNS = ("cas", "rate", "seed", "duration_s", "nmac_paper", "nmac_events_per_fh",
                     "route_len_norm", "alert_frac", "flight_hours", "flights_created",
-                    "flights_arrived", "mean_airborne", *metrics.ENCOUNTER_BINS, "wall_s")
+                    "flights_arrived", "mean_airborne", *metrics.ENCOUNTER_BINS,
+                    "locked_pairs", "locked_mean_s", "locked_excess_frac", "wall_s")
 STRESS_COLUMNS = ("cas", "n_aircraft", "seed", "episodes", "p_nmac", "p_nmac_se",
                   "severity_mean", "v_closing_ratio", "resolution_time_s", "wall_s")
 ALERTS_COLUMNS = ("cas", "n_intruders", "samples", "alert_freq")
@@ -52,7 +56,7 @@ COLUMNS = {"airspace": AIRSPACE_COLUMNS, "stress": STRESS_COLUMNS, "alerts": ALE
 NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progress",
                    "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
                    "correction.dqn.log_every", "correction.dqn.checkpoint_every",
-                   "cas.threads", "cas.train_if_missing")
+                   "cas.threads", "cas.train_if_missing", "sim.timeseries")
 # sub-folder of a study's sweep folder holding the evaluation-weight selection runs (held-out
 # traffic seeds, several cas.w_c): inputs to a choice, not results to report beside the rest
 WC_SELECTION_DIR = "wc_selection"
@@ -210,6 +214,8 @@ def read_results(root, pattern: str = "**/*.parquet", strict: bool = True,
     if not root.exists():
         raise ResultsError(f"results folder {root} does not exist")
     files = [root] if root.is_file() else sorted(root.glob(pattern))
+    if not pattern.endswith(SERIES_SUFFIX):
+        files = [f for f in files if not f.name.endswith(SERIES_SUFFIX)]
     if not files:
         raise ResultsError(f"no result files (*.parquet) under {root}")
     out, bad = [], []

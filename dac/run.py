@@ -56,6 +56,11 @@ def summary_line(cfg, df: pd.DataFrame, path: Path) -> str:
     return f"{cell_name(cfg)}: {' '.join(parts)} -> {path}"
 
 
+def wants_series(cfg) -> bool:
+    """Whether the cell writes a time series (an airspace run with sim.timeseries.every_s)."""
+    return bool(cfg.sim.get("timeseries", {}).get("every_s", 0))
+
+
 def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]) -> dict:
     """Run (or find complete) the cell of `cfg` in `out_dir`; returns its summary:
     {path, skipped, rows, objectives (a `search` job's, else None), <summary values of a
@@ -64,6 +69,9 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
     path = Path(out_dir) / f"{cfg.sim.name}.parquet"
     keys = results.result_keys(cfg)
     state = results.stored_state(path, keys)
+    series_path = Path(out_dir) / f"{cfg.sim.name}{results.SERIES_SUFFIX}"
+    if state == "complete" and wants_series(cfg) and not series_path.exists():
+        state = "complete, but its time series is missing"
     if state == "complete":
         print(f"{cell_name(cfg)}: complete, skipped -> {path}", flush=True)
         return {"path": str(path), "skipped": True,
@@ -74,10 +82,17 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
     from dac.sim import run_experiment
 
     df = search.run_seeds(cfg, run_experiment)  # run_experiment(cfg) without `search`
+    series = df.attrs.pop("timeseries", None)
     df = results.with_config_columns(df, choices, overrides, keys)
     if "train_seed" in cfg.cas:      # corrected CAS: which network flew, at which weight
         df["train_seed"] = int(cfg.cas.train_seed)
         df["w_c"] = float(cfg.cas.w_c)
+    if series is not None:   # beside the row, written first: a complete row implies it
+        series = results.with_config_columns(series, choices, overrides, keys)
+        for col in ("train_seed", "w_c"):
+            if col in df:
+                series[col] = df[col].iloc[0]
+        results.write_parquet(series, series_path, cfg, keys)
     results.write_parquet(df, path, cfg, keys)
     print(summary_line(cfg, df, path), flush=True)
     out = {"path": str(path), "skipped": False, "rows": len(df),

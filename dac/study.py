@@ -168,6 +168,8 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
                 args.append("rate=" + ",".join(f"{r:g}" for r in study.rates))
             if sim in MODE_SIMS:
                 args += list(study.mode_overrides[mode])
+            if sim == "airspace" and study.get("timeseries_every_s", 0):
+                args.append(f"sim.timeseries.every_s={study.timeseries_every_s:g}")
             tail = [f"sweep_id={study.name}/{sim}{folder}", *launcher, *child]
             if plain:
                 sweeps.append(py + ["dac.run", "--multirun", *args, "cas=" + ",".join(plain),

@@ -28,3 +28,14 @@ casim:
 # times the mean straight flight time) exceeds this is refused before it starts; the
 # paper's densest cell (rate 60) has about 270 airborne
 max_airborne: 5000
+# Locked pairs (dac.sim.record, docs/visualisation.md): two aircraft that are each other's
+# nearest sensed intruder, both flying an advisory (non-COC) and both getting farther from
+# their destinations, at every step of a run longer than min_s seconds. Counted in every
+# airspace row (locked_pairs, locked_mean_s, locked_excess_frac).
+locks:
+  min_s: 60.0
+# Per-run time series (dac.sim.record.SERIES_COLUMNS) written beside the row as
+# airspace_timeseries.parquet: one row at the end of every every_s seconds (a multiple of
+# dt); 0 = off. The study turns it on for its airspace sweeps (study.timeseries_every_s).
+timeseries:
+  every_s: 0

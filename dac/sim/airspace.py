@@ -35,6 +35,7 @@ from tqdm.auto import tqdm
 from dac import metrics
 from dac.config import require
 from dac.mdp import COC
+from dac.sim import record
 from dac.sim.traffic import Kinematics, decide, observe, sense_pairs
 from dac.vi import check_backend
 
@@ -94,6 +95,7 @@ def validate(cfg) -> None:
     for key in ("shared_sensor", "unwrapped_heading_error"):
         value = sim.casim[key]
         require(isinstance(value, bool), f"sim.casim.{key}", "must be true or false", value)
+    record.validate(sim)
 
 
 @dataclass
@@ -111,7 +113,7 @@ class StepInfo:
 class Airspace:
     """The state of one airspace run (structure of arrays) and its running tallies."""
 
-    def __init__(self, cfg, cas, traffic: Traffic | None = None):
+    def __init__(self, cfg, cas, traffic: Traffic | None = None, recorder=None):
         sim = cfg.sim
         self.sim = sim
         self.cas = cas
@@ -143,6 +145,8 @@ class Airspace:
         self.nmac = metrics.NmacEventCounter()
         self.arrived_flown: list[np.ndarray] = []
         self.arrived_ids: list[np.ndarray] = []
+        # locked pairs and the time series (dac.sim.record), fed once per step
+        self.recorder = recorder if recorder is not None else record.Recorder(sim)
 
     @property
     def n(self) -> int:
@@ -199,7 +203,9 @@ class Airspace:
         self.xy = kin.move(self.xy, self.heading, speed)
         self.flown = self.flown + speed * kin.dt
         self.prev_dist = dist_now
-        arrived = np.hypot(*(dest - self.xy).T) < self.arrival_radius
+        dist_after = np.hypot(*(dest - self.xy).T)
+        self.recorder.step(self, obs, advisory, dist_after, self.arrival_radius)
+        arrived = dist_after < self.arrival_radius
         if arrived.any():
             self.arrived_flown.append(self.flown[arrived])
             self.arrived_ids.append(self.ids[arrived])
@@ -247,6 +253,7 @@ class Airspace:
             "nmac_events": int(self.nmac.events),
         }
         row.update({name: float(v) for name, v in zip(metrics.ENCOUNTER_BINS, enc, strict=True)})
+        row.update(self.recorder.summary())
         return row
 
 
@@ -255,11 +262,18 @@ def show_progress(cfg) -> bool:
 
 
 def run(cfg, cas) -> pd.DataFrame:
-    """One airspace run: one row of the airspace columns."""
+    """One airspace run: one row of the airspace columns; with `sim.timeseries.every_s` > 0
+    its time series (`dac.sim.record`) is in `df.attrs["timeseries"]`."""
     t0 = time.perf_counter()
     sim = Airspace(cfg, cas).run(progress=show_progress(cfg))
     row = {"cas": cas.name, "rate": float(cfg.rate), "seed": int(cfg.seed)}
     row.update({f"casim_{k}": bool(v) for k, v in cfg.sim.casim.items()})
     row.update(sim.summary())
     row["wall_s"] = time.perf_counter() - t0
-    return pd.DataFrame([row])
+    df = pd.DataFrame([row])
+    series = sim.recorder.series()
+    if series is not None:
+        series = series.assign(cas=cas.name, rate=float(cfg.rate), seed=int(cfg.seed))
+        df.attrs["timeseries"] = series.assign(**{k: row[k] for k in row if
+                                                  k.startswith("casim_")})
+    return df
