@@ -141,3 +141,21 @@ def test_bad_series_and_lock_settings_name_the_key():
         validate(compose(["sim=airspace", "cas=nocas", "sim.timeseries.every_s=0.5"]))
     with pytest.raises(ConfigError, match="sim.locks.min_s"):
         validate(compose(["sim=airspace", "cas=nocas", "sim.locks.min_s=-1"]))
+
+
+def test_lock_tracker_counts_runs_longer_than_the_lock_time_by_hand():
+    from dac.sim.record import LockTracker
+
+    tr = LockTracker(min_steps=3)
+    a, b = np.array([7], dtype=np.int64), np.array([9], dtype=np.int64)
+    none = np.empty(0, dtype=np.int64)
+    # pair 7: 3 steps then gone (not longer than 3: no lock); pair 9: 4 steps (a lock),
+    # then 5 more steps still running at the end (a second lock)
+    feed = [(a, b), (a, b), (a, b), (none, b), (none, none)] + [(none, b)] * 5
+    for x, y in feed:
+        keys = np.concatenate([x, y])
+        tr.update(keys, np.full(keys.size, 10.0))
+    steps, excess = tr.episodes()
+    assert sorted(steps.tolist()) == [4, 5]
+    assert sorted(excess.tolist()) == [40.0, 50.0]
+    assert tr.locked_now() == 1
