@@ -222,3 +222,34 @@ def encounter_distribution_wide() -> pd.DataFrame:
     long = encounter_distribution()
     wide = long.pivot(index=["rate", "cas"], columns="bin", values="fraction")
     return wide[list(ENCOUNTER_BINS)].reset_index()
+
+
+def comparison_caveat(df: pd.DataFrame) -> str:
+    """A one-line caveat (markdown) where our rows were made with less than the paper's
+    settings (shorter airspace runs, fewer stress episodes or alert samples, a coarser
+    table than conf's default), so their numbers beside the paper's are not like for like;
+    "" where none applies. The paper's settings are conf's defaults."""
+    from dac.config import compose
+
+    ref = {"airspace": compose(["sim=airspace"]), "stress": compose(["sim=stress"]),
+           "alerts": compose(["sim=alerts"])}
+    reasons = []
+    checks = (("duration_s", "airspace", "duration_s", "airspace runs of {v:g} s (the paper's: "
+               "{d:g} s)"),
+              ("episodes", "stress", "episodes", "{v:g} stress episodes per cell (the paper's: "
+               "{d:g})"),
+              ("samples", "alerts", "samples", "{v:g} alert samples (the paper's: {d:g})"))
+    for col, sim, key, text in checks:
+        if col in df and df[col].notna().any():
+            v, d = float(df[col].min()), float(ref[sim].sim[key])
+            if v < d:
+                reasons.append(text.format(v=v, d=d))
+    mdp = str(ref["airspace"].mdp.name)
+    if "choice_mdp" in df:
+        other = sorted(set(df["choice_mdp"].dropna().astype(str)) - {mdp})
+        if other:
+            reasons.append(f"the {', '.join(other)} table (the paper's: {mdp})")
+    if not reasons:
+        return ""
+    return ("**Caveat: not like for like.** These results were made with " + "; ".join(reasons)
+            + ": read the paper's numbers beside them as a reference, not as a check.")

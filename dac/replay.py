@@ -316,6 +316,30 @@ def default_out(cfg, rp, cas_names) -> Path:
         f"{name}_rate{cfg.rate:g}_seed{cfg.seed}_{rp.start_s:g}-{rp.end_s:g}s{suffix}")
 
 
+def missing_artifacts(overrides: list[str]) -> str:
+    """Why the run of `overrides` cannot fly without building something first (its Q table
+    or correction network is not in the artifact cache); "" when it can."""
+    from dac import results
+    from dac.artifacts import artifact_path
+    from dac.config import subtree
+    from dac.vi import table_key
+
+    cfg = compose(list(overrides))
+    if results.flies_table(cfg):
+        path = artifact_path(cfg.paths.artifacts, "qtable", table_key(subtree(cfg, "mdp")),
+                             "npz")
+        if not path.exists():
+            return f"no solved table at {path} (python -m dac.solve)"
+    if results.flies_network(cfg):
+        from dac.cas import make_cas
+
+        try:
+            make_cas(compose(list(overrides) + ["cas.train_if_missing=false"]))
+        except Exception as err:   # a missing network: the message says how to train it
+            return f"{cfg.cas.name}: {' '.join(str(err).split())[:200]}"
+    return ""
+
+
 def replay(overrides: list[str], replay_overrides: list[str] = ()) -> dict:
     """Capture and render; returns render's dict plus capture_s."""
     rp = settings(replay_overrides)

@@ -36,6 +36,7 @@ RESULTS = os.environ.get("DAC_RESULTS") or str(paths()["multirun"])
 FIGURES = os.environ.get("DAC_FIGURES") or str(paths()["figures"])
 QUERY = os.environ.get("DAC_QUERY") or None  # pandas query on the result rows, or None
 DIST_RATES = [5, 40]  # take-off rates of the encounter-distribution figure (the paper's)
+SERIES_RATES = [40, 60]  # take-off rates of the figure "airborne_over_time"
 
 # %%
 # ruff: noqa: E402 (the imports follow the parameters cell)
@@ -151,7 +152,8 @@ if not summary.empty:
                 r[f"{rate:g}"] = cell
             rows.append(r)
         md += ["", f"**{title}**", "", plotting.to_markdown(pd.DataFrame(rows))]
-    markdown = "\n".join(md)
+    caveat = paper.comparison_caveat(raw)
+    markdown = "\n".join(([caveat, ""] if caveat else []) + md)
     plotting.save_table(table, "performance", FIGURES, markdown)
     display(Markdown(markdown))
 
@@ -249,67 +251,69 @@ if not summary.empty:
 # %% [markdown]
 # ## Figure "pareto_takeoffrates": safety vs efficiency
 #
-# One panel per take-off rate; a point per CAS (ours filled with s.e. bars, the paper's
-# hollow), the non-dominated points joined (ours solid, the paper's dashed). The paper's
-# figure shows rates 20, 40 and 60; its table gives the points for every rate.
+# One row per simulator mode (ours; the authors' simulator behaviours, CASIM, where there are
+# such runs), one panel per take-off rate; a point per CAS (ours filled with s.e. bars, the
+# paper's hollow), the non-dominated points joined (ours solid, the paper's dashed). The
+# paper's figure shows rates 20, 40 and 60; its table gives the points for every rate.
 
 # %%
 if not summary.empty:
     rates = sorted(summary["rate"].unique())
     colors = plotting.palette(summary)
     ref = paper.performance_wide()
-    ncol = min(len(rates), 3)
-    nrow = int(np.ceil(len(rates) / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(5.2 * ncol, 4.4 * nrow), squeeze=False)
-    for ax, rate in zip(axes.flat, rates, strict=False):
-        g = summary[summary["rate"] == rate]
-        for _cas, label in plotting.ordered(g):
-            r = g[g["label"] == label].iloc[0]
-            ax.errorbar(r["route_len_norm"], r["nmac_paper"],
-                        xerr=np.nan_to_num(r["route_len_norm_se"]),
-                        yerr=np.nan_to_num(r["nmac_paper_se"]), color=colors[label],
-                        marker=plotting.mode_marker(label), ms=8, capsize=3, ls="none", zorder=3)
-        ok = g[["route_len_norm", "nmac_paper"]].notna().all(axis=1)
-        # a frontier per simulator mode: ours solid, the authors' (CASIM, squares) dotted
-        for casim, ls in ((False, "-"), (True, ":")):
-            gg = g[ok & (g["label"].map(plotting.is_casim_label) == casim)]
-            if gg.empty:
-                continue
-            front = gg[analysis.pareto_mask(gg["route_len_norm"], gg["nmac_paper"])]
+    casim_of = summary["label"].map(plotting.is_casim_label)
+    modes = [m for m in (False, True) if (casim_of == m).any()]
+    nrow, ncol = len(modes), len(rates)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 3.4 * nrow), squeeze=False)
+    for row, casim in enumerate(modes):
+        for ax, rate in zip(axes[row], rates, strict=True):
+            g = summary[(summary["rate"] == rate) & (casim_of == casim)]
+            for _cas, label in plotting.ordered(g):
+                r = g[g["label"] == label].iloc[0]
+                ax.errorbar(r["route_len_norm"], r["nmac_paper"],
+                            xerr=np.nan_to_num(r["route_len_norm_se"]),
+                            yerr=np.nan_to_num(r["nmac_paper_se"]), color=colors[label],
+                            marker="o", ms=7, capsize=3, ls="none", zorder=3)
+            ok = g[["route_len_norm", "nmac_paper"]].notna().all(axis=1)
+            front = g[ok][analysis.pareto_mask(g[ok]["route_len_norm"], g[ok]["nmac_paper"])]
             front = front.sort_values("route_len_norm")
             ax.plot(front["route_len_norm"], front["nmac_paper"], color="0.3", lw=1.5,
-                    ls=ls, zorder=2)
-        p = ref[(ref["rate"] == rate) & ref["cas"].isin(set(g["cas"]))]
-        for r in p.itertuples():
-            ax.plot(r.route_len_norm, r.nmac_paper, marker="o", ms=8, mfc="white",
-                    mec=plotting.CAS_COLORS[r.cas], mew=1.8, ls="none", zorder=3)
-        pf = p[analysis.pareto_mask(p["route_len_norm"], p["nmac_paper"])] if len(p) else p
-        pf = pf.sort_values("route_len_norm")
-        ax.plot(pf["route_len_norm"], pf["nmac_paper"], color="0.5", ls="--", lw=1.2)
-        ax.set_xscale("log")
-        xs = pd.concat([g["route_len_norm"], p["route_len_norm"]]).dropna()
-        lo, hi = 0.98, max(1.1, float(xs.max()) * 1.08) if len(xs) else 2.0
-        ax.set_xlim(lo, hi)
-        ticks = plotting.route_ticks(lo, hi)
-        ax.xaxis.set_major_locator(FixedLocator(ticks))
-        ax.xaxis.set_major_formatter(ScalarFormatter())
-        ax.xaxis.set_minor_formatter(NullFormatter())
-        ax.set_ylim(bottom=0)
-        ax.set_title(f"Take-off rate = {rate:g} flights / km²-h")
-        ax.set_xlabel("Normalized route length")
-        ax.set_ylabel("NMAC / flight hour (×10⁻³)")
-    for ax in list(axes.flat)[len(rates):]:
-        ax.set_visible(False)
-    handles = [Line2D([], [], color=colors[label], marker=plotting.mode_marker(label), ls="none",
-                      ms=8, label=label) for _, label in plotting.ordered(summary)]
-    handles += [Line2D([], [], color="0.3", marker="o", ms=8, lw=1.5, label="ours, frontier"),
-                Line2D([], [], color="0.3", marker="s", ms=8, lw=1.5, ls=":",
-                       label="ours with the authors' simulator (CASIM), frontier"),
-                Line2D([], [], color="0.5", marker="o", ms=8, mfc="white", ls="--", lw=1.2,
+                    zorder=2)
+            p = ref[(ref["rate"] == rate) & ref["cas"].isin(set(g["cas"]))]
+            for r in p.itertuples():
+                ax.plot(r.route_len_norm, r.nmac_paper, marker="o", ms=7, mfc="white",
+                        mec=plotting.CAS_COLORS[r.cas], mew=1.6, ls="none", zorder=3)
+            pf = p[analysis.pareto_mask(p["route_len_norm"], p["nmac_paper"])] if len(p) else p
+            pf = pf.sort_values("route_len_norm")
+            ax.plot(pf["route_len_norm"], pf["nmac_paper"], color="0.5", ls="--", lw=1.2)
+            ax.set_xscale("log")
+            xs = pd.concat([g["route_len_norm"], p["route_len_norm"]]).dropna()
+            lo, hi = 0.98, max(1.1, float(xs.max()) * 1.08) if len(xs) else 2.0
+            ax.set_xlim(lo, hi)
+            ticks = plotting.route_ticks(lo, hi)
+            ax.xaxis.set_major_locator(FixedLocator(ticks))
+            ax.xaxis.set_major_formatter(ScalarFormatter())
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.set_ylim(bottom=0)
+            mode = "CASIM simulator" if casim else "our simulator"
+            ax.set_title(f"rate {rate:g} flights / km²-h, {mode}", fontsize=9)
+            ax.set_xlabel("Normalized route length")
+        axes[row][0].set_ylabel("NMAC / flight hour (×10⁻³)")
+    # one entry per CAS (its colour in every row), then the three marker styles
+    seen = {}
+    for cas, label in plotting.ordered(summary):
+        seen.setdefault(cas, colors[label])
+    handles = [Line2D([], [], color=c, marker="o", ls="none", ms=7,
+                      label=plotting.cas_label(cas)) for cas, c in seen.items()]
+    handles += [Line2D([], [], color="0.3", marker="o", ms=7, lw=1.5, label="ours, frontier"),
+                Line2D([], [], color="0.5", marker="o", ms=7, mfc="white", ls="--", lw=1.2,
                        label="paper, frontier")]
-    fig.legend(handles=handles, loc="center left", bbox_to_anchor=(1.0, 0.5))
-    fig.suptitle("Pareto frontiers between safety and efficiency")
-    fig.tight_layout()
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 5), fontsize=9,
+               frameon=False)
+    fig.suptitle("Pareto frontiers between safety and efficiency"
+                 + ("  (short runs: not like for like with the paper)"
+                    if paper.comparison_caveat(raw) else ""))
+    fig.tight_layout(rect=(0, 0.07 + 0.04 * (len(handles) > 5), 1, 1))
     plotting.save_figure(fig, "pareto", FIGURES)
 
 # %% [markdown]
@@ -368,3 +372,47 @@ elif not summary.empty:
     cols = ["cas", "label", "rate", "seeds", *bins, "d_tv"]
     plotting.save_table(summary[[c for c in cols if c in summary]], "encounter_distribution",
                       FIGURES)
+
+# %% [markdown]
+# ## Figure "airborne_over_time": the gridlock as it builds
+#
+# From the per-run time series (`sim.timeseries.every_s` > 0, on in the study's airspace
+# sweeps; `<sim>_timeseries.parquet` beside each row): aircraft airborne, NMAC pair-steps so
+# far and locked pairs (docs/visualisation.md) against time, per CAS (mean over seeds and
+# networks), one row per take-off rate of SERIES_RATES; our simulator mode only.
+
+# %%
+try:
+    series = analysis.load_timeseries(RESULTS, QUERY)
+except results_io.ResultsError:
+    series = pd.DataFrame()
+if not series.empty:
+    series = series[series["mode"] != analysis.CASIM_MODE]
+    series = series[series["rate"].isin(SERIES_RATES)]
+if series.empty:
+    plotting.skip("no time series at rates " + ", ".join(map(str, SERIES_RATES)) + " under "
+                  f"{analysis.resolve(RESULTS)}: figure 'airborne_over_time' skipped (run: "
+                  "python -m dac.run -m sim=airspace cas=all rate=40,60 "
+                  "sim.timeseries.every_s=10)")
+else:
+    rates = sorted(series["rate"].unique())
+    colors = plotting.palette(series)
+    cols = (("airborne", "aircraft airborne"), ("nmac_pair_steps", "NMAC pair-steps so far"),
+            ("locked_pairs", "locked pairs now"))
+    fig, axes = plt.subplots(len(rates), len(cols), figsize=(4.4 * len(cols), 3.3 * len(rates)),
+                             squeeze=False)
+    for row, rate in enumerate(rates):
+        g = series[series["rate"] == rate]
+        for ax, (col, title) in zip(axes[row], cols, strict=True):
+            for _cas, label in plotting.ordered(g):
+                m = g[g["label"] == label].groupby("time_s")[col].mean()
+                ax.plot(m.index, m.to_numpy(), color=colors[label], lw=1.6, label=label)
+            ax.set_title(f"{title}, rate {rate:g}", fontsize=10)
+            ax.set_xlabel("time (s)")
+            if col == "nmac_pair_steps":
+                ax.set_yscale("symlog", linthresh=10)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 7), frameon=False)
+    fig.suptitle("Airborne aircraft, NMAC pair-steps and locked pairs over time")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    plotting.save_figure(fig, "airborne_over_time", FIGURES)

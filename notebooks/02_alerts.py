@@ -33,6 +33,7 @@ QUERY = os.environ.get("DAC_QUERY") or None  # pandas query on the result rows, 
 # ruff: noqa: E402 (the imports follow the parameters cell)
 import matplotlib.pyplot as plt
 import pandas as pd
+from IPython.display import Markdown, display
 from matplotlib.lines import Line2D
 
 from dac import analysis, paper, plotting
@@ -79,5 +80,10 @@ if not alerts.empty:
     labels += ["ours (± s.e.)", "paper"]
     ax.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5))
     ax.set_title("Probability of a non-COC advisory vs number of intruders")
+    caveat = paper.comparison_caveat(raw)
+    if caveat:
+        display(Markdown(caveat))
+        ax.set_title("Probability of a non-COC advisory vs number of intruders\n"
+                     "(fewer samples than the paper's: not like for like)", fontsize=10)
     plotting.save_figure(fig, "alert_frequency", FIGURES)
     plotting.save_table(alerts, "alert_frequency", FIGURES)

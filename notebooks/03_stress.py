@@ -79,7 +79,9 @@ else:
 
 
 # %%
-def stress_figure(column: str, ylabel: str, title: str, name: str) -> None:
+def stress_figure(column: str, ylabel: str, title: str, name: str, log: bool = False) -> None:
+    """Ours (solid, ± s.e.) and the paper's (dashed) against N; `log`: a log y axis (the
+    NMAC probabilities span three decades; a zero is drawn on the axis floor)."""
     colors = plotting.palette(stress)
     ref = paper.stress()
     fig, ax = plt.subplots(figsize=(7, 4.6))
@@ -95,6 +97,13 @@ def stress_figure(column: str, ylabel: str, title: str, name: str) -> None:
                         capsize=2, alpha=0.9)
     ax.set_xlabel("Number of aircraft")
     ax.set_ylabel(ylabel)
+    if log:
+        ax.set_yscale("log", nonpositive="clip")
+        zeros = stress[stress[column] <= 0]
+        if len(zeros):
+            print(f"[note] {len(zeros)} cell(s) with {column} = 0 are drawn on the axis floor")
+    if paper.comparison_caveat(raw):
+        title += "\n(fewer episodes than the paper's: not like for like)"
     ax.set_xticks(sorted(set(stress["n_aircraft"]) | set(paper.N_AIRCRAFT)))
     handles, labels = ax.get_legend_handles_labels()
     handles += [Line2D([], [], color="grey", marker="o", lw=2),
@@ -107,7 +116,10 @@ def stress_figure(column: str, ylabel: str, title: str, name: str) -> None:
 
 if not stress.empty:
     stress_figure("p_nmac", "Probability of NMAC (per episode)",
-                  "Probability of NMAC vs number of aircraft", "stress_nmac")
+                  "Probability of NMAC vs number of aircraft", "stress_nmac", log=True)
+    caveat = paper.comparison_caveat(raw)
+    if caveat:
+        display(Markdown(caveat))
     stress_figure("v_closing_ratio", "v_closing / v_cruise",
                   "Speed efficiency vs number of aircraft", "stress_closing_speed")
     if stress["v_closing_ratio_se"].isna().all():
@@ -143,6 +155,8 @@ if not stress.empty:
         "NMACs": sev["nmacs"],
         "paper": [plotting.fmt_pm(v, s, 4) for v, s in
                   zip(sev["paper"], sev["paper_se"], strict=True)]}))
+    caveat = paper.comparison_caveat(raw)
+    md = (caveat + "\n\n" + md) if caveat else md
     plotting.save_table(sev, "severity", FIGURES, md)
     display(Markdown(md))
     if sev["severity"].notna().any():

@@ -68,8 +68,9 @@ if not raw.empty:
     n = len(labels)
     ncol = min(n, 3)
     nrow = int(np.ceil(n / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 4.6 * nrow), squeeze=False,
-                             sharex=True, sharey=True)
+    # each panel its own axes (equal aspect): a shared scale shrinks the encounters that
+    # stay near the start to a small cluster beside the one that flies far away
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 4.6 * nrow), squeeze=False)
     ac_colors = plt.get_cmap("tab10").colors
     rows = []
     for ax, (cas, label) in zip(axes.flat, labels, strict=False):
@@ -99,7 +100,8 @@ if not raw.empty:
                      if "advisory" in g else np.nan})
         ax.set_title(f"{label}\nmin sep {d_min:.0f} m" + (" — NMAC" if nmac else ""),
                      color="red" if nmac else "black", fontsize=10)
-        ax.set_aspect("equal")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.margins(0.08)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
     for ax in list(axes.flat)[n:]:
@@ -109,7 +111,7 @@ if not raw.empty:
                 plt.Line2D([], [], color="red", marker="x", ls="none", mew=2)]
     lbls += ["non-COC advisory", "closest approach (red: NMAC)"]
     fig.legend(handles, lbls, loc="center left", bbox_to_anchor=(1.0, 0.5))
-    fig.suptitle("Trajectories of a three-aircraft encounter")
+    fig.suptitle("Trajectories of a three-aircraft encounter (each panel on its own scale)")
     fig.tight_layout()
     plotting.save_figure(fig, "trajectories", FIGURES)
     plotting.save_table(pd.DataFrame(rows), "trajectories", FIGURES)

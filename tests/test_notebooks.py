@@ -137,6 +137,14 @@ def write_synthetic_results(root: Path, cas=CAS, rates=(5, 40), seeds=(0, 1),
                 df = pd.DataFrame([row]).assign(**_cells("airspace", c, rate=rate, seed=seed))
                 _write(df, root / "airspace" / f"cas={c},rate={rate},seed={seed}"
                        / "airspace.parquet")
+                t = np.arange(10.0, 301.0, 10.0)   # a fake time series beside the row
+                ts = pd.DataFrame(dict(time_s=t, airborne=40 + k * t / 30, takeoffs=t,
+                                       arrivals=t / 2, alerting=k * t / 60,
+                                       nmac_pair_steps=rate * t / 100, locked_pairs=k,
+                                       mean_dest_dist_m=3000.0, cas=c, rate=rate, seed=seed))
+                _write(ts.assign(**_cells("airspace", c, rate=rate, seed=seed)),
+                       root / "airspace" / f"cas={c},rate={rate},seed={seed}"
+                       / "airspace_timeseries.parquet")
         ns = (2, 3, 4)
         p = np.clip([0.01 * n * (5 - k) for n in ns], 0, 1)
         df = pd.DataFrame(dict(cas=c, n_aircraft=ns, seed=0, episodes=100, p_nmac=p,
@@ -198,7 +206,8 @@ def write_synthetic_results(root: Path, cas=CAS, rates=(5, 40), seeds=(0, 1),
 
 
 EXPECTED = {  # notebook -> figures it must write from the fixture
-    "01_airspace": ["performance_vs_rate", "pareto", "encounter_distribution"],
+    "01_airspace": ["performance_vs_rate", "pareto", "encounter_distribution",
+                    "airborne_over_time"],
     "02_alerts": ["alert_frequency"],
     "03_stress": ["stress_nmac", "stress_closing_speed", "severity"],
     "04_policy_slices": ["policy_slices"],
@@ -206,7 +215,9 @@ EXPECTED = {  # notebook -> figures it must write from the fixture
     "06_training": ["training_curves"],
     "07_reward_weights": ["reward_tradeoff", "reward_grid_heatmaps", "reward_alert_frequency",
                           "reward_slices"],
+    "09_replay": [],    # needs a solved table and a network: skips on the fixture
 }
+MAY_SKIP = {"09_replay"}
 TABLES = {"01_airspace": ["performance", "encounter_distribution"], "03_stress": ["severity"],
           "07_reward_weights": ["reward_grid", "reward_dominance", "reward_trials"]}
 
@@ -217,6 +228,7 @@ def rendered(tmp_path_factory):
     root = write_synthetic_results(tmp_path_factory.mktemp("results"))
     figures = tmp_path_factory.mktemp("figures")
     os.environ.setdefault("MPLBACKEND", "Agg")
+    os.environ["DAC_ARTIFACTS"] = str(root / "artifacts")   # no table there: 09 skips
     rc = report.main(["--results", str(root), "--figures", str(figures),
                       "--training-logs", str(root / "artifacts")])
     import json
@@ -234,7 +246,7 @@ def test_notebook_writes_its_figures(rendered, name):
     rc, figures, summary = rendered
     r = summary[name]
     assert r["ok"], r["error"]
-    assert r["skipped"] == [], r["skipped"]
+    assert r["skipped"] == [] or name in MAY_SKIP, r["skipped"]
     for fig in EXPECTED[name]:
         for ext in ("png", "pdf"):
             p = figures / f"{fig}.{ext}"

@@ -159,3 +159,20 @@ def test_lock_tracker_counts_runs_longer_than_the_lock_time_by_hand():
     assert sorted(steps.tolist()) == [4, 5]
     assert sorted(excess.tolist()) == [40.0, 50.0]
     assert tr.locked_now() == 1
+
+
+def test_lock_runs_bridge_gaps_up_to_gap_steps_by_hand():
+    from dac.sim.record import LockTracker
+
+    key, none = np.array([3], dtype=np.int64), np.empty(0, dtype=np.int64)
+    # present at steps 0-2 and 5-6, absent at 3-4 (a 2-step gap), then gone for good
+    present = [1, 1, 1, 0, 0, 1, 1, 0, 0, 0, 0]
+    for gap, want in ((2, [7]), (1, [2, 3])):
+        tr = LockTracker(min_steps=1, gap_steps=gap)
+        for t, p in enumerate(present):
+            k = key if p else none
+            tr.update(k, np.full(k.size, 1.0), t)
+        steps, excess = tr.episodes()
+        assert sorted(steps.tolist()) == want
+        # excess only from the steps present: 5 in all
+        assert excess.sum() == 5.0

@@ -30,10 +30,12 @@ casim:
 max_airborne: 5000
 # Locked pairs (dac.sim.record, docs/visualisation.md): two aircraft that are each other's
 # nearest sensed intruder, both flying an advisory (non-COC) and both getting farther from
-# their destinations, at every step of a run longer than min_s seconds. Counted in every
-# airspace row (locked_pairs, locked_mean_s, locked_excess_frac).
+# their destinations, over a run longer than min_s seconds (first to last such step) with
+# no gap (steps without it) longer than gap_s seconds. Counted in every airspace row
+# (locked_pairs, locked_mean_s, locked_excess_frac).
 locks:
   min_s: 60.0
+  gap_s: 5.0
 # Per-run time series (dac.sim.record.SERIES_COLUMNS) written beside the row as
 # airspace_timeseries.parquet: one row at the end of every every_s seconds (a multiple of
 # dt); 0 = off. The study turns it on for its airspace sweeps (study.timeseries_every_s).

@@ -5,8 +5,10 @@ every aircraft has moved and before the arrived ones are removed.
 
 Locked pair (conf/sim/airspace.yaml `locks`): two aircraft that are each other's nearest
 sensed intruder, both flying an advisory (non-COC), both farther from their destinations
-after the step than before it, at every step of a run of consecutive steps lasting longer
-than `sim.locks.min_s` seconds. Per run (`summary()`): `locked_pairs` (such episodes; one
+after the step than before it, over a run of steps lasting longer than `sim.locks.min_s`
+seconds, from its first such step to its last, with gaps of at most `sim.locks.gap_s`
+seconds (steps without the condition: the table's advisories flicker between an advisory
+and COC) inside it. Per run (`summary()`): `locked_pairs` (such episodes; one
 pair locked twice counts twice), `locked_mean_s` (their mean duration, s; NaN if none),
 `locked_excess_frac` (the route excess flown during those episodes over the run's route
 excess). Route excess of an aircraft-step: distance flown minus the progress made towards
@@ -35,6 +37,7 @@ LOCK_COLUMNS = ("locked_pairs", "locked_mean_s", "locked_excess_frac")
 
 def validate(sim) -> None:
     require(sim.locks.min_s >= 0, "sim.locks.min_s", "must be >= 0 (seconds)", sim.locks.min_s)
+    require(sim.locks.gap_s >= 0, "sim.locks.gap_s", "must be >= 0 (seconds)", sim.locks.gap_s)
     every = sim.timeseries.every_s
     require(every >= 0, "sim.timeseries.every_s", "must be >= 0 (seconds; 0 = off)", every)
     if every:
@@ -64,50 +67,67 @@ def mutual_nearest(obs) -> tuple[np.ndarray, np.ndarray]:
 
 
 class LockTracker:
-    """Runs of consecutive steps of each candidate pair (keyed by `metrics.pair_keys`)."""
+    """Runs of steps of each candidate pair (keyed by `metrics.pair_keys`); a run goes on
+    across gaps of up to `gap_steps` steps without the pair, and lasts from its first step
+    to its last (gaps inside it included)."""
 
-    def __init__(self, min_steps: float):
+    def __init__(self, min_steps: float, gap_steps: int = 0):
         self.min_steps = float(min_steps)   # a run longer than this many steps is a lock
-        self.keys = np.empty(0, dtype=np.int64)    # sorted, the pairs of the last step
-        self.steps = np.empty(0, dtype=np.int64)   # steps each has lasted
-        self.excess = np.empty(0)                  # route excess flown so far in it, m
+        self.gap_steps = int(gap_steps)
+        self.keys = np.empty(0, dtype=np.int64)    # sorted, the pairs of the open runs
+        self.first = np.empty(0, dtype=np.int64)   # step of each run's first step
+        self.last = np.empty(0, dtype=np.int64)    # step of its latest step
+        self.excess = np.empty(0)                  # route excess flown in it so far, m
+        self.t = -1
         self.done_steps: list[np.ndarray] = []
         self.done_excess: list[np.ndarray] = []
 
-    def update(self, keys: np.ndarray, excess: np.ndarray) -> None:
-        """Feed this step's candidate pairs (unique keys) and their route excess (m)."""
+    def update(self, keys: np.ndarray, excess: np.ndarray, t: int | None = None) -> None:
+        """Feed step `t`'s candidate pairs (unique keys) and their route excess (m); `t`
+        defaults to the step after the last one fed."""
+        self.t = self.t + 1 if t is None else int(t)
         order = np.argsort(keys)
-        keys, excess = keys[order], excess[order]
+        keys, excess = keys[order], excess[order].astype(float)
         pos = np.searchsorted(self.keys, keys)
         pos_c = np.minimum(pos, max(self.keys.size - 1, 0))
         if self.keys.size and keys.size:
             cont = self.keys[pos_c] == keys
         else:
             cont = np.zeros(keys.size, bool)
-        steps = np.ones(keys.size, dtype=np.int64)
-        acc = excess.astype(float)
-        steps[cont] += self.steps[pos_c[cont]]
-        acc[cont] += self.excess[pos_c[cont]]
-        ended = np.ones(self.keys.size, bool)
-        ended[pos_c[cont]] = False
+        seen = np.zeros(self.keys.size, bool)
+        seen[pos_c[cont]] = True
+        self.last[seen] = self.t
+        self.excess[pos_c[cont]] += excess[cont]
+        ended = ~seen & (self.t - self.last > self.gap_steps)
         self._close(ended)
-        self.keys, self.steps, self.excess = keys, steps, acc
+        keep = ~ended
+        new = ~cont
+        keys = np.concatenate([self.keys[keep], keys[new]])
+        order = np.argsort(keys, kind="stable")
+        self.keys = keys[order]
+        self.first = np.concatenate([self.first[keep],
+                                     np.full(int(new.sum()), self.t)])[order]
+        self.last = np.concatenate([self.last[keep], np.full(int(new.sum()), self.t)])[order]
+        self.excess = np.concatenate([self.excess[keep], excess[new]])[order]
+
+    def _lengths(self) -> np.ndarray:
+        return self.last - self.first + 1
 
     def _close(self, ended: np.ndarray) -> None:
-        locked = ended & (self.steps > self.min_steps)
+        locked = ended & (self._lengths() > self.min_steps)
         if locked.any():
-            self.done_steps.append(self.steps[locked])
+            self.done_steps.append(self._lengths()[locked])
             self.done_excess.append(self.excess[locked])
 
     def locked_now(self) -> int:
-        """Pairs whose current run is already longer than the lock time."""
-        return int(np.count_nonzero(self.steps > self.min_steps))
+        """Open runs already longer than the lock time."""
+        return int(np.count_nonzero(self._lengths() > self.min_steps))
 
     def episodes(self) -> tuple[np.ndarray, np.ndarray]:
-        """(steps, excess m) of every lock so far, the running ones included."""
-        s = self.done_steps + [self.steps[self.steps > self.min_steps]]
-        e = self.done_excess + [self.excess[self.steps > self.min_steps]]
-        return np.concatenate(s), np.concatenate(e)
+        """(steps, excess m) of every lock so far, the open ones included."""
+        open_ = self._lengths() > self.min_steps
+        return (np.concatenate(self.done_steps + [self._lengths()[open_]]),
+                np.concatenate(self.done_excess + [self.excess[open_]]))
 
 
 class Recorder:
@@ -116,7 +136,8 @@ class Recorder:
     def __init__(self, sim):
         self.dt = float(sim.dt)
         self.step_len = float(sim.speed) * self.dt
-        self.locks = LockTracker(float(sim.locks.min_s) / self.dt)
+        self.locks = LockTracker(float(sim.locks.min_s) / self.dt,
+                                 int(round(float(sim.locks.gap_s) / self.dt)))
         every = float(sim.timeseries.every_s)
         self.every = int(round(every / self.dt)) if every > 0 else 0
         self.total_excess = 0.0
@@ -134,7 +155,7 @@ class Recorder:
             i, j = i[ok], j[ok]
         else:
             i = j = np.empty(0, dtype=np.int64)
-        self.locks.update(pair_keys(obs.ids[i], obs.ids[j]), excess[i] + excess[j])
+        self.locks.update(pair_keys(obs.ids[i], obs.ids[j]), excess[i] + excess[j], sim.t)
         self.arrivals += int(np.count_nonzero(dist_after < arrival_radius))
         if self.every and (sim.t + 1) % self.every == 0:
             n = obs.n
