@@ -47,6 +47,9 @@ study:
     rates: [20, 60]
     metric: nmac_paper
   jobs: 2
+  # the airspace sweeps write a time series per run, one row every this many seconds
+  # (sim.timeseries.every_s; 0 = off)
+  timeseries_every_s: 10
   # simulator modes of the airspace sweep: "default" (ours) into <study.name>/airspace,
   # any other mode into <study.name>/airspace_<mode>, with that mode's overrides below
   # (the other experiments do not depend on them and run once, in the first mode)
@@ -95,4 +98,4 @@ hydra:
                        study.wc_selection.rates, study.wc_selection.metric,
                        study.mode_overrides.default, study.mode_overrides.casim,
                        mdp.solver.chunk_states, correction.dqn.log_every,
-                       correction.dqn.checkpoint_every, cas.train_if_missing]
+                       correction.dqn.checkpoint_every, cas.train_if_missing, sim.timeseries.every_s]

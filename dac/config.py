@@ -89,7 +89,7 @@ def subtree(cfg: DictConfig, key: str) -> dict:
 NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progress",
                    "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
                    "correction.dqn.log_every", "correction.dqn.checkpoint_every",
-                   "cas.threads", "cas.train_if_missing")
+                   "cas.threads", "cas.train_if_missing", "sim.timeseries")
 # names that label a subtree: the artifact built from it (table, network) does not depend
 # on them (a result still records them)
 NAME_KEYS = ("mdp.name", "correction.name")

@@ -36,10 +36,14 @@ from dac.config import NON_RESULT_KEYS, without
 CONFIG_KEY = b"dac.config"
 KEYS_KEY = b"dac.keys"
 KEY_COLUMNS = ("result_key", "table_key", "network_key")
+# a run's time series (dac.sim.record) lies beside its row as <sim>_timeseries.parquet; the
+# result loaders skip these files (dac.analysis.load_timeseries reads them)
+SERIES_SUFFIX = "_timeseries.parquet"
 
 AIRSPACE_COLUMNS = ("cas", "rate", "seed", "duration_s", "nmac_paper", "nmac_events_per_fh",
                     "route_len_norm", "alert_frac", "flight_hours", "flights_created",
-                    "flights_arrived", "mean_airborne", *metrics.ENCOUNTER_BINS, "wall_s")
+                    "flights_arrived", "mean_airborne", *metrics.ENCOUNTER_BINS,
+                    "locked_pairs", "locked_mean_s", "locked_excess_frac", "wall_s")
 STRESS_COLUMNS = ("cas", "n_aircraft", "seed", "episodes", "p_nmac", "p_nmac_se",
                   "severity_mean", "v_closing_ratio", "resolution_time_s", "wall_s")
 ALERTS_COLUMNS = ("cas", "n_intruders", "samples", "alert_freq")
@@ -203,6 +207,8 @@ def read_results(root, pattern: str = "**/*.parquet", strict: bool = True,
     if not root.exists():
         raise ResultsError(f"results folder {root} does not exist")
     files = [root] if root.is_file() else sorted(root.glob(pattern))
+    if not pattern.endswith(SERIES_SUFFIX):
+        files = [f for f in files if not f.name.endswith(SERIES_SUFFIX)]
     if not files:
         raise ResultsError(f"no result files (*.parquet) under {root}")
     out, bad = [], []
