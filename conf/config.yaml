@@ -49,8 +49,11 @@ study:
   modes: [default]
   mode_overrides:
     default: []
-    # the authors' simulator behaviours (conf/sim/airspace.yaml, casim)
-    casim: [sim.casim.shared_sensor=true, sim.casim.unwrapped_heading_error=true]
+    # the authors' simulator behaviours (conf/sim/airspace.yaml, casim), and their corrected
+    # CAS's flown weight: the network's training weight (cas.w_c=training, no selection; a
+    # mode's cas.* overrides go to the corrected CAS's sweeps alone)
+    casim: [sim.casim.shared_sensor=true, sim.casim.unwrapped_heading_error=true,
+            sim.casim.dest_scale=route, cas.w_c=training]
 
 # Name of a multirun sweep: its folder is outputs/multirun/<sweep_id>; running the same sweep
 # again with the same sweep_id skips the cells whose parquet is complete.

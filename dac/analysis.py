@@ -166,11 +166,13 @@ CASIM_MODE = "casim"   # rows flown with any of the authors' simulator behaviour
 
 
 def sim_mode(df: pd.DataFrame) -> pd.Series:
-    """Per row: "casim" where any `casim_*` flag column is true, else "default"."""
+    """Per row: "casim" where any `casim_*` flag column is true (or, for
+    `casim_dest_scale`, not "fixed"), else "default"."""
     cols = [c for c in df.columns if c.startswith("casim_")]
     if not cols:
         return pd.Series("default", index=df.index)
-    on = df[cols].fillna(False).astype(bool).any(axis=1)
+    flags = df[cols].fillna(False)
+    on = ((flags != False) & (flags != "fixed")).any(axis=1)  # noqa: E712
     return on.map({True: CASIM_MODE, False: "default"})
 
 

@@ -224,6 +224,9 @@ RULES: dict[str, Rule] = {
 
 # keys that hold numbers but are not checked (none yet: a place for exceptions)
 UNCHECKED: set[str] = set()
+# (key, word): a word a numeric key may hold instead of a number (cas.w_c=training: the
+# network's stored training weight, dac.correction.policy.flown_w_c)
+NUMBER_WORDS: set[tuple[str, str]] = {("cas.w_c", "training")}
 
 
 def add_rules(rules: dict[str, Rule], first: bool = True) -> None:
@@ -270,13 +273,14 @@ def check_values(cfg, reference=None) -> None:
     flat = _flat(cfg)
     ref = _flat(reference) if reference is not None else {}
     for key, value in flat.items():
-        if key in UNCHECKED:
+        if key in UNCHECKED or (key, value) in NUMBER_WORDS:
             continue
         rule = rule_for(key, ref.get(key))
         expects_number = rule is not None or _is_number(ref.get(key))
         if not expects_number:
             continue
         allowed = (rule or Rule("int" if isinstance(ref.get(key), int) else "float")).describe()
+        allowed += "".join(f" or {w!r}" for k, w in sorted(NUMBER_WORDS) if k == key)
         if value is None or value == "":
             if ref.get(key) is None and key in ref:
                 continue  # an optional key, null by default

@@ -30,6 +30,9 @@ N_SLOTS = 4
 SLOT_DIM = 5
 DEST_DIM = 3
 OBS_DIM = N_SLOTS * SLOT_DIM + DEST_DIM  # 23
+# what the airspace's corrected CAS divides the destination distances by
+# (sim.casim.dest_scale): the fixed scale.dest | each flight's nominal route length
+DEST_SCALES = ("fixed", "route")
 
 
 @dataclass(frozen=True)
@@ -75,20 +78,22 @@ class Encoder:
         out = np.where(present[..., None], slots / scale, 0.0)
         return out.reshape(slots.shape[0], N_SLOTS * SLOT_DIM)
 
-    def encode(self, pair_states, owner, n_own, dest_features) -> tuple[np.ndarray, np.ndarray,
-                                                                        np.ndarray]:
+    def encode(self, pair_states, owner, n_own, dest_features, dest_scale=None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Network input (n_own, 23) float32, plus the raw slots and presence mask.
 
         dest_features (n_own, 3) = [heading error rad, distance m, previous distance m], as
-        returned by `destination_features`.
+        returned by `destination_features`; the distances are divided by `dest_scale` (n_own,)
+        m where given (e.g. each flight's nominal route length), else by `self.dest_scale`.
         """
         slots, present = self.select_slots(pair_states, owner, n_own)
         obs = np.empty((n_own, OBS_DIM), dtype=np.float32)
         obs[:, :N_SLOTS * SLOT_DIM] = self.scale_slots(slots, present)
         dest = np.asarray(dest_features, dtype=float).reshape(n_own, DEST_DIM)
         obs[:, -3] = dest[:, 0] / np.pi
-        obs[:, -2] = dest[:, 1] / self.dest_scale
-        obs[:, -1] = dest[:, 2] / self.dest_scale
+        scale = self.dest_scale if dest_scale is None else np.asarray(dest_scale, dtype=float)
+        obs[:, -2] = dest[:, 1] / scale
+        obs[:, -1] = dest[:, 2] / scale
         return obs, slots, present
 
 

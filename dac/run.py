@@ -77,7 +77,9 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
     df = results.with_config_columns(df, choices, overrides, keys)
     if "train_seed" in cfg.cas:      # corrected CAS: which network flew, at which weight
         df["train_seed"] = int(cfg.cas.train_seed)
-        df["w_c"] = float(cfg.cas.w_c)
+        from dac.correction.policy import flown_w_c
+
+        df["w_c"] = flown_w_c(cfg)   # cas.w_c=training: the network's stored weight
     results.write_parquet(df, path, cfg, keys)
     print(summary_line(cfg, df, path), flush=True)
     out = {"path": str(path), "skipped": False, "rows": len(df),

@@ -40,6 +40,8 @@ RATE_SIMS = ("airspace",)
 # experiments whose results depend on the simulator mode (study.modes): the only ones run in
 # the modes after the first
 MODE_SIMS = ("airspace",)
+# mode overrides that change only the corrected CAS (their flown weight, destination inputs)
+CORRECTED_ONLY = ("cas.", "sim.casim.dest_scale=")
 # experiments run for every seed (the others for the first seed only: their own sample
 # sizes give their standard errors)
 SEEDED_SIMS = ("airspace",)
@@ -140,8 +142,16 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
                          if any(c.endswith(enc) for c in uses_correction) for k in nets]
     launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={study.jobs}"]
     sel = study.wc_selection
+    modes = list(study.modes)
+    require(len(modes) >= 1, "study.modes", "needs at least one mode", modes)
+    for mode in modes:
+        require(mode in study.mode_overrides, "study.modes",
+                f"unknown mode; valid: {', '.join(study.mode_overrides)}", mode)
+    # a mode that sets cas.w_c itself (casim: `training`) flies no selected weight
+    selects_wc = {m: not any(str(o).startswith("cas.w_c=") for o in study.mode_overrides[m])
+                  for m in modes}
     commands["select_wc"] = []
-    if uses_correction and len(sel["values"]):
+    if uses_correction and len(sel["values"]) and any(selects_wc.values()):
         held_out = set(sel.seeds) & set(study.seeds)
         require(not held_out, "study.wc_selection.seeds",
                 "must be held out from study.seeds (the reported ones)", sorted(held_out))
@@ -152,11 +162,6 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
                 "rate=" + _csv(sel.rates), "cas.train_seed=" + _csv(nets),
                 f"sweep_id={study.name}/{WC_SELECTION_DIR}", *launcher, *child])
     sweeps = []
-    modes = list(study.modes)
-    require(len(modes) >= 1, "study.modes", "needs at least one mode", modes)
-    for mode in modes:
-        require(mode in study.mode_overrides, "study.modes",
-                f"unknown mode; valid: {', '.join(study.mode_overrides)}", mode)
     for i, mode in enumerate(modes):
         folder = "" if mode == "default" else f"_{mode}"
         for sim in study.sims:
@@ -166,15 +171,20 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
             args = [f"sim={sim}", "seed=" + ",".join(map(str, seeds))]
             if sim in RATE_SIMS:
                 args.append("rate=" + ",".join(f"{r:g}" for r in study.rates))
+            # a mode's overrides that only the corrected CAS read go to their sweeps alone
+            # (the table CAS's cells keep their folders)
+            mode_cas = []
             if sim in MODE_SIMS:
-                args += list(study.mode_overrides[mode])
+                over = [str(o) for o in study.mode_overrides[mode]]
+                mode_cas = [o for o in over if o.startswith(CORRECTED_ONLY)]
+                args += [o for o in over if not o.startswith(CORRECTED_ONLY)]
             tail = [f"sweep_id={study.name}/{sim}{folder}", *launcher, *child]
             if plain:
                 sweeps.append(py + ["dac.run", "--multirun", *args, "cas=" + ",".join(plain),
                                     *tail])
             for c in uses_correction:
-                wc = ([] if wc_choice is None or c not in wc_choice
-                      else [f"cas.w_c={wc_choice[c]:g}"])
+                wc = ([] if wc_choice is None or c not in wc_choice or not selects_wc[mode]
+                      else [f"cas.w_c={wc_choice[c]:g}"]) + mode_cas
                 flown = nets[:1] if sim in ILLUSTRATION_SIMS else nets
                 sweeps.append(py + ["dac.run", "--multirun", *args, f"cas={c}", *wc,
                                     "cas.train_seed=" + _csv(flown), *tail])

@@ -196,12 +196,19 @@ def test_paper_study_sweeps_the_airspace_in_both_modes_into_separate_folders():
     casim = [c for c in sweeps if "sweep_id=paper/airspace_casim" in c]
     assert ours and len(ours) == len(casim)
     flags = {"sim.casim.shared_sensor=true", "sim.casim.unwrapped_heading_error=true"}
+    corrected_only = {"sim.casim.dest_scale=route", "cas.w_c=training"}
     for a, b in zip(ours, casim, strict=True):
         assert not any(x.startswith("sim.casim.") for x in a)
         assert flags <= set(b)
+        # the corrected CAS alone fly the authors' inputs and weight; the table CAS's cells
+        # keep their folders
+        corrected = any(x.startswith("cas=corrected_") for x in b)
+        assert (corrected_only <= set(b)) == corrected
+        assert not corrected_only & set(b) or corrected
         # the same cells, CAS and networks in both modes
         assert [x for x in a if not x.startswith("sweep_id")] == \
-            [x for x in b if not x.startswith(("sweep_id", "sim.casim."))]
+            [x for x in b if not x.startswith(("sweep_id", "sim.casim."))
+             and x not in corrected_only]
     # the other experiments do not depend on the mode: they run once
     others = [c for c in sweeps if "sim=airspace" not in c]
     assert others and not any("casim" in " ".join(c) for c in others)

@@ -5,8 +5,12 @@
 # mdp and steering configs and the training seed) is loaded, or trained once if missing.
 cas:
   # correction weight at evaluation, separate from correction.w_c (training): the policy is
-  # argmax_a (1 - w_c) Q_lo + w_c delta. The paper's authors flew 0.005 to 0.09;
-  # `python -m dac.study` chooses it by a sweep on held-out traffic seeds
+  # argmax_a (1 - w_c) Q_lo + w_c delta; a number in [0, 1], or `training`: the weight
+  # stored with the flown network (its correction.w_c). The authors' airspace runs (CASIM)
+  # flew the network's training weight (CAS_module.jl: correction_weight =
+  # policy.env.correction_weight; 0.25 in their train.sh), which is the CASIM mode's default
+  # (study.mode_overrides.casim); only their Evaluation scripts flew 0.005 to 0.09. In our
+  # mode `python -m dac.study` chooses it by a sweep on held-out traffic seeds
   # (study.wc_selection) and passes the choice as cas.w_c.
   w_c: 0.05
   # seed of the training run whose network is flown (the top-level seed is the traffic's);

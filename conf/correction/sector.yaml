@@ -12,6 +12,13 @@ scale: {rho: 1000.0, speed: 50.0, dest: 10000.0}
 # correction weight during training: Q = (1 - w_c) Q_lo + w_c delta (evaluation has its own,
 # cas.w_c)
 w_c: 0.25
+# what the DQN trains (the TD target and its epsilon-greedy act on it): weighted
+# ((1 - w_c) Q_lo + w_c delta, as the authors' train.sh --weighted_correction_sum true) | sum
+# (Q_lo + delta, w_c unused in training: the authors' default, train.jl
+# weighted_correction_sum=false). The airspace flies the weighted sum either way (cas.w_c),
+# as CASIM does (DeepQLearning.jl policy.jl get_action). Networks of `sum` are keyed apart;
+# `weighted` keeps the key the networks had before this option.
+target: weighted
 
 env:
   # environments stepped together in one numpy pass (one Q-table lookup for all their pairs);

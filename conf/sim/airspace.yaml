@@ -15,7 +15,7 @@ arrival_radius: 150.0
 # initial heading: "uniform" (SPEC) or "destination" (pointing at it)
 initial_heading: uniform
 # The authors' simulator behaviours (CASIM, parachutel/DeepCorrectionCAS), off by default;
-# experiment=paper_casim turns both on. Each is a column of the parquet rows (casim_<key>).
+# experiment=paper_casim turns them on. Each is a column of the parquet rows (casim_<key>).
 casim:
   # one sensor object shared by every aircraft (Airspace_Control_module.jl create_ac):
   # every advisory of a step is dropped when the newest airborne flight senses nobody
@@ -24,6 +24,10 @@ casim:
   # COC snaps onto the destination bearing by the unwrapped |bearing - heading|
   # (update_dynamics.jl go_to_dest)
   unwrapped_heading_error: false
+  # the corrected CAS's destination inputs (distance and previous distance) divided by:
+  # fixed (correction.scale.dest, 10 km, as in training) | route (each flight's nominal route
+  # length, so both start at 1.0: get_observation.jl normalize_obs!)
+  dest_scale: fixed
 # memory guard: a run whose expected airborne count (initial flights plus take-offs per s
 # times the mean straight flight time) exceeds this is refused before it starts; the
 # paper's densest cell (rate 60) has about 270 airborne

@@ -9,6 +9,7 @@ step on the Huber TD loss
 
     y = r + gamma * (1 - terminated) * Qc(s', a*; theta_-),   a* = argmax_a Qc(s', a; theta)
     Qc(s, a; theta) = (1 - w_c) Q_lo(s, a) + w_c delta(s, a; theta)
+    (correction.target: sum trains Qc = Q_lo + delta instead, the authors' default)
 
 (double Q: the online network picks a*, the target network values it), Adam, global
 gradient-norm clipping, and a target-network copy every `target_update` environment steps.
@@ -42,7 +43,7 @@ from tqdm.auto import tqdm
 
 from dac.config import require
 from dac.correction.env import EnvParams, TrafficBatch
-from dac.correction.network import CorrectionNet, corrected_q
+from dac.correction.network import TARGETS, CorrectionNet, corrected_q
 from dac.correction.replay import make_buffer
 from dac.mdp import N_ACTIONS
 
@@ -80,19 +81,21 @@ def make_networks(dqn, device) -> tuple[CorrectionNet, CorrectionNet, torch.opti
 
 
 def td_loss(batch: dict, q_net, target_net, w_c: float, gamma: float, double_q: bool,
-            huber_delta: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+            huber_delta: float, target: str = "weighted"
+            ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Importance-weighted Huber TD loss on the corrected value; (loss, td error, Q(s, a))."""
     n = batch["obs"].shape[0]
     if double_q:
         # one pass of the online network over s and s' (s' only to choose a*)
         both = corrected_q(q_net, torch.cat([batch["obs"], batch["next_obs"]]),
-                           torch.cat([batch["q_lo"], batch["next_q_lo"]]), w_c)
+                           torch.cat([batch["q_lo"], batch["next_q_lo"]]), w_c, target)
         q_all, chooser = both[:n], both[n:].detach()
     else:
-        q_all = corrected_q(q_net, batch["obs"], batch["q_lo"], w_c)
+        q_all = corrected_q(q_net, batch["obs"], batch["q_lo"], w_c, target)
     q_sa = q_all.gather(1, batch["action"][:, None]).squeeze(1)
     with torch.no_grad():
-        next_target = corrected_q(target_net, batch["next_obs"], batch["next_q_lo"], w_c)
+        next_target = corrected_q(target_net, batch["next_obs"], batch["next_q_lo"], w_c,
+                                  target)
         if not double_q:
             chooser = next_target
         best = chooser.argmax(dim=1, keepdim=True)
@@ -104,9 +107,11 @@ def td_loss(batch: dict, q_net, target_net, w_c: float, gamma: float, double_q: 
 
 
 def gradient_step(batch, q_net, target_net, optimizer, w_c: float, gamma: float,
-                  double_q: bool, huber_delta: float, grad_clip: float):
+                  double_q: bool, huber_delta: float, grad_clip: float,
+                  target: str = "weighted"):
     """One optimiser step on a batch; returns (loss, mean Q(s, a), td errors as numpy)."""
-    loss, td, q_sa = td_loss(batch, q_net, target_net, w_c, gamma, double_q, huber_delta)
+    loss, td, q_sa = td_loss(batch, q_net, target_net, w_c, gamma, double_q, huber_delta,
+                             target)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     torch.nn.utils.clip_grad_norm_(q_net.parameters(), grad_clip, foreach=True)
@@ -207,6 +212,9 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     validate(dqn)
     w_c = float(corr.w_c)
     require(0.0 <= w_c <= 1.0, "correction.w_c", "must lie in [0, 1]", w_c)
+    target = str(corr.get("target", "weighted"))
+    require(target in TARGETS, "correction.target", f"must be one of {', '.join(TARGETS)}",
+            target)
     device = torch.device(str(cfg.device))
     torch.set_num_threads(int(dqn.threads))
     gamma, double_q, huber = float(dqn.discount), bool(dqn.double_q), float(dqn.huber_delta)
@@ -257,7 +265,7 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
             with torch.no_grad():
                 greedy = corrected_q(q_net, torch.as_tensor(obs, device=device),
                                      torch.as_tensor(q_lo, dtype=torch.float32, device=device),
-                                     w_c).argmax(dim=1).cpu().numpy()
+                                     w_c, target).argmax(dim=1).cpu().numpy()
             explore = act_rng.random(n_envs) < epsilon
             actions = np.where(explore, act_rng.integers(0, N_ACTIONS, n_envs), greedy)
 
@@ -276,7 +284,7 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                     batch = buffer.sample(batch_size)
                     loss, q_mean, td = gradient_step(batch, q_net, target_net, optimizer, w_c,
                                                      gamma, double_q, huber,
-                                                     float(dqn.grad_clip))
+                                                     float(dqn.grad_clip), target)
                     buffer.update_priorities(batch["index"], td)
                     log.update(loss, q_mean)
                     updates += 1
@@ -319,6 +327,8 @@ def _run_key(cfg) -> dict:
     from omegaconf import OmegaConf
 
     corr = OmegaConf.to_container(cfg.correction, resolve=True)
+    if corr.get("target") == "weighted":   # the default: checkpoints from before the key resume
+        del corr["target"]
     corr["dqn"] = {k: v for k, v in corr["dqn"].items()
                    if k not in ("threads", "log_every", "checkpoint_every")}
     return {"correction": corr, "mdp": OmegaConf.to_container(cfg.mdp, resolve=True),

@@ -42,8 +42,19 @@ class CorrectionNet(nn.Module):
         return self.value(z) + adv - adv.mean(dim=-1, keepdim=True)
 
 
-def corrected_q(net: nn.Module, obs: torch.Tensor, q_lo: torch.Tensor, w_c: float) -> torch.Tensor:
-    """(1 - w_c) * Q_lo + w_c * delta(obs): the corrected action values (n, 6)."""
+# what the network is trained on (correction.target): the weighted sum
+# (1 - w_c) Q_lo + w_c delta (dac's default; the authors' train.sh) | the plain sum
+# Q_lo + delta (the authors' default, train.jl weighted_correction_sum=false; graph.jl
+# additive_correction)
+TARGETS = ("weighted", "sum")
+
+
+def corrected_q(net: nn.Module, obs: torch.Tensor, q_lo: torch.Tensor, w_c: float,
+                target: str = "weighted") -> torch.Tensor:
+    """The corrected action values (n, 6): (1 - w_c) * Q_lo + w_c * delta(obs) ("weighted")
+    or Q_lo + delta(obs) ("sum", w_c unused)."""
+    if target == "sum":
+        return q_lo + net(obs)
     return (1.0 - w_c) * q_lo + w_c * net(obs)
 
 

@@ -12,7 +12,9 @@ The corrected policy (paper "Corrected Policy"):
 
 with Q_lo the max-min fusion of the slots' pairwise Q rows (`cas.q_lo: slots`, as the authors) or
 of every sensed intruder's (`cas.q_lo: all`), and w_c the evaluation weight
-(`cas.w_c`, its own knob, separate from the training weight `correction.w_c`).
+(`cas.w_c`, its own knob, separate from the training weight `correction.w_c`; `cas.w_c:
+training` flies the weight stored with the network, as the authors' CASIM does:
+`correction_weight = policy.env.correction_weight`, CASIM/src/CAS_module.jl).
 """
 
 from __future__ import annotations
@@ -27,12 +29,17 @@ from omegaconf import OmegaConf
 from dac.artifacts import artifact_path, get_or_build
 from dac.config import ConfigError, require, subtree
 from dac.correction.network import CorrectionNet, load_network, save_network
-from dac.encoding import Encoder, destination_features, empty_q, slot_q_lo
+from dac.encoding import DEST_SCALES, Encoder, destination_features, empty_q, slot_q_lo
 from dac.mdp import COC
 
 # correction keys that do not change the trained network
 _NON_RESULT_KEYS = ("name",)
 _DQN_NON_RESULT_KEYS = ("threads", "log_every", "checkpoint_every")
+# correction keys left out of the network key at these values (the networks trained before the
+# key existed keep their artifacts)
+_KEY_DEFAULTS = {"target": "weighted"}
+# the value of cas.w_c that flies the network's stored training weight (correction.w_c)
+TRAINING_WC = "training"
 
 
 def network_key(cfg) -> dict:
@@ -40,7 +47,8 @@ def network_key(cfg) -> dict:
     simulator's kinematics the training environment flies (sim.dt, sim.steering), seed."""
     from dac.vi import table_key
 
-    corr = {k: v for k, v in subtree(cfg, "correction").items() if k not in _NON_RESULT_KEYS}
+    corr = {k: v for k, v in subtree(cfg, "correction").items() if k not in _NON_RESULT_KEYS
+            and not (k in _KEY_DEFAULTS and v == _KEY_DEFAULTS[k])}
     corr["dqn"] = {k: v for k, v in corr["dqn"].items() if k not in _DQN_NON_RESULT_KEYS}
     sim = subtree(cfg, "sim")
     kinematics = {"dt": sim["dt"], "steering": sim["steering"]}
@@ -120,14 +128,21 @@ def all_q_lo(table, pair_states, owner, n_own: int, sensing_range: float) -> np.
 
 
 class CorrectedCAS:
-    """VICASMulti plus the deep correction; `advise(obs)` follows the `dac.cas` interface."""
+    """VICASMulti plus the deep correction; `advise(obs)` follows the `dac.cas` interface.
+
+    dest_scale "fixed": the destination inputs are divided by the encoder's scale (10 km);
+    "route": by each flight's nominal route length `obs.route_len` (m), as CASIM does."""
 
     Q_LO = ("slots", "all")
 
     def __init__(self, name: str, table, encoder: Encoder, net: CorrectionNet, w_c: float,
-                 device: str = "cpu", coc_when_clear: bool = True, q_lo: str = "slots"):
+                 device: str = "cpu", coc_when_clear: bool = True, q_lo: str = "slots",
+                 dest_scale: str = "fixed"):
         require(0.0 <= w_c <= 1.0, "cas.w_c", "must lie in [0, 1]", w_c)
         require(q_lo in self.Q_LO, "cas.q_lo", f"must be one of {', '.join(self.Q_LO)}", q_lo)
+        require(dest_scale in DEST_SCALES, "sim.casim.dest_scale",
+                f"must be one of {', '.join(DEST_SCALES)}", dest_scale)
+        self.dest_scale = dest_scale
         self.q_lo = q_lo
         self.name = name
         self.table = table
@@ -137,10 +152,21 @@ class CorrectedCAS:
         self.device = torch.device(device)
         self.coc_when_clear = coc_when_clear
 
-    def corrected_values(self, pair_states, owner, n_own, dest_features
+    def corrected_values(self, pair_states, owner, n_own, dest_features, route_len=None
                          ) -> tuple[np.ndarray, np.ndarray]:
-        """(q (n_own, 6) corrected values, sensed (n_own,) whether any slot is filled)."""
-        x, slots, present = self.encoder.encode(pair_states, owner, n_own, dest_features)
+        """(q (n_own, 6) corrected values, sensed (n_own,) whether any slot is filled).
+
+        route_len (n_own,) m: each flight's nominal route length (used under dest_scale
+        "route")."""
+        scale = None
+        if self.dest_scale == "route":
+            if route_len is None:
+                raise ConfigError("sim.casim.dest_scale=route needs each flight's nominal route "
+                                  "length, which only the airspace simulator has; valid "
+                                  f"here: fixed (choices: {', '.join(DEST_SCALES)})")
+            scale = route_len
+        x, slots, present = self.encoder.encode(pair_states, owner, n_own, dest_features,
+                                                scale)
         if self.q_lo == "slots":
             q_lo = slot_q_lo(self.table, slots, present)
         else:
@@ -155,7 +181,8 @@ class CorrectedCAS:
 
     def advise(self, obs) -> np.ndarray:
         dest = destination_features(obs.xy, obs.heading, obs.dest, obs.prev_dist)
-        q, sensed = self.corrected_values(obs.states, obs.own, obs.n, dest)
+        q, sensed = self.corrected_values(obs.states, obs.own, obs.n, dest,
+                                          getattr(obs, "route_len", None))
         adv = np.argmax(q, axis=1).astype(np.int64)
         if self.coc_when_clear:
             adv[~sensed] = COC
@@ -176,6 +203,29 @@ def flown_network_key(cfg) -> dict:
     return network_key(flown_train_cfg(cfg))
 
 
+def stored_training_weight(path) -> float:
+    """The training weight correction.w_c recorded with the network artifact at `path`."""
+    _, extra = load_network(path)
+    try:
+        return float(extra["key"]["correction"]["w_c"])
+    except (KeyError, TypeError):
+        raise ConfigError(f"cas.w_c={TRAINING_WC}: the network at {path} records no training "
+                          "weight (key.correction.w_c); give cas.w_c as a number in [0, 1]"
+                          ) from None
+
+
+def flown_w_c(cfg, path=None) -> float:
+    """The evaluation weight a corrected CAS of `cfg` flies: cas.w_c, or with `cas.w_c:
+    training` the weight stored with its network (at `path`, else its artifact path)."""
+    w_c = cfg.cas.w_c
+    if isinstance(w_c, str):
+        require(w_c == TRAINING_WC, "cas.w_c", f"must be a number in [0, 1] or {TRAINING_WC!r}",
+                w_c)
+        return stored_training_weight(path if path is not None
+                                      else network_path(flown_train_cfg(cfg)))
+    return float(w_c)
+
+
 def corrected_cas(cfg) -> CorrectedCAS:
     """Factory for `cas=corrected_sector` / `cas=corrected_closest` (the dac.cas registry)."""
     from dac.vi import table_from_config
@@ -191,8 +241,10 @@ def corrected_cas(cfg) -> CorrectedCAS:
     torch.set_num_threads(int(cas.get("threads", 1)))
     train_cfg = flown_train_cfg(cfg)
     table = table_from_config(cfg, progress=False)
-    net, _, _ = load_or_train(train_cfg, table, progress=bool(cfg.get("sim", {}).get(
+    net, path, _ = load_or_train(train_cfg, table, progress=bool(cfg.get("sim", {}).get(
         "progress", True)), allow_train=bool(cas.get("train_if_missing", True)))
+    dest_scale = str(cfg.get("sim", {}).get("casim", {}).get("dest_scale", "fixed"))
     return CorrectedCAS(str(cas.name), table, Encoder.from_config(cfg.correction), net,
-                        float(cas.w_c), str(cfg.device), bool(cas.get("coc_when_clear", True)),
-                        str(cas.get("q_lo", "slots")))
+                        flown_w_c(cfg, path), str(cfg.device),
+                        bool(cas.get("coc_when_clear", True)), str(cas.get("q_lo", "slots")),
+                        dest_scale)

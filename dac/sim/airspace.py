@@ -16,6 +16,9 @@ under `sim.casim`:
   order (take-offs appended, arrivals removed in place), so that aircraft is the last row.
 - `unwrapped_heading_error`: CASIM `go_to_dest` snaps onto the destination bearing by the
   unwrapped |bearing - heading| (see `Kinematics`).
+- `dest_scale: route`: CASIM `normalize_obs!` (src/get_observation.jl) divides the corrected
+  CAS's distance and previous distance to the destination by the flight's own nominal route
+  length, so both start at 1.0 (`fixed`: by correction.scale.dest, as in training).
 
 Common random numbers: the whole traffic (take-off counts, origins, destinations, initial
 headings) is drawn up front from a generator seeded by `seed` alone, so every CAS flies the
@@ -34,6 +37,7 @@ from tqdm.auto import tqdm
 
 from dac import metrics
 from dac.config import require
+from dac.encoding import DEST_SCALES
 from dac.mdp import COC
 from dac.sim.traffic import Kinematics, decide, observe, sense_pairs
 from dac.vi import check_backend
@@ -94,6 +98,8 @@ def validate(cfg) -> None:
     for key in ("shared_sensor", "unwrapped_heading_error"):
         value = sim.casim[key]
         require(isinstance(value, bool), f"sim.casim.{key}", "must be true or false", value)
+    require(sim.casim.dest_scale in DEST_SCALES, "sim.casim.dest_scale",
+            f"must be one of {', '.join(DEST_SCALES)}", sim.casim.dest_scale)
 
 
 @dataclass
@@ -127,6 +133,8 @@ class Airspace:
             cfg, unwrapped_error=bool(sim.casim.unwrapped_heading_error))
         self.n_steps = int(round(sim.duration_s / sim.dt))
         self.traffic = traffic or draw_traffic(sim, cfg.rate, cfg.seed, self.n_steps)
+        # each flight's nominal route length, m (CASIM nominal_route_len)
+        self.route_len = np.hypot(*(self.traffic.dest - self.traffic.origin).T)
         self.t = 0
         self._next = 0                            # next flight of the traffic to take off
         # the airborne aircraft
@@ -174,7 +182,7 @@ class Airspace:
         speed = np.full(n, self.speed)
         pairs = sense_pairs(self.xy, self.sensing_range)
         obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
-                      ids=self.ids, backend=self.backend)
+                      ids=self.ids, backend=self.backend, route_len=self.route_len[self.ids])
         # metrics of this step's geometry
         self.aircraft_steps += n
         self.enc_counts += metrics.encounter_counts(obs.counts)
@@ -259,7 +267,8 @@ def run(cfg, cas) -> pd.DataFrame:
     t0 = time.perf_counter()
     sim = Airspace(cfg, cas).run(progress=show_progress(cfg))
     row = {"cas": cas.name, "rate": float(cfg.rate), "seed": int(cfg.seed)}
-    row.update({f"casim_{k}": bool(v) for k, v in cfg.sim.casim.items()})
+    row.update({f"casim_{k}": v if isinstance(v, str) else bool(v)
+                for k, v in cfg.sim.casim.items()})
     row.update(sim.summary())
     row["wall_s"] = time.perf_counter() - t0
     return pd.DataFrame([row])

@@ -113,6 +113,9 @@ class Observations:
     dest: np.ndarray         # (n, 2)
     prev_dist: np.ndarray    # (n,) distance to destination at the previous step
     ids: np.ndarray          # (n,) persistent aircraft ids
+    # (n,) m, each flight's nominal route length (origin to destination), where the
+    # simulator has one (the airspace); None elsewhere
+    route_len: np.ndarray | None = None
     counts: np.ndarray = field(init=False)   # (n,) intruders sensed by each aircraft
     starts: np.ndarray = field(init=False)   # (n,) first pair row of each aircraft
 
@@ -138,7 +141,7 @@ class Observations:
 
 
 def observe(xy, heading, speed, dest, pairs, sensing_range=None, prev_dist=None,
-            ids=None, both_directions=True, backend="numpy") -> Observations:
+            ids=None, both_directions=True, backend="numpy", route_len=None) -> Observations:
     """Observations from candidate pairs (k, 2).
 
     Each pair (i, j) gives the rows "i senses j" and, with `both_directions`, "j senses i"
@@ -165,7 +168,7 @@ def observe(xy, heading, speed, dest, pairs, sensing_range=None, prev_dist=None,
         prev_dist = np.hypot(*(dest - xy).T)
     if ids is None:
         ids = np.arange(n)
-    return Observations(own, intr, states, xy, heading, speed, dest, prev_dist, ids)
+    return Observations(own, intr, states, xy, heading, speed, dest, prev_dist, ids, route_len)
 
 
 def _pair_states_numpy(xy, heading, speed, pairs, both_directions):
