@@ -68,6 +68,11 @@ def main() -> None:
     df = with_d_tv(read_cells(args.csv))
     if args.tag:
         df = df[df["tag"].isin(args.tag)]
+    print_tables(df)
+
+
+def print_tables(df: pd.DataFrame) -> None:
+    """One Markdown table per tag of `df` (rows with tag, mode, cas, rate, seed, metrics)."""
     ref = paper.performance_wide().set_index(["cas", "rate"])
     cols = ("nmac_paper", 2), ("nmac_casim_order", 2), ("route_len_norm", 3), ("d_tv", 3), \
         ("alert_frac", 3), ("alerts_dropped_frac", 3)

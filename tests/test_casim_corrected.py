@@ -15,8 +15,13 @@ import torch
 from dac.config import ConfigError, compose, validate
 from dac.correction.dqn import td_loss
 from dac.correction.network import CorrectionNet, corrected_q, save_network
-from dac.correction.policy import (corrected_cas, flown_network_key, flown_train_cfg,
-                                   flown_w_c, network_path)
+from dac.correction.policy import (
+    corrected_cas,
+    flown_network_key,
+    flown_train_cfg,
+    flown_w_c,
+    network_path,
+)
 from dac.sim.airspace import Airspace, Traffic
 
 
