@@ -1,0 +1,170 @@
+"""Safety-efficiency frontiers of CAS knob grids, dominance between frontiers, and the
+tuned-baseline rule (`experiment=frontier`, `python -m dac.frontier`).
+
+Each CAS has a knob that trades NMAC rate against route length (the table CAS: the reward's
+w_conflict at fixed w_rho; the corrected CAS: the evaluation weight cas.w_c; MVP: look-ahead
+x protected-zone margin). A grid over the knob flown on the same traffic gives, per take-off
+rate, a cloud of (route length, NMAC rate) points; its non-dominated points are the CAS's
+attainable frontier. Lower is better on both axes.
+
+    rows = knob_rows(analysis.load_kind(ROOT, "airspace"), grids)
+    summary = knob_summary(rows, grids)               # mean +/- s.e. over seeds per setting
+    fronts = frontier(summary)                   # the non-dominated settings per CAS, rate
+    dominance(fronts, "corrected_closest", "vicas_multi")
+
+The tuned baselines are chosen on held-out traffic seeds by `choose_tuned` (the rule is
+fixed before the run, in conf/experiment/frontier.yaml, and stated in the README) and then
+reported on the reported seeds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from dac.analysis import pareto_mask
+from dac.metrics import mean_se
+
+X, Y = "route_len_norm", "nmac_paper"     # the frontier's axes: route length, NMAC rate
+GROUP = ("mode", "cas", "rate")          # one frontier per group
+
+
+def knob_name(key: str) -> str:
+    """Short column name of a knob's dotted key (`mdp.reward.w_conflict` -> `w_conflict`)."""
+    return key.rsplit(".", 1)[-1]
+
+
+def _token_value(overrides: str, key: str):
+    for tok in str(overrides or "").split():
+        k, _, v = tok.partition("=")
+        if k.lstrip("+~") == key:
+            try:
+                return float(v)
+            except ValueError:
+                return v
+    return None
+
+
+def knob_rows(df: pd.DataFrame, grids: dict) -> pd.DataFrame:
+    """Rows of the CAS in `grids` ({cas: {dotted key: [values]}}) with one numeric column per
+    knob of their CAS (read from the row's overrides; NaN where a knob was not set) and a
+    `knob` column naming the setting (`w_conflict=50`), so settings group apart."""
+    df = df[df["cas"].isin(list(grids))].copy()
+    if "mode" not in df:
+        df["mode"] = "default"
+    for col in knob_columns(grids):
+        df[col] = np.nan
+    for cas, grid in grids.items():
+        for key in grid:
+            col = knob_name(key)
+            mine = df["cas"] == cas
+            df.loc[mine, col] = [_token_value(o, key) for o in df.loc[mine, "overrides"]]
+    df["knob"] = [
+        " ".join(f"{knob_name(k)}={row[knob_name(k)]:g}" for k in grids[row["cas"]]
+                 if not pd.isna(row[knob_name(k)]))
+        for _, row in df.iterrows()]
+    return df
+
+
+def knob_columns(grids: dict) -> list[str]:
+    """The knob columns `knob_rows` adds for `grids`, in grid order."""
+    return list(dict.fromkeys(knob_name(k) for grid in grids.values() for k in grid))
+
+
+def knob_summary(rows: pd.DataFrame, grids: dict) -> pd.DataFrame:
+    """Mean and s.e. over traffic seeds (and networks) of the NMAC rate and route length per
+    (mode, cas, rate, knob setting); `n` is the number of runs pooled."""
+    out = []
+    for keys, g in rows.groupby([*GROUP, "knob"], sort=False, dropna=False):
+        rec = dict(zip([*GROUP, "knob"], keys, strict=True))
+        for col in knob_columns(grids):
+            rec[col] = g[col].iloc[0]
+        rec[Y], rec[f"{Y}_se"] = mean_se(g[Y])
+        rec[X], rec[f"{X}_se"] = mean_se(g[X])
+        rec["n"] = len(g)
+        out.append(rec)
+    return pd.DataFrame(out)
+
+
+def frontier(summary: pd.DataFrame) -> pd.DataFrame:
+    """The non-dominated settings (in mean route length and mean NMAC rate) of every
+    (mode, cas, rate), sorted by route length."""
+    keep = []
+    for _, g in summary.groupby(list(GROUP), sort=False):
+        mask = pareto_mask(g[X], g[Y])
+        keep.append(g[mask].sort_values([X, Y]))
+    return pd.concat(keep, ignore_index=True) if keep else summary.iloc[:0]
+
+
+def _z(better: float, worse: float, se_a: float, se_b: float) -> float:
+    """z-score of `worse - better` with independent standard errors (inf when both are 0
+    and the gap is positive)."""
+    gap = worse - better
+    se = math.hypot(0.0 if pd.isna(se_a) else se_a, 0.0 if pd.isna(se_b) else se_b)
+    if se == 0.0:
+        return math.inf if gap > 0 else 0.0
+    return gap / se
+
+
+def dominance(fronts: pd.DataFrame, a: str, b: str, mode: str = "default") -> pd.DataFrame:
+    """Per rate: does CAS `a`'s frontier dominate CAS `b`'s?
+
+    `a` dominates `b` when every point of `b`'s frontier is weakly dominated in the means by
+    a point of `a`'s (route_a <= route_b and nmac_a <= nmac_b). For each point of `b` the
+    dominating point with the strongest evidence is taken; its evidence is the larger of the
+    two z-scores (NMAC and route gaps over their pooled s.e.). `z` is the weakest of these over
+    `b`'s points (the frontier-level evidence; NaN when some point is not dominated), and
+    `covered` the number of `b`'s points dominated, of `n_b`.
+    """
+    rows = []
+    fa = fronts[(fronts["cas"] == a) & (fronts["mode"] == mode)]
+    fb = fronts[(fronts["cas"] == b) & (fronts["mode"] == mode)]
+    for rate in sorted(set(fa["rate"]) & set(fb["rate"])):
+        pa, pb = fa[fa["rate"] == rate], fb[fb["rate"] == rate]
+        best = []
+        for _, q in pb.iterrows():
+            dom = pa[(pa[X] <= q[X]) & (pa[Y] <= q[Y])]
+            if dom.empty:
+                best.append(math.nan)
+                continue
+            best.append(max(max(_z(p[Y], q[Y], p[f"{Y}_se"], q[f"{Y}_se"]),
+                                _z(p[X], q[X], p[f"{X}_se"], q[f"{X}_se"]))
+                            for _, p in dom.iterrows()))
+        covered = int(np.sum(~np.isnan(best)))
+        rows.append({"mode": mode, "rate": rate, "a": a, "b": b,
+                     "dominates": covered == len(best) and len(best) > 0,
+                     "covered": covered, "n_b": len(best),
+                     "z": float(np.min(best)) if covered == len(best) else math.nan})
+    return pd.DataFrame(rows)
+
+
+def choose_tuned(tune: pd.DataFrame, cas: str, reference: pd.DataFrame) -> pd.DataFrame:
+    """The tuned setting of `cas` per (mode, rate), chosen on held-out seeds by the rule fixed
+    before the run: among the settings whose mean route length is at most the reference's
+    (`reference`: one row per (mode, rate) with `route_len_norm`, flown on the same seeds),
+    the lowest mean NMAC rate (ties: the shorter route, then the grid order); where none
+    qualifies, the shortest route. `rule` says which branch chose each row."""
+    out = []
+    ref = reference.set_index(["mode", "rate"])[X]
+    for (mode, rate), g in tune[tune["cas"] == cas].groupby(["mode", "rate"], sort=True):
+        limit = ref.get((mode, rate), math.nan)
+        ok = g[g[X] <= limit]
+        if len(ok):
+            row = ok.sort_values([Y, X], kind="stable").iloc[0].copy()
+            row["rule"] = "lowest NMAC with route <= reference"
+        else:
+            row = g.sort_values([X, Y], kind="stable").iloc[0].copy()
+            row["rule"] = "no setting within the reference route: shortest route"
+        row["reference_route"] = limit
+        out.append(row)
+    return pd.DataFrame(out).reset_index(drop=True)
+
+
+def reported(summary: pd.DataFrame, choice: pd.DataFrame) -> pd.DataFrame:
+    """The rows of `summary` (reported seeds) at the settings chosen in `choice` (held-out
+    seeds), matched on (mode, cas, rate, knob)."""
+    keys = [*GROUP, "knob"]
+    picked = choice[keys + ["rule"]]
+    return summary.merge(picked, on=keys, how="inner")

@@ -1,0 +1,122 @@
+"""Frontiers, dominance and the tuning rule (dac.pareto) on points worked out by hand, and
+the frontier experiment's plan (dac.frontier) counted by hand."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+from dac import pareto
+from dac.config import ConfigError, compose
+
+
+def _summary(cas, rate, points, se_nmac=0.5, se_route=0.01):
+    return pd.DataFrame([{"mode": "default", "cas": cas, "rate": rate, "knob": f"k={i}",
+                          "route_len_norm": r, "route_len_norm_se": se_route,
+                          "nmac_paper": n, "nmac_paper_se": se_nmac, "n": 3}
+                         for i, (r, n) in enumerate(points)])
+
+
+def test_frontier_drops_the_dominated_setting():
+    s = _summary("a", 40, [(1.0, 10.0), (1.2, 5.0), (1.3, 6.0), (1.5, 2.0)])
+    f = pareto.frontier(s)
+    assert list(zip(f["route_len_norm"], f["nmac_paper"], strict=True)) == [
+        (1.0, 10.0), (1.2, 5.0), (1.5, 2.0)]
+
+
+def test_dominance_by_hand():
+    a = _summary("a", 40, [(1.0, 4.0), (1.3, 1.0)])
+    b = _summary("b", 40, [(1.1, 5.0), (1.4, 2.0)])
+    fronts = pareto.frontier(pd.concat([a, b]))
+    ab = pareto.dominance(fronts, "a", "b").iloc[0]
+    assert ab["dominates"] and ab["covered"] == 2 and ab["n_b"] == 2
+    # each of b's points: the route gap 0.1 over hypot(0.01, 0.01) beats the NMAC gap 1 over
+    # hypot(0.5, 0.5): z = 0.1 / 0.01414 = 7.07
+    assert ab["z"] == pytest.approx(0.1 / math.hypot(0.01, 0.01))
+    ba = pareto.dominance(fronts, "b", "a").iloc[0]
+    assert not ba["dominates"] and ba["covered"] == 0 and math.isnan(ba["z"])
+
+
+def test_dominance_needs_every_point_covered():
+    a = _summary("a", 40, [(1.0, 4.0), (1.3, 1.0)])
+    b = _summary("b", 40, [(0.9, 9.0), (1.1, 5.0), (1.4, 2.0)])  # (0.9, 9): shorter than any a
+    r = pareto.dominance(pareto.frontier(pd.concat([a, b])), "a", "b").iloc[0]
+    assert not r["dominates"] and r["covered"] == 2 and r["n_b"] == 3 and math.isnan(r["z"])
+
+
+def test_dominance_z_uses_the_stronger_gap():
+    # same route, NMAC lower by 2 with s.e. 0.5 each: z = 2 / hypot(0.5, 0.5) = 2.83
+    a = _summary("a", 20, [(1.2, 3.0)])
+    b = _summary("b", 20, [(1.2, 5.0)])
+    r = pareto.dominance(pareto.frontier(pd.concat([a, b])), "a", "b").iloc[0]
+    assert r["dominates"] and r["z"] == pytest.approx(2.0 / math.hypot(0.5, 0.5))
+
+
+def test_choose_tuned_rule():
+    tune = _summary("x", 40, [(1.2, 8.0), (1.25, 6.0), (1.5, 2.0)])
+    ref = pd.DataFrame([{"mode": "default", "rate": 40, "route_len_norm": 1.3}])
+    pick = pareto.choose_tuned(tune, "x", ref).iloc[0]
+    assert pick["knob"] == "k=1" and pick["rule"].startswith("lowest NMAC")
+    assert pick["reference_route"] == 1.3
+    # "at most": a setting exactly at the reference's route qualifies
+    assert pareto.choose_tuned(tune, "x", ref.assign(route_len_norm=1.25)).iloc[0]["knob"] == "k=1"
+    # a reference shorter than every setting: the shortest route, and the rule says so
+    ref_short = ref.assign(route_len_norm=1.1)
+    pick = pareto.choose_tuned(tune, "x", ref_short).iloc[0]
+    assert pick["knob"] == "k=0" and pick["rule"].startswith("no setting")
+
+
+def test_choose_tuned_ties_go_to_the_shorter_route():
+    tune = _summary("x", 40, [(1.28, 6.0), (1.22, 6.0), (1.1, 9.0)])
+    ref = pd.DataFrame([{"mode": "default", "rate": 40, "route_len_norm": 1.3}])
+    assert pareto.choose_tuned(tune, "x", ref).iloc[0]["knob"] == "k=1"
+
+
+def test_knob_rows_and_summary():
+    rows = pd.DataFrame([
+        {"cas": "mvp", "rate": 40, "seed": s, "nmac_paper": n, "route_len_norm": r,
+         "overrides": f"sim=airspace cas=mvp cas.lookahead_s=20 cas.pz_margin=1.2 seed={s}"}
+        for s, n, r in ((0, 1.0, 1.1), (1, 3.0, 1.3))] + [
+        {"cas": "vicas_multi", "rate": 40, "seed": 0, "nmac_paper": 7.0, "route_len_norm": 2.0,
+         "overrides": "cas=vicas_multi mdp.reward.w_conflict=50.0 seed=0"}])
+    grids = {"mvp": {"cas.lookahead_s": [10.0, 20.0], "cas.pz_margin": [1.2]},
+             "vicas_multi": {"mdp.reward.w_conflict": [50.0]}}
+    k = pareto.knob_rows(rows, grids)
+    assert list(k["knob"]) == ["lookahead_s=20 pz_margin=1.2"] * 2 + ["w_conflict=50"]
+    assert k["lookahead_s"].iloc[0] == 20.0 and math.isnan(k["lookahead_s"].iloc[2])
+    s = pareto.knob_summary(k, grids).set_index("cas")
+    # mean of 1 and 3 is 2; s.e. = sd (sqrt 2) / sqrt(2) = 1
+    assert s.loc["mvp", "nmac_paper"] == 2.0 and s.loc["mvp", "nmac_paper_se"] == pytest.approx(1.0)
+    assert s.loc["mvp", "n"] == 2 and s.loc["vicas_multi", "w_conflict"] == 50.0
+
+
+def test_frontier_plan_counted_by_hand():
+    from dac import frontier
+
+    cfg = compose(["experiment=frontier"])
+    size = frontier.plan(cfg, ["experiment=frontier"])
+    # per rate, tune (2 held-out seeds): VICASMulti 7 + MVP 4 x 3 + the reference 1 settings;
+    # grid (3 seeds): 3 table CAS x 7 + 2 corrected x 7 + MVP 12, plus the reference with
+    # networks 1 and 2
+    assert size["runs"]["tune"] == 5 * 2 * (7 + 12 + 1)
+    assert size["runs"]["grid"] == 5 * 3 * (3 * 7 + 2 * 7 + 12 + 2)
+    # 7 tables; networks: 2 first networks + 2 more for the reference + 2 x 3 on the tuned table
+    assert size["tables"] == 7 and size["networks"] == 10
+
+
+def test_frontier_rates_run_in_order_and_seeds_held_out():
+    from dac import frontier
+
+    cfg = compose(["experiment=frontier"])
+    assert list(frontier.settings(cfg)["rates"])[:2] == [20, 40]
+    cmds = frontier.rate_commands(cfg, ["experiment=frontier"], 20)
+    tune_seeds = {a for c in cmds["tune"] for a in c if a.startswith("seed=")}
+    grid_seeds = {a for c in cmds["grid"] for a in c if a.startswith("seed=")}
+    assert tune_seeds == {"seed=100,101"} and grid_seeds == {"seed=0,1,2"}
+    # float knobs keep their point (an int 50 would key a second copy of the paper's table)
+    assert "mdp.reward.w_conflict=15.0,25.0,50.0,100.0,250.0,500.0,1500.0" in cmds["grid"][0]
+    bad = compose(["experiment=frontier", "study.frontier.tune_seeds=[2,100]"])
+    with pytest.raises(ConfigError, match="study.frontier.tune_seeds"):
+        frontier.settings(bad)
