@@ -14,7 +14,10 @@ Stages, each the command a user would type (`dac.run -m`, `dac.study`), run rate
          on the VICASMulti table at the weights chosen there (networks trained on it, w_c
          chosen on held-out seeds), flown at every rate (<study.name>/tuned_table);
   analysis     frontiers, dominance, the tuned choice and the comparison table
-         (`dac.pareto`), written with a figure to <paths.figures>/<study.name>.
+         (`dac.pareto.report`, also notebook 08_frontiers), written with a figure to
+         <paths.figures>/<study.name>.
+The run's settings (grids, rule, each CAS's default setting) are written first to
+<paths.multirun>/<study.name>/frontier.json, which the analysis reads.
 Every cell is validated before the first stage; finished cells are skipped on a rerun.
 """
 
@@ -27,7 +30,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from dac import entry
+from dac import entry, pareto
 from dac.artifacts import atomic_write
 from dac.config import ConfigError, check_jobs, compose, require
 from dac.study import child_overrides, run_stage, train_seeds
@@ -48,6 +51,9 @@ def settings(cfg) -> dict:
     for cas in fr["tuned"]:
         require(cas in fr["grids"], "study.frontier.tuned",
                 f"has no grid; valid: {', '.join(fr['grids'])}", cas)
+    if fr["tuned_table_cas"]:
+        require("vicas_multi" in fr["tuned"], "study.frontier.tuned",
+                "must tune vicas_multi: the tuned table is its choice", fr["tuned"])
     ref = fr["reference"]
     require(ref["cas"] in fr["grids"], "study.frontier.reference.cas",
             f"has no grid; valid: {', '.join(fr['grids'])}", ref["cas"])
@@ -162,18 +168,6 @@ def check(cfg, overrides: list[str]) -> None:
     check_jobs(jobs)
 
 
-def choose(cfg) -> dict:
-    """The tuned settings per CAS and rate, from the tune sweep (see dac.pareto)."""
-    from dac import analysis, pareto
-
-    fr = settings(cfg)
-    root = Path(cfg.paths.multirun) / str(cfg.study.name) / "tune"
-    rows = pareto.knob_rows(analysis.load_kind(root, "airspace", verbose=False), fr["grids"])
-    tune = pareto.knob_summary(rows, fr["grids"])
-    ref = tune[tune["cas"] == fr["reference"]["cas"]]
-    return {c: pareto.choose_tuned(tune, c, ref) for c in fr["tuned"]}
-
-
 def tuned_weights(choice: dict, rate) -> dict:
     """The table weights of VICASMulti's tuned setting at `rate` (for the tuned table)."""
     g = choice["vicas_multi"]
@@ -192,110 +186,15 @@ def default_settings(grids: dict) -> dict:
     return out
 
 
-def _knob_label(setting: dict) -> str:
-    from dac.pareto import knob_name
-
-    return " ".join(f"{knob_name(k)}={v:g}" for k, v in setting.items())
-
-
-def report(cfg, figures=None) -> dict[str, object]:
-    """Frontiers, dominance, the tuned choice and the comparison table from the experiment's
-    sweeps; tables (CSV + Markdown) and the figure into `figures` (default
-    <paths.figures>/<study.name>). Returns the tables."""
-    import pandas as pd
-
-    from dac import analysis, pareto, plotting
-
+def write_settings(cfg) -> Path:
+    """`<root>/frontier.json`: the run's grids, rule and each CAS's default setting, so the
+    analysis (dac.pareto.report, notebook 08) reads what was flown, not today's config."""
     fr = settings(cfg)
     root = Path(cfg.paths.multirun) / str(cfg.study.name)
-    figures = Path(figures or Path(cfg.paths.figures) / str(cfg.study.name))
-    rows = pareto.knob_rows(analysis.load_kind(root / "grid", "airspace", verbose=False),
-                            fr["grids"])
-    summary = pareto.knob_summary(rows, fr["grids"])
-    fronts = pareto.frontier(summary)
-    cas_names = list(fr["grids"])
-    dom = pd.concat([pareto.dominance(fronts, a, b) for a in cas_names for b in cas_names
-                     if a != b], ignore_index=True)
-    defaults = default_settings(fr["grids"])
-    out = {"summary": summary, "frontier": fronts, "dominance": dom}
-    tuned = None
-    if (root / "tune").is_dir():
-        choice = choose(cfg)
-        tuned = pd.concat([pareto.reported(summary, c) for c in choice.values()],
-                          ignore_index=True)
-        out["tuned_choice"] = pd.concat(choice.values(), ignore_index=True)
-        out["tuned"] = tuned
-    lines = [("VICASMulti, the paper's weights", "vicas_multi", _knob_label(
-                 {"mdp.reward.w_conflict": 50.0})),
-             ("CorrectedClosest, the paper's table", fr["reference"]["cas"],
-              _knob_label(fr["reference"]["setting"])),
-             ("MVP, default", "mvp", _knob_label(defaults["mvp"]))]
-    comp = []
-    for title, cas, knob in lines:
-        g = summary[(summary["cas"] == cas) & (summary["knob"] == knob)]
-        comp += [dict(row=title, **r) for r in g.to_dict("records")]
-    if tuned is not None:
-        comp += [dict(row=f"{plotting.cas_label(r['cas'])}, tuned", **r)
-                 for r in tuned.to_dict("records")]
-    tt_root = root / "tuned_table" / "airspace"
-    if tt_root.is_dir():
-        tt = analysis.load_kind(tt_root, "airspace", verbose=False)
-        tt = pareto.knob_summary(pareto.knob_rows(tt, {c: {"cas.w_c": []}
-                                                      for c in fr["tuned_table_cas"]}),
-                                 {c: {"cas.w_c": []} for c in fr["tuned_table_cas"]})
-        comp += [dict(row=f"{plotting.cas_label(r['cas'])}, the tuned table", **r)
-                 for r in tt.to_dict("records")]
-    comparison = pd.DataFrame(comp)
-    if not comparison.empty:
-        comparison = comparison.sort_values(["rate", "row"], kind="stable")
-    out["comparison"] = comparison
-    for name in ("frontier", "dominance", "tuned", "comparison"):
-        if name in out and not out[name].empty:
-            plotting.save_table(out[name], f"frontier_{name}" if name != "frontier"
-                                else "frontier", figures)
-    plot_frontiers(summary, fronts, defaults, tuned, figures)
+    out = root / "frontier.json"
+    with atomic_write(out) as tmp:
+        tmp.write_text(json.dumps({**fr, "defaults": default_settings(fr["grids"])}, indent=2))
     return out
-
-
-def plot_frontiers(summary, fronts, defaults: dict, tuned, figures) -> None:
-    """One panel per rate: each CAS's frontier (mean +/- s.e.), its default setting (open
-    circle), its tuned setting (star) and the paper's point (cross)."""
-    import matplotlib.pyplot as plt
-
-    from dac import paper, plotting
-
-    plotting.setup_plots()
-    rates = sorted(summary["rate"].unique())
-    fig, axes = plt.subplots(1, len(rates), figsize=(4.2 * len(rates), 4.0), squeeze=False)
-    ref = paper.performance_wide()
-    for ax, rate in zip(axes[0], rates, strict=True):
-        for cas in sorted(fronts["cas"].unique(), key=plotting.cas_sort_key):
-            color = plotting.CAS_COLORS.get(cas, "0.4")
-            f = fronts[(fronts["cas"] == cas) & (fronts["rate"] == rate)]
-            ax.errorbar(f["route_len_norm"], f["nmac_paper"], xerr=f["route_len_norm_se"],
-                        yerr=f["nmac_paper_se"], color=color, marker=".", lw=1.5,
-                        label=plotting.cas_label(cas))
-            d = summary[(summary["cas"] == cas) & (summary["rate"] == rate)
-                        & (summary["knob"] == _knob_label(defaults[cas]))]
-            ax.plot(d["route_len_norm"], d["nmac_paper"], "o", mfc="none", mec=color, ms=9)
-            if tuned is not None:
-                t = tuned[(tuned["cas"] == cas) & (tuned["rate"] == rate)]
-                ax.plot(t["route_len_norm"], t["nmac_paper"], "*", color=color, ms=13,
-                        mec="k", mew=0.5)
-            p = ref[(ref["cas"] == cas) & (ref["rate"] == rate)]
-            ax.plot(p["route_len_norm"], p["nmac_paper"], "x", color=color, ms=9, mew=2)
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_title(f"rate {rate:g} flights/km²/h")
-        ax.set_xlabel("route length (normalised)")
-    axes[0][0].set_ylabel("NMAC per flight hour x 1e3 (paper metric)")
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    marks = [plt.Line2D([], [], ls="none", marker=m, color="0.3", mfc=f, ms=s)
-             for m, f, s in (("o", "none", 8), ("*", "0.3", 11), ("x", "0.3", 8))]
-    fig.legend(handles + marks, labels + ["default setting", "tuned (held-out seeds)",
-                                          "paper"], loc="lower center",
-               ncol=min(len(labels) + 3, 9), bbox_to_anchor=(0.5, -0.08), fontsize=9)
-    plotting.save_figure(fig, "frontier", figures)
 
 
 def main(argv: list[str]) -> dict:
@@ -312,19 +211,20 @@ def main(argv: list[str]) -> dict:
     except ConfigError as err:
         entry.fail(str(err))
     entry.handle_signals()
+    root = write_settings(cfg).parent
     timings, tuned_table_done = {}, False
     for rate in fr["rates"]:
         for stage, cmds in rate_commands(cfg, argv, rate).items():
             timings[f"{stage}_rate{rate:g}_s"] = round(run_stage(f"{stage} rate {rate:g}",
                                                                  cmds, 1), 1)
         if rate == fr["tuned_table_rate"] and not tuned_table_done:
-            weights = tuned_weights(choose(cfg), rate)
+            weights = tuned_weights(pareto.choose(root), rate)
             print(f"=== tuned table: {weights} (VICASMulti's choice at rate {rate:g})", flush=True)
             timings["tuned_table_s"] = round(run_stage(
                 "tuned_table", [tuned_table_command(cfg, argv, weights)], 1), 1)
             tuned_table_done = True
     t0 = time.perf_counter()
-    report(cfg)
+    pareto.report(root, Path(cfg.paths.figures) / str(cfg.study.name))
     timings["analysis_s"] = round(time.perf_counter() - t0, 1)
     out = Path(cfg.paths.multirun) / str(cfg.study.name) / "timings.json"
     with atomic_write(out) as tmp:

@@ -168,3 +168,132 @@ def reported(summary: pd.DataFrame, choice: pd.DataFrame) -> pd.DataFrame:
     keys = [*GROUP, "knob"]
     picked = choice[keys + ["rule"]]
     return summary.merge(picked, on=keys, how="inner")
+
+
+# ---------------------------------------------------------------- the experiment's report --
+
+def load_settings(root) -> dict:
+    """The settings a frontier run recorded (`<root>/frontier.json`, by dac.frontier)."""
+    import json
+    from pathlib import Path
+
+    path = Path(root) / "frontier.json"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: not a frontier run's folder (run: python -m "
+                                "dac.frontier experiment=frontier)")
+    return json.loads(path.read_text())
+
+
+def setting_label(setting: dict) -> str:
+    """The `knob` label of a setting ({dotted key: value}), as `knob_rows` writes it."""
+    return " ".join(f"{knob_name(k)}={v:g}" for k, v in setting.items())
+
+
+def choose(root) -> dict[str, pd.DataFrame]:
+    """The tuned setting of each tuned CAS per (mode, rate), from the run's tune sweep."""
+    from pathlib import Path
+
+    from dac import analysis
+
+    fr = load_settings(root)
+    rows = knob_rows(analysis.load_kind(Path(root) / "tune", "airspace", verbose=False),
+                     fr["grids"])
+    tune = knob_summary(rows, fr["grids"])
+    ref = tune[(tune["cas"] == fr["reference"]["cas"])
+               & (tune["knob"] == setting_label(fr["reference"]["setting"]))]
+    return {c: choose_tuned(tune, c, ref) for c in fr["tuned"]}
+
+
+def report(root, figures=None) -> dict[str, pd.DataFrame]:
+    """Frontiers, dominance between every two CAS, the tuned choice and the comparison table
+    of a frontier run (`root`: <paths.multirun>/<study.name>); tables (CSV + Markdown) and the
+    figure `frontier` into `figures` when given. Parts not run yet are left out."""
+    from pathlib import Path
+
+    from dac import analysis, plotting
+
+    root = Path(root)
+    fr = load_settings(root)
+    rows = knob_rows(analysis.load_kind(root / "grid", "airspace", verbose=False),
+                     fr["grids"])
+    summary = knob_summary(rows, fr["grids"])
+    fronts = frontier(summary)
+    names = [c for c in fr["grids"] if c in set(fronts["cas"])]
+    dom = [dominance(fronts, a, b) for a in names for b in names if a != b]
+    out = {"summary": summary, "frontier": fronts,
+           "dominance": pd.concat(dom, ignore_index=True) if dom else pd.DataFrame()}
+    tuned = None
+    if (root / "tune").is_dir():
+        choice = choose(root)
+        out["tuned_choice"] = pd.concat(choice.values(), ignore_index=True)
+        tuned = pd.concat([reported(summary, c) for c in choice.values()], ignore_index=True)
+        out["tuned"] = tuned
+    lines = [("VICASMulti, the paper's weights", "vicas_multi",
+              setting_label({"mdp.reward.w_conflict": 50.0})),
+             (f"{plotting.cas_label(fr['reference']['cas'])}, the paper's table",
+              fr["reference"]["cas"], setting_label(fr["reference"]["setting"])),
+             ("MVP, default", "mvp", setting_label(fr["defaults"].get("mvp", {})))]
+    comp = []
+    for title, cas, knob in lines:
+        g = summary[(summary["cas"] == cas) & (summary["knob"] == knob)]
+        comp += [{"row": title, **r} for r in g.to_dict("records")]
+    if tuned is not None:
+        comp += [{"row": f"{plotting.cas_label(r['cas'])}, tuned", **r}
+                 for r in tuned.to_dict("records")]
+    tt_root = root / "tuned_table" / "airspace"
+    if tt_root.is_dir():
+        tt_grids = {c: {"cas.w_c": []} for c in fr["tuned_table_cas"]}
+        tt = knob_summary(knob_rows(analysis.load_kind(tt_root, "airspace", verbose=False),
+                                    tt_grids), tt_grids)
+        comp += [{"row": f"{plotting.cas_label(r['cas'])}, the tuned table", **r}
+                 for r in tt.to_dict("records")]
+    comparison = pd.DataFrame(comp)
+    if not comparison.empty:
+        comparison = comparison.sort_values(["mode", "rate"], kind="stable")
+    out["comparison"] = comparison
+    if figures is not None:
+        for name in ("frontier", "dominance", "tuned", "comparison"):
+            if name in out and not out[name].empty:
+                plotting.save_table(out[name], "frontier" if name == "frontier"
+                                    else f"frontier_{name}", figures)
+        plot_frontiers(summary, fronts, fr["defaults"], tuned, figures)
+    return out
+
+
+def plot_frontiers(summary, fronts, defaults: dict, tuned, figures) -> None:
+    """One panel per rate: each CAS's frontier (mean +/- s.e.), its default setting (open
+    circle), its tuned setting (star) and the paper's point (cross); log axes."""
+    import matplotlib.pyplot as plt
+
+    from dac import paper, plotting
+
+    plotting.setup_plots()
+    rates = sorted(summary["rate"].unique())
+    fig, axes = plt.subplots(1, len(rates), figsize=(4.2 * len(rates), 4.2), squeeze=False)
+    ref = paper.performance_wide()
+    for ax, rate in zip(axes[0], rates, strict=True):
+        for cas in sorted(fronts["cas"].unique(), key=plotting.cas_sort_key):
+            color = plotting.CAS_COLORS.get(cas, "0.4")
+            f = fronts[(fronts["cas"] == cas) & (fronts["rate"] == rate)]
+            ax.errorbar(f[X], f[Y], xerr=f[f"{X}_se"], yerr=f[f"{Y}_se"], color=color,
+                        marker=".", lw=1.5, capsize=2, label=plotting.cas_label(cas))
+            d = summary[(summary["cas"] == cas) & (summary["rate"] == rate)
+                        & (summary["knob"] == setting_label(defaults.get(cas, {})))]
+            ax.plot(d[X], d[Y], "o", mfc="none", mec=color, ms=10, mew=1.5)
+            if tuned is not None:
+                t = tuned[(tuned["cas"] == cas) & (tuned["rate"] == rate)]
+                ax.plot(t[X], t[Y], "*", color=color, ms=14, mec="k", mew=0.6)
+            p = ref[(ref["cas"] == cas) & (ref["rate"] == rate)]
+            ax.plot(p[X], p[Y], "x", color=color, ms=9, mew=2)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(f"rate {rate:g} flights/km²/h")
+        ax.set_xlabel("route length (normalised)")
+    axes[0][0].set_ylabel("NMAC rate (paper's metric)")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    marks = [plt.Line2D([], [], ls="none", marker=m, color="0.3", mfc=fc, ms=ms)
+             for m, fc, ms in (("o", "none", 9), ("*", "0.3", 12), ("x", "0.3", 9))]
+    fig.legend(handles + marks, labels + ["default setting", "tuned (held-out seeds)",
+                                          "paper"], loc="lower center",
+               ncol=min(len(labels) + 3, 9), bbox_to_anchor=(0.5, -0.1), fontsize=9)
+    plotting.save_figure(fig, "frontier", figures)

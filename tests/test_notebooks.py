@@ -197,6 +197,53 @@ def write_synthetic_results(root: Path, cas=CAS, rates=(5, 40), seeds=(0, 1),
     return root
 
 
+FRONTIER_GRIDS = {"vicas_multi": {"mdp.reward.w_conflict": [25.0, 50.0]},
+                  "corrected_closest": {"cas.w_c": [0.0, 0.05]},
+                  "mvp": {"cas.lookahead_s": [10.0, 20.0], "cas.pz_margin": [1.2]}}
+
+
+def write_frontier_results(root: Path, rates=(20, 40)) -> Path:
+    """FIXTURE: a fake frontier run (`dac.frontier`): its frontier.json, the knob grids on
+    seeds 0-1 (grid/) and on the held-out seed 100 (tune/), NMAC falling and route growing
+    with each CAS's knob."""
+    import json
+    import shlex
+
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    settings = {"rates": list(rates), "seeds": [0, 1], "tune_seeds": [100],
+                "grids": FRONTIER_GRIDS, "tuned": ["vicas_multi", "mvp"],
+                "reference": {"cas": "corrected_closest", "setting": {"cas.w_c": 0.05}},
+                "tuned_table_rate": 40, "tuned_table_cas": ["corrected_closest"],
+                "defaults": {"vicas_multi": {"mdp.reward.w_conflict": 50.0},
+                             "corrected_closest": {"cas.w_c": 0.05},
+                             "mvp": {"cas.lookahead_s": 10.0, "cas.pz_margin": 1.2}}}
+    (root / "frontier.json").write_text(json.dumps(settings))
+    rng = np.random.default_rng(7)
+    for sweep, seeds in (("grid", (0, 1)), ("tune", (100,))):
+        for cas, grid in FRONTIER_GRIDS.items():
+            keys = list(grid)
+            points = [dict(zip(keys, vals, strict=True)) for vals in
+                      __import__("itertools").product(*grid.values())]
+            for i, point in enumerate(points):
+                for rate in rates:
+                    for seed in seeds:
+                        row = dict(cas=cas, rate=rate, seed=seed, duration_s=300.0,
+                                   nmac_paper=rate / (1 + i) + rng.normal(0, 0.1),
+                                   route_len_norm=1.05 + 0.05 * i + 0.01 * rate / 10,
+                                   nmac_events_per_fh=1.0, alert_frac=0.1, flight_hours=20.0,
+                                   flights_created=200, flights_arrived=150, mean_airborne=50.0,
+                                   wall_s=1.0)
+                        knobs = [f"{k}={v!r}" for k, v in point.items()]
+                        df = pd.DataFrame([row]).assign(**_cells("airspace", cas, rate=rate,
+                                                                 seed=seed))
+                        df["overrides"] = df["overrides"] + " " + " ".join(knobs)
+                        name = shlex.quote(",".join([f"cas={cas}", *knobs, f"rate={rate}",
+                                                     f"seed={seed}"]))
+                        _write(df, root / sweep / name / "airspace.parquet")
+    return root
+
+
 EXPECTED = {  # notebook -> figures it must write from the fixture
     "01_airspace": ["performance_vs_rate", "pareto", "encounter_distribution"],
     "02_alerts": ["alert_frequency"],
@@ -206,9 +253,12 @@ EXPECTED = {  # notebook -> figures it must write from the fixture
     "06_training": ["training_curves"],
     "07_reward_weights": ["reward_tradeoff", "reward_grid_heatmaps", "reward_alert_frequency",
                           "reward_slices"],
+    "08_frontiers": ["frontier"],
 }
 TABLES = {"01_airspace": ["performance", "encounter_distribution"], "03_stress": ["severity"],
-          "07_reward_weights": ["reward_grid", "reward_dominance", "reward_trials"]}
+          "07_reward_weights": ["reward_grid", "reward_dominance", "reward_trials"],
+          "08_frontiers": ["frontier", "frontier_dominance", "frontier_tuned",
+                           "frontier_comparison"]}
 
 
 @pytest.fixture(scope="module")
@@ -217,8 +267,12 @@ def rendered(tmp_path_factory):
     root = write_synthetic_results(tmp_path_factory.mktemp("results"))
     figures = tmp_path_factory.mktemp("figures")
     os.environ.setdefault("MPLBACKEND", "Agg")
+    # the frontier run beside, not inside, the results (its rows would join 01's variants)
+    frontier = write_frontier_results(tmp_path_factory.mktemp("frontier_run") / "frontier")
+    os.environ["DAC_FRONTIER"] = str(frontier)
     rc = report.main(["--results", str(root), "--figures", str(figures),
                       "--training-logs", str(root / "artifacts")])
+    del os.environ["DAC_FRONTIER"]
     import json
 
     return rc, figures, {r["name"]: r for r in json.loads((figures / "report.json").read_text())}

@@ -120,3 +120,20 @@ def test_frontier_rates_run_in_order_and_seeds_held_out():
     bad = compose(["experiment=frontier", "study.frontier.tune_seeds=[2,100]"])
     with pytest.raises(ConfigError, match="study.frontier.tune_seeds"):
         frontier.settings(bad)
+
+
+def test_report_reads_a_run_and_applies_the_rule(tmp_path):
+    from test_notebooks import write_frontier_results
+
+    root = write_frontier_results(tmp_path / "frontier")
+    out = pareto.report(root)
+    tuned = out["tuned"].set_index(["cas", "rate"])
+    # the fixture's settings i = 0, 1 have route 1.05 + 0.05 i + 0.01 rate / 10 and NMAC
+    # rate / (1 + i): at the reference's route (CorrectedClosest w_c = 0.05, i = 1) both
+    # qualify, so the lower NMAC (i = 1) is chosen for VICASMulti and for MVP
+    assert tuned.loc[("vicas_multi", 40), "knob"] == "w_conflict=50"
+    assert tuned.loc[("mvp", 40), "knob"] == "lookahead_s=20 pz_margin=1.2"
+    # reported on the reported seeds (0, 1), not the held-out one
+    assert (out["tuned"]["n"] == 2).all()
+    rows = set(out["comparison"]["row"])
+    assert {"VICASMulti, the paper's weights", "VICASMulti, tuned", "MVP, tuned"} <= rows
