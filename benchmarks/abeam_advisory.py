@@ -1,7 +1,9 @@
 """The solved mid3 table's advisory for a same-heading intruder abeam (docs/visualisation.md)."""
 import numpy as np
-from dac.vi import load_table
+
 from dac.mdp import ACTION_NAMES
+from dac.vi import load_table
+
 t = load_table([], progress=False)
 print("| rho (m) | intruder at | psi | advisory | Q(best) - Q(COC) | Q(MAINTAIN) - Q(COC) |")
 print("|---|---|---|---|---|---|")

@@ -32,7 +32,8 @@ from omegaconf import OmegaConf
 
 from dac import entry, pareto
 from dac.artifacts import atomic_write
-from dac.config import ConfigError, check_jobs, compose, require
+from dac.checks import check_jobs
+from dac.config import ConfigError, compose, require
 from dac.study import child_overrides, run_stage, train_seeds
 
 PY = [sys.executable, "-m"]

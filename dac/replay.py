@@ -350,7 +350,7 @@ def replay(overrides: list[str], replay_overrides: list[str] = ()) -> dict:
     caps, cfgs = [], []
     for name in names:
         cfg = compose(list(overrides) + [f"cas={name}"]) if rp.cas else base
-        from dac.config import validate as validate_cfg
+        from dac.checks import validate as validate_cfg
 
         validate_cfg(cfg)
         caps.append(capture(cfg, rp))

@@ -50,6 +50,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
 from dac import analysis, paper, plotting
+from dac.results import ResultsError
 
 plotting.setup_plots()
 raw = analysis.load_kind(RESULTS, "airspace", QUERY)
@@ -383,7 +384,7 @@ elif not summary.empty:
 # %%
 try:
     series = analysis.load_timeseries(RESULTS, QUERY)
-except results_io.ResultsError:
+except ResultsError:
     series = pd.DataFrame()
 if not series.empty:
     series = series[series["mode"] != analysis.CASIM_MODE]

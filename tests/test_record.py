@@ -135,7 +135,8 @@ def test_run_cell_writes_the_series_beside_the_row_and_loaders_keep_them_apart(t
 
 
 def test_bad_series_and_lock_settings_name_the_key():
-    from dac.config import ConfigError, validate
+    from dac.checks import validate
+    from dac.config import ConfigError
 
     with pytest.raises(ConfigError, match="sim.timeseries.every_s"):
         validate(compose(["sim=airspace", "cas=nocas", "sim.timeseries.every_s=0.5"]))
