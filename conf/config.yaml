@@ -91,4 +91,4 @@ hydra:
                        study.wc_selection.rates, study.wc_selection.metric,
                        study.mode_overrides.default, study.mode_overrides.casim,
                        mdp.solver.chunk_states, correction.dqn.log_every,
-                       correction.dqn.checkpoint_every, cas.train_if_missing]
+                       correction.dqn.checkpoint_every, cas.train_if_missing, cas._target_]

@@ -10,24 +10,23 @@ per-aircraft Python loop. With the table's `backend: numba` (the default) `advis
 compiled kernel `dac.kernels.fused_advice` instead (lookup, fusion and argmax in one pass);
 the numpy path stays as the reference (`backend=numpy`).
 
-Adding a CAS: write a factory `f(cfg) -> object with .name and .advise(obs)` and add it to
-`CAS_FACTORIES` under its config name (the `cas.name` of its `conf/cas/<name>.yaml`), e.g.
-
-    CAS_FACTORIES["corrected_sector"] = lazy("dac.correction.cas:corrected_sector")
-
-(`lazy` imports the module only when that CAS is built, so heavy imports such as torch stay
-out of the table-based runs).
+The registry is the config group: each `conf/cas/<name>.yaml` names its factory in
+`cas._target_`, and `make_cas(cfg)` calls it with the whole composed config
+(`hydra.utils.instantiate`). Adding a CAS: write a factory `f(cfg) -> object with .name and
+.advise(obs)` and a `conf/cas/<name>.yaml` with `name: <name>` and `_target_: module.f` (the
+module is imported only when that CAS is built, so heavy imports such as torch stay out of the
+table-based runs).
 """
 
 from __future__ import annotations
 
-import importlib
-from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
+from hydra.errors import InstantiationException
+from hydra.utils import get_method, instantiate
 
-from dac.config import ConfigError
+from dac.config import ConfigError, group_options
 from dac.mdp import COC, N_ACTIONS
 
 
@@ -119,46 +118,37 @@ def _table(cfg, q_dtype: str = "float64"):
     return table_from_config(cfg, progress=False, q_dtype=q_dtype)
 
 
-def _table_cas(cfg) -> TableCAS:
-    # cas.q_dtype: the table's storage for lookups (float64 unless the config says float32)
+def no_cas(cfg) -> NoCAS:
+    """Factory of `cas=nocas` (conf/cas/nocas.yaml)."""
+    return NoCAS()
+
+
+def table_cas(cfg) -> TableCAS:
+    """Factory of the table CAS (`cas=vicas_multi`, `vicas_sum`, `vicas_closest`): the Q table
+    of `cfg.mdp`, stored in `cas.q_dtype` (float64 unless the config says float32)."""
     return TableCAS(str(cfg.cas.name), _table(cfg, str(cfg.cas.get("q_dtype", "float64"))),
                     str(cfg.cas.fusion))
 
 
-def lazy(target: str) -> Callable:
-    """A factory that imports `module:attribute` only when called."""
-
-    def factory(cfg):
-        module, attr = target.split(":")
-        return getattr(importlib.import_module(module), attr)(cfg)
-
-    factory.__qualname__ = f"lazy({target})"
-    return factory
-
-
-CAS_FACTORIES: dict[str, Callable] = {
-    "nocas": lambda cfg: NoCAS(),
-    "vicas_closest": _table_cas,
-    "vicas_multi": _table_cas,
-    "vicas_sum": _table_cas,
-    # deep correction (dac.correction.policy): loads the trained network, or trains it once
-    "corrected_sector": lazy("dac.correction.policy:corrected_cas"),
-    "corrected_closest": lazy("dac.correction.policy:corrected_cas"),
-    "mvp": lazy("dac.mvp:mvp_cas"),   # geometric baseline: state-based detection + MVP
-}
+def cas_factory(cfg):
+    """The factory `cas._target_` names; a ConfigError listing the cas options if there is
+    none or it cannot be imported."""
+    target = cfg.cas.get("_target_")
+    try:
+        return get_method(str(target)) if target else None
+    except (ImportError, ValueError, InstantiationException):
+        return None
 
 
-def cas_names() -> list[str]:
-    return sorted(CAS_FACTORIES)
-
-
-def check_cas_name(name: str) -> None:
-    if name not in CAS_FACTORIES:
-        raise ConfigError(f"cas.name={name!r}: unknown CAS; valid: {', '.join(cas_names())}")
+def check_cas(cfg) -> None:
+    """`cas._target_` names an importable factory (else a ConfigError listing the options)."""
+    if cas_factory(cfg) is None:
+        raise ConfigError(
+            f"cas._target_={cfg.cas.get('_target_')!r} (cas.name={cfg.cas.get('name')!r}): "
+            f"no CAS factory; valid cas options: {', '.join(group_options('cas'))}")
 
 
 def make_cas(cfg) -> CAS:
-    """Build the CAS named by `cfg.cas.name` from its registered factory."""
-    name = str(cfg.cas.name)
-    check_cas_name(name)
-    return CAS_FACTORIES[name](cfg)
+    """Build the CAS of `cfg.cas` by its factory `cas._target_`, called with `cfg`."""
+    check_cas(cfg)
+    return instantiate({"_target_": str(cfg.cas._target_)}, cfg)

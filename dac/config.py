@@ -82,14 +82,15 @@ def subtree(cfg: DictConfig, key: str) -> dict:
 # ---------------------------------------------------------------- result keys -------------
 # The config keys that change no result, stated once: where files go, Hydra and its launcher,
 # the study's bookkeeping (its stage lists, seeds and rates to sweep: each cell has its own
-# seed and rate), progress bars, thread counts and logging cadence. The result key
+# seed and rate), progress bars, thread counts and logging cadence, the CAS factory's import
+# path (`cas._target_`: `cas.name` already names the CAS). The result key
 # (`dac.results.result_config`), the table key (`dac.vi.table_key`), the network key and the
 # training checkpoint's key (`dac.correction.policy.network_key`) all drop them; conf/config.yaml's
 # `override_dirname.exclude_keys` is checked against them (tests/test_results.py).
 NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progress",
                    "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
                    "correction.dqn.log_every", "correction.dqn.checkpoint_every",
-                   "cas.threads", "cas.train_if_missing")
+                   "cas.threads", "cas.train_if_missing", "cas._target_")
 # names that label a subtree: the artifact built from it (table, network) does not depend
 # on them (a result still records them)
 NAME_KEYS = ("mdp.name", "correction.name")

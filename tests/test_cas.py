@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dac.cas import CAS_FACTORIES, NoCAS, TableCAS, cas_names, make_cas
+from dac.cas import NoCAS, TableCAS, cas_factory, make_cas
 from dac.config import ConfigError, compose, group_options
 from dac.mdp import ACTION_NAMES, COC
 from dac.sim.traffic import observe
@@ -97,27 +97,30 @@ def test_nocas_and_empty_observations():
     assert np.all(TableCAS("c", StubTable(), "closest").advise(obs) == COC)
 
 
-def test_registry_lists_valid_names_and_accepts_new_cas():
+def always_sl(cfg):
+    """A test CAS: strong right for everyone, named by the config."""
+    return type("SL", (), {"name": str(cfg.cas.name),
+                           "advise": lambda self, obs: np.full(obs.n, 0)})()
+
+
+@pytest.mark.parametrize("target", ["dac.cas.no_such_factory", "no_such_module.f", None])
+def test_registry_lists_valid_names_and_accepts_new_cas(target):
     cfg = compose(["cas=nocas"])
-    cfg.cas.name = "no_such_cas"
-    with pytest.raises(ConfigError, match="nocas.*vicas_closest.*vicas_multi"):
+    cfg.cas._target_ = target
+    with pytest.raises(ConfigError, match="cas._target_.*nocas.*vicas_closest.*vicas_multi"):
         make_cas(cfg)
-    CAS_FACTORIES["always_sl"] = lambda cfg: type("SL", (), {
-        "name": "always_sl", "advise": lambda self, obs: np.full(obs.n, 4)})()
-    try:
-        cfg.cas.name = "always_sl"
-        assert make_cas(cfg).name == "always_sl"
-        assert "always_sl" in cas_names()
-    finally:
-        del CAS_FACTORIES["always_sl"]
+    cfg.cas._target_ = f"{__name__}.always_sl"    # a new CAS: its factory's import path
+    cfg.cas.name = "always_sl"
+    assert make_cas(cfg).name == "always_sl"
 
 
 def test_every_cas_config_option_is_registered():
-    """`cas=all` / `cas=glob(*)` sweep the config group: each option needs a factory."""
+    """`cas=all` / `cas=glob(*)` sweep the config group: each option names its factory."""
     options = group_options("cas")
-    assert {"nocas", "vicas_closest", "vicas_multi", "vicas_sum"} <= set(options)
+    assert {"nocas", "vicas_closest", "vicas_multi", "vicas_sum", "mvp", "corrected_sector",
+            "corrected_closest"} <= set(options)
     for name in options:
-        assert compose([f"cas={name}"]).cas.name in CAS_FACTORIES
+        assert callable(cas_factory(compose([f"cas={name}"]))), name
 
 
 @pytest.fixture(scope="module")

@@ -160,8 +160,7 @@ def test_corrected_cas_factory(small_outputs, smoke_cfg, small_table):
     load_or_train(smoke_cfg, small_table, progress=False)       # the smoke net, cached
     cas = corrected_cas(cfg)
     assert cas.name == "corrected_closest" and cas.w_c == 0.05
-    if "corrected_closest" in cas_registry.CAS_FACTORIES:
-        assert cas_registry.make_cas(cfg).name == "corrected_closest"
+    assert cas_registry.make_cas(cfg).name == "corrected_closest"
     states = relative_state(np.zeros((1, 2)), [0.0], [50.0], [[400.0, 0.0]], [np.pi], [50.0])
     adv = cas.advise(_obs_for(states, np.zeros(1, int), 2, np.zeros(2)))
     assert adv.shape == (2,) and adv[1] == COC

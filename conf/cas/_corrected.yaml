@@ -4,6 +4,8 @@
 # the matching correction config; the trained network (an artifact keyed by the correction,
 # mdp and steering configs and the training seed) is loaded, or trained once if missing.
 cas:
+  # the factory (dac.cas.make_cas calls it with the composed config)
+  _target_: dac.correction.policy.corrected_cas
   # correction weight at evaluation, separate from correction.w_c (training): the policy is
   # argmax_a (1 - w_c) Q_lo + w_c delta. The paper's authors flew 0.005 to 0.09;
   # `python -m dac.study` chooses it by a sweep on held-out traffic seeds

@@ -1,6 +1,7 @@
 # MVP: state-based conflict detection (closest point of approach over the look-ahead) and
 # Modified Voltage Potential resolution, the geometric baseline of BlueSky (dac/mvp.py).
 name: mvp
+_target_: dac.mvp.mvp_cas
 # continuous: fly the MVP turn rate (limited to the advisories' largest rate);
 # quantised: fly the nearest of the five advisories' turn rates
 variant: continuous

@@ -1,2 +1,3 @@
 # No CAS: every aircraft always flies clear of conflict (steers to its destination).
 name: nocas
+_target_: dac.cas.no_cas

@@ -23,9 +23,9 @@ def experiment_module(name: str):
 
 def validate(cfg) -> None:
     """Check every input of the experiment (and the CAS name) before anything runs."""
-    from dac.cas import check_cas_name
+    from dac.cas import check_cas
 
-    check_cas_name(str(cfg.cas.name))
+    check_cas(cfg)
     experiment_module(str(cfg.sim.name)).validate(cfg)
 
 
