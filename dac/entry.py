@@ -9,16 +9,24 @@ allowed range, exit code 2, no traceback. `--help` prints the command's own help
 
 `handle_signals()` makes SIGINT/SIGTERM end the command's child processes (joblib's loky
 workers, a study's stage commands) before it exits, so nothing keeps running or writing.
+
+`command(task, doc, prog)` makes a command's console script from its task: guard, signals,
+then Hydra (`task(cfg)` per job) or, for the study, `task(argv)`; a ConfigError raised by the
+task ends the command as a bad value does (one line, exit code 2).
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import signal
 import sys
+from collections.abc import Callable
+
+import hydra
 
 from dac.checks import check_jobs
-from dac.config import ConfigError, cells, group_options
+from dac.config import CONF_DIR, ConfigError, cells, group_options
 
 EXIT_BAD_INPUT = 2
 # overrides that configure Hydra or the launcher, not the result (not composed into cells)
@@ -138,3 +146,32 @@ def handle_signals() -> None:
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
+
+
+# ---------------------------------------------------------------- the command factory ----
+
+def command(task: Callable, doc: str, prog: str, hydra_app: bool = True) -> Callable:
+    """The console script of a command (`cli(argv=None)`, argv defaulting to sys.argv[1:]):
+    validate every cell of argv (`guard`), end the children on SIGINT/SIGTERM, then run
+    `task(cfg)` as the Hydra task of each job (`hydra_app`) or `task(argv)` (the study, which
+    runs commands rather than being one). A ConfigError from the task: `fail`, exit code 2."""
+
+    def no_config_error(*args):
+        try:
+            return task(*args)
+        except ConfigError as err:
+            fail(str(err))
+
+    if hydra_app:  # wraps: Hydra names the job (its log file) after the task's module
+        job = hydra.main(config_path=str(CONF_DIR), config_name="config",
+                         version_base="1.3")(functools.wraps(task)(no_config_error))
+
+    def cli(argv: list[str] | None = None):
+        argv = guard(sys.argv[1:] if argv is None else list(argv), doc, prog)
+        handle_signals()
+        if not hydra_app:
+            return no_config_error(argv)
+        sys.argv[1:] = argv
+        return job()
+
+    return cli

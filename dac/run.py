@@ -22,14 +22,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import hydra
 import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from dac import entry, results, search
 from dac.checks import validate
-from dac.config import CONF_DIR, ConfigError
 
 SUMMARY = {
     "airspace": ("nmac_paper", "nmac_events_per_fh", "route_len_norm", "alert_frac",
@@ -88,24 +86,17 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
     return out
 
 
-@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> dict | tuple[float, ...] | None:
     """Hydra's task function: one cell. Returns the search objectives for a `search` job
     (what the Optuna sweeper reads), else the cell's summary dict."""
     hc = HydraConfig.get()
-    try:
-        out = run_cell(cfg, Path(hc.runtime.output_dir), dict(hc.runtime.choices),
-                       list(hc.overrides.task))
-    except ConfigError as err:
-        entry.fail(str(err))
+    out = run_cell(cfg, Path(hc.runtime.output_dir), dict(hc.runtime.choices),
+                   list(hc.overrides.task))
     objectives = out.pop("objectives", None)
     return objectives if objectives is not None else out
 
 
-def cli() -> None:
-    sys.argv[1:] = entry.guard(sys.argv[1:], __doc__, "python -m dac.run")
-    entry.handle_signals()
-    main()
+cli = entry.command(main, __doc__, "python -m dac.run")
 
 
 if __name__ == "__main__":

@@ -12,11 +12,9 @@ from __future__ import annotations
 import json
 import sys
 
-import hydra
 from omegaconf import DictConfig
 
 from dac import entry
-from dac.config import CONF_DIR, ConfigError
 
 
 def run(cfg: DictConfig, progress: bool | None = None) -> dict:
@@ -31,20 +29,14 @@ def run(cfg: DictConfig, progress: bool | None = None) -> dict:
     return {k: table.meta.get(k) for k in keys}
 
 
-@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> dict:
-    try:
-        out = run(cfg)
-    except ConfigError as err:
-        entry.fail(str(err))
+    """Hydra's task function."""
+    out = run(cfg)
     print(json.dumps(out))
     return out
 
 
-def cli() -> None:
-    sys.argv[1:] = entry.guard(sys.argv[1:], __doc__, "python -m dac.solve")
-    entry.handle_signals()
-    main()
+cli = entry.command(main, __doc__, "python -m dac.solve")
 
 
 if __name__ == "__main__":

@@ -208,14 +208,10 @@ def run_stage(name: str, commands: list[list[str]], parallel: int) -> float:
 
 
 def main(argv: list[str]) -> dict:
-    argv = entry.guard(argv, __doc__, "python -m dac.study")
-    try:
-        check_study(argv)
-        commands = stage_commands(argv)
-        cfg = compose(argv)
-    except ConfigError as err:
-        entry.fail(str(err))
-    entry.handle_signals()
+    """The study's stages, in order, for the (guarded) command line `argv`."""
+    check_study(argv)
+    commands = stage_commands(argv)
+    cfg = compose(argv)
     timings = {}
     t0 = time.perf_counter()
     for stage in list(commands):
@@ -240,5 +236,7 @@ def main(argv: list[str]) -> dict:
     return timings
 
 
+cli = entry.command(main, __doc__, "python -m dac.study", hydra_app=False)
+
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    cli()

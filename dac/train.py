@@ -13,11 +13,9 @@ from __future__ import annotations
 
 import sys
 
-import hydra
 from omegaconf import DictConfig
 
 from dac import entry
-from dac.config import CONF_DIR, ConfigError
 
 
 def run(cfg: DictConfig, progress: bool | None = None) -> dict:
@@ -30,21 +28,15 @@ def run(cfg: DictConfig, progress: bool | None = None) -> dict:
     return {"network": str(path), "log": str(log_path_of(path)), "cached": cached}
 
 
-@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> dict:
-    try:
-        out = run(cfg)
-    except ConfigError as err:
-        entry.fail(str(err))
+    """Hydra's task function."""
+    out = run(cfg)
     state = "found cached" if out["cached"] else "trained"
     print(f"{state} correction network: {out['network']}\ntraining log: {out['log']}")
     return out
 
 
-def cli() -> None:
-    sys.argv[1:] = entry.guard(sys.argv[1:], __doc__, "python -m dac.train")
-    entry.handle_signals()
-    main()
+cli = entry.command(main, __doc__, "python -m dac.train")
 
 
 if __name__ == "__main__":
