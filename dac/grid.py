@@ -16,7 +16,7 @@ from dac.geometry import TWO_PI
 
 # snap a coordinate onto a node when this close (in units of the spacing), so that points
 # on a node get a single vertex with weight exactly 1
-_SNAP = 1e-9
+SNAP = 1e-9
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ class Axis:
         else:
             u = (np.clip(x, self.lo, self.hi) - self.lo) / self.spacing
         nearest = np.rint(u)
-        u = np.where(np.abs(u - nearest) < _SNAP, nearest, u)
+        u = np.where(np.abs(u - nearest) < SNAP, nearest, u)
         if self.periodic:
             base = np.floor(u)
             frac = u - base

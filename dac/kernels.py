@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from dac.geometry import TWO_PI
-from dac.grid import _SNAP
+from dac.grid import SNAP
 from dac.mdp import N_ACTIONS
 
 FUSION_CODES = {"min": 0, "sum": 1, "closest": 2}
@@ -62,9 +62,9 @@ def _corners(x, lo, hi, sp, nn, per, strides, idx, w):
             u = (xi if 0.0 <= xi < TWO_PI else xi % TWO_PI) / sp[i]
         else:
             u = (min(max(xi, lo[i]), hi[i]) - lo[i]) / sp[i]
-        # nearest node (np.rint differs only at half-integers, which are never within _SNAP)
+        # nearest node (np.rint differs only at half-integers, which are never within SNAP)
         nearest = math.floor(u + 0.5)
-        if abs(u - nearest) < _SNAP:
+        if abs(u - nearest) < SNAP:
             u = nearest
         if per[i]:
             base = math.floor(u)
