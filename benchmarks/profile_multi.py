@@ -4,9 +4,10 @@
         [--backend numpy|numba] [--observe numpy|numba] [--table path.npy]
         [hydra overrides ...]
 
-Replays `Airspace.step` with a timer around each stage: take-offs, pair search (k-d tree),
-relative states (`observe`), interpolation weights, Q gather (+ weighted sum), fusion,
-argmax, steering (turn + move + arrivals) and metrics. The numpy backend times the reference
+Runs `Airspace.step` with its stage timer on (`dac.sim.airspace.StageTimer`): take-offs,
+pair search (k-d tree), relative states (`observe`), metrics, the CAS's own stages
+(interpolation weights, Q gather + weighted sum, fusion, argmax; `TimedTableCAS`), the rest
+of "decide" and steering (turn + move + arrivals). The numpy backend times the reference
 path's stages separately; the numba backend's fused kernel does weights, gather, fusion and
 argmax in one call (reported as one stage). `--observe` picks the relative states' path
 apart from the lookups' (default: the backend's, as `Airspace` does; both give the same
@@ -18,97 +19,60 @@ from __future__ import annotations
 import argparse
 import os
 import time
-from collections import defaultdict
 
 import numpy as np
 
-from dac import metrics
 from dac.cas import TableCAS, closest_rows, greedy, segment_reduce
 from dac.config import compose
 from dac.grid import Grid
-from dac.mdp import COC, PairwiseModel
-from dac.sim.airspace import Airspace
-from dac.sim.traffic import observe, sense_pairs
+from dac.mdp import PairwiseModel
+from dac.sim.airspace import Airspace, StageTimer
 from dac.vi import QTable, table_from_config
 
 
-def timed_step(sim: Airspace, cas: TableCAS, backend: str, acc: dict,
-               observe_backend: str = "numpy") -> int:
-    """One airspace step with per-stage timers (same arithmetic as `Airspace.step`)."""
-    tick = time.perf_counter
-    t = tick()
-    sim._take_off()
-    n = sim.n
-    dest = sim.dest
-    speed = np.full(n, sim.speed)
-    t1 = tick()
-    acc["take-off"] += t1 - t
-    pairs = sense_pairs(sim.xy, sim.sensing_range)
-    t2 = tick()
-    acc["pair search"] += t2 - t1
-    obs = observe(sim.xy, sim.heading, speed, dest, pairs, prev_dist=sim.prev_dist, ids=sim.ids,
-                  backend=observe_backend)
-    t3 = tick()
-    acc["relative states"] += t3 - t2
-    sim.aircraft_steps += n
-    sim.enc_counts += metrics.encounter_counts(obs.counts)
-    d = sim.xy[pairs[:, 1]] - sim.xy[pairs[:, 0]]
-    close = pairs[np.hypot(d[:, 0], d[:, 1]) < sim.nmac_radius]
-    sim.nmac.update(metrics.pair_keys(sim.ids[close[:, 0]], sim.ids[close[:, 1]]))
-    t4 = tick()
-    acc["metrics"] += t4 - t3
-    table = cas.table
-    if backend == "numba":
-        advisory = cas.advise(obs)
-        acc["fused kernel (weights+gather+fusion+argmax)"] += tick() - t4
-    else:
+class TimedTableCAS:
+    """A table CAS whose `advise` marks its own stages on the airspace's StageTimer (within
+    `Airspace.step`'s "decide"): the numpy path stage by stage, the numba path's fused
+    kernel as one stage. Same advisories as `cas.advise`."""
+
+    def __init__(self, cas: TableCAS, timer: StageTimer, backend: str):
+        self.cas, self.timer, self.backend, self.name = cas, timer, backend, cas.name
+        self.pairs: list[int] = []
+
+    def advise(self, obs) -> np.ndarray:
+        cas, mark = self.cas, self.timer.mark
+        self.pairs.append(obs.own.shape[0])
+        mark("decide")  # (nothing: the boundary of the CAS's own stages)
+        if self.backend == "numba":
+            advisory = cas.advise(obs)
+            mark("fused kernel (weights+gather+fusion+argmax)")
+            return advisory
+        table = cas.table
         if cas.fusion == "closest":
             has, rows = closest_rows(obs)
             states = obs.states[rows]
         else:
             states = obs.states
-        t5 = tick()
-        acc["fusion"] += t5 - t4
+        mark("fusion")
         if states.shape[0]:
             sub = table._speed_slice(states)
             grid, q = sub if sub is not None else (table.grid, table.q)
             idx, w = grid.interpolants(states if sub is None else states[:, :3], prune=True)
-            t6 = tick()
-            acc["interpolation weights"] += t6 - t5
+            mark("interpolation weights")
             g = q[idx]
-            t7 = tick()
-            acc["Q gather"] += t7 - t6
+            mark("Q gather")
             out = np.einsum("mk,mka->ma", w, g)
             out[states[:, 0] > table.grid.rho_max] = table.q_terminal
-            t8 = tick()
-            acc["weighted sum"] += t8 - t7
+            mark("weighted sum")
         else:
             out = np.empty((0, 6))
-            t8 = tick()
         if cas.fusion != "closest":
             ufunc = np.minimum if cas.fusion == "min" else np.add
             has, out = segment_reduce(obs, out, ufunc)
-        t9 = tick()
-        acc["fusion"] += t9 - t8
+        mark("fusion")
         advisory = greedy(has, out)
-        acc["argmax"] += tick() - t9
-    t10 = tick()
-    sim.alert_steps += int(np.count_nonzero(advisory != COC))
-    dist_now = obs.dest_dist
-    sim.heading = sim.kin.new_headings(sim.xy, sim.heading, dest, advisory)
-    sim.xy = sim.kin.move(sim.xy, sim.heading, speed)
-    sim.flown = sim.flown + speed * sim.kin.dt
-    sim.prev_dist = dist_now
-    arrived = np.hypot(*(dest - sim.xy).T) < sim.arrival_radius
-    if arrived.any():
-        sim.arrived_flown.append(sim.flown[arrived])
-        sim.arrived_ids.append(sim.ids[arrived])
-        keep = ~arrived
-        sim.ids, sim.xy, sim.heading = sim.ids[keep], sim.xy[keep], sim.heading[keep]
-        sim.flown, sim.prev_dist = sim.flown[keep], sim.prev_dist[keep]
-    acc["steering + arrivals"] += tick() - t10
-    sim.t += 1
-    return obs.own.shape[0]
+        mark("argmax")
+        return advisory
 
 
 def main():
@@ -131,15 +95,18 @@ def main():
         table = QTable(grid, model, np.load(args.table), backend=args.backend)
     else:
         table = table_from_config(cfg, progress=False)
-    cas = TableCAS("profile", table, args.fusion)
+    timer = StageTimer()
+    cas = TimedTableCAS(TableCAS("profile", table, args.fusion), timer, args.backend)
     sim = Airspace(cfg, cas)
-    acc: dict = defaultdict(float)
-    pairs, airborne = [], []
+    sim.backend = observe_backend   # the relative states' path (same arrays either way)
+    sim.timer = timer
+    airborne = []
     t0, c0 = time.perf_counter(), time.process_time()
     while sim.t < sim.n_steps:
         airborne.append(sim.n)
-        pairs.append(timed_step(sim, cas, args.backend, acc, observe_backend))
+        sim.step()
     wall = time.perf_counter() - t0
+    acc, pairs = timer.seconds, cas.pairs or [0]
     cpu = time.process_time() - c0
     total = sum(acc.values())
     steps = sim.aircraft_steps

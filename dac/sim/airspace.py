@@ -111,6 +111,24 @@ def validate(cfg) -> None:
         require(isinstance(value, bool), f"sim.casim.{key}", "must be true or false", value)
 
 
+class StageTimer:
+    """Seconds spent in each stage of `Airspace.step` (benchmarks/profile_multi.py): set
+    `airspace.timer = StageTimer()`; `mark(stage)` charges the time since the previous mark
+    (or `start()`) to `stage`, so a CAS may mark its own stages within "decide"."""
+
+    def __init__(self):
+        self.seconds: dict[str, float] = {}
+        self._last = time.perf_counter()
+
+    def start(self) -> None:
+        self._last = time.perf_counter()
+
+    def mark(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.seconds[stage] = self.seconds.get(stage, 0.0) + now - self._last
+        self._last = now
+
+
 @dataclass
 class StepInfo:
     """What one step saw (for tests and traces)."""
@@ -136,6 +154,8 @@ class Airspace:
         self.nmac_radius = float(sim.nmac_radius)
         self.arrival_radius = float(sim.arrival_radius)
         self.shared_sensor = bool(sim.casim.shared_sensor)
+        # stage timing of `step` (a StageTimer; None: off, the default)
+        self.timer: StageTimer | None = None
         # how `observe` sorts the pairs and forms their states (same arrays either way)
         self.backend = check_backend(str(cfg.get("backend", "numba")))
         self.kin = Kinematics.from_config(
@@ -182,14 +202,25 @@ class Airspace:
                 [self.prev_dist, np.hypot(*(self.traffic.dest[new] - origin).T)])
 
     def step(self) -> StepInfo:
+        """One step: take-offs, pairs, observations, metrics, advisories, moves, arrivals
+        (each timed by `self.timer`, a `StageTimer`, when set; None: no timing)."""
         kin = self.kin
+        timer = self.timer
+        if timer is not None:
+            timer.start()
         self._take_off()
         n = self.n
         dest = self.dest
         speed = np.full(n, self.speed)
+        if timer is not None:
+            timer.mark("take-off")
         pairs = sense_pairs(self.xy, self.sensing_range)
+        if timer is not None:
+            timer.mark("pair search")
         obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
                       ids=self.ids, backend=self.backend)
+        if timer is not None:
+            timer.mark("relative states")
         # metrics of this step's geometry
         self.aircraft_steps += n
         self.enc_counts += metrics.encounter_counts(obs.counts)
@@ -197,6 +228,8 @@ class Airspace:
         close = pairs[np.hypot(d[:, 0], d[:, 1]) < self.nmac_radius]
         new_nmac = self.nmac.update(metrics.pair_keys(self.ids[close[:, 0]],
                                                       self.ids[close[:, 1]]))
+        if timer is not None:
+            timer.mark("metrics")
         # decide, then everyone moves
         advisory, turn_rate = decide(self.cas, obs)
         issued = int(np.count_nonzero(advisory != COC))
@@ -209,6 +242,8 @@ class Airspace:
         alerts = issued - dropped
         self.issued_steps += issued
         self.alert_steps += alerts
+        if timer is not None:
+            timer.mark("decide")
         dist_now = obs.dest_dist
         self.heading = kin.new_headings(self.xy, self.heading, dest, advisory, turn_rate)
         self.xy = kin.move(self.xy, self.heading, speed)
@@ -223,6 +258,8 @@ class Airspace:
             self.flown, self.prev_dist = self.flown[keep], self.prev_dist[keep]
         info = StepInfo(self.t, n, int(close.shape[0]), new_nmac, alerts, dropped)
         self.t += 1
+        if timer is not None:
+            timer.mark("steering + arrivals")
         return info
 
     def run(self, progress: bool = False) -> Airspace:
