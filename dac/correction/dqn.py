@@ -40,6 +40,7 @@ import torch
 import torch.nn.functional as F
 from tqdm.auto import tqdm
 
+from dac.artifacts import atomic_write
 from dac.config import require
 from dac.correction.env import EnvParams, TrafficBatch
 from dac.correction.network import CorrectionNet, corrected_q
@@ -214,7 +215,9 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     n_envs = int(corr.env.n_envs)
     total_steps = int(dqn.total_steps)
     n_iters = math.ceil(total_steps / n_envs)
+    eps_start, eps_end = float(dqn.eps_start), float(dqn.eps_end)
     eps_steps = float(dqn.eps_fraction) * total_steps
+    grad_clip = float(dqn.grad_clip)
     learning_starts, train_freq = int(dqn.learning_starts), int(dqn.train_freq)
     batch_size, target_update = int(dqn.batch_size), int(dqn.target_update)
     log_every = max(int(dqn.log_every), n_envs)
@@ -232,17 +235,13 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     envs.reset()
     if ckpt_every and checkpoint_key is None:
         raise ValueError("train: a checkpoint_path needs its checkpoint_key")
+    state = TrainState(q_net, target_net, optimizer, buffer, envs, act_rng)
     resume = _load_checkpoint(checkpoint_path, checkpoint_key) if ckpt_every else None
     if resume is not None:
-        q_net.load_state_dict(resume["q_net"])
-        target_net.load_state_dict(resume["target_net"])
-        optimizer.load_state_dict(resume["optimizer"])
-        buffer.load_state_dict(resume["buffer"])
-        envs = resume["envs"]
+        state.load_state_dict(resume)
+        envs = state.envs
         envs.table = table
-        act_rng.bit_generator.state = resume["act_rng"]
-        torch.set_rng_state(resume["torch_rng"])
-        it0, updates, update_credit = resume["iteration"], resume["updates"], resume["credit"]
+        it0, updates, update_credit = state.iteration, state.updates, state.credit
     resumed_from = it0 * n_envs
     log = TrainLog(log_path, resumed_from)
 
@@ -255,7 +254,7 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
             step = it * n_envs                 # environment steps before this iteration
             next_step = step + n_envs
             # 1. act: epsilon-greedy on the corrected value
-            epsilon = linear_schedule(float(dqn.eps_start), float(dqn.eps_end), eps_steps, step)
+            epsilon = linear_schedule(eps_start, eps_end, eps_steps, step)
             obs, q_lo = envs.obs, envs.q_lo
             with torch.no_grad():
                 greedy = corrected_q(q_net, torch.as_tensor(obs, device=device),
@@ -278,8 +277,7 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                 while update_credit >= 1.0:
                     batch = buffer.sample(batch_size)
                     loss, q_mean, td = gradient_step(batch, q_net, target_net, optimizer, w_c,
-                                                     gamma, double_q, huber,
-                                                     float(dqn.grad_clip))
+                                                     gamma, double_q, huber, grad_clip)
                     buffer.update_priorities(batch["index"], td)
                     log.update(loss, q_mean)
                     updates += 1
@@ -300,12 +298,9 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                                 refresh=False)
                 t_log, step_log, upd_log = now, next_step, updates
             if ckpt_every and next_step // ckpt_every > step // ckpt_every and it < n_iters - 1:
-                _save_checkpoint(checkpoint_path, {
-                    "key": checkpoint_key, "iteration": it + 1, "updates": updates,
-                    "credit": update_credit, "q_net": q_net.state_dict(),
-                    "target_net": target_net.state_dict(), "optimizer": optimizer.state_dict(),
-                    "buffer": buffer.state_dict(), "envs": envs,
-                    "act_rng": act_rng.bit_generator.state, "torch_rng": torch.get_rng_state()})
+                state.envs, state.iteration, state.updates, state.credit = \
+                    envs, it + 1, updates, update_credit
+                _save_checkpoint(checkpoint_path, checkpoint_key, state)
             if on_step is not None:
                 on_step(next_step)
     finally:
@@ -317,13 +312,46 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                        resumed_from)
 
 
-def _save_checkpoint(path, state: dict) -> None:
-    """Atomic write of the training state (temp file + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+@dataclass
+class TrainState:
+    """Everything a resumed training needs to continue step for step: networks, optimiser,
+    replay buffer, the environments mid-episode, the exploration RNG (and torch's), the
+    iteration to run next, gradient updates so far and the update credit."""
+
+    q_net: CorrectionNet
+    target_net: CorrectionNet
+    optimizer: torch.optim.Optimizer
+    buffer: object
+    envs: TrafficBatch
+    act_rng: np.random.Generator
+    iteration: int = 0
+    updates: int = 0
+    credit: float = 0.0
+
+    def state_dict(self) -> dict:
+        return {"iteration": self.iteration, "updates": self.updates, "credit": self.credit,
+                "q_net": self.q_net.state_dict(), "target_net": self.target_net.state_dict(),
+                "optimizer": self.optimizer.state_dict(), "buffer": self.buffer.state_dict(),
+                "envs": self.envs, "act_rng": self.act_rng.bit_generator.state,
+                "torch_rng": torch.get_rng_state()}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore from `state_dict()`'s output (the environments without their table)."""
+        self.q_net.load_state_dict(state["q_net"])
+        self.target_net.load_state_dict(state["target_net"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.buffer.load_state_dict(state["buffer"])
+        self.envs = state["envs"]
+        self.act_rng.bit_generator.state = state["act_rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.iteration, self.updates = int(state["iteration"]), int(state["updates"])
+        self.credit = float(state["credit"])
+
+
+def _save_checkpoint(path, key: dict, state: TrainState) -> None:
+    """The training state and the key it resumes under, written atomically."""
+    with atomic_write(path) as tmp:
+        torch.save({"key": key, **state.state_dict()}, tmp)
 
 
 def _load_checkpoint(path, key: dict) -> dict | None:
