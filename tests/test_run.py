@@ -89,8 +89,8 @@ def test_bad_input_through_run_experiment():
     with pytest.raises(ConfigError, match="rate"):
         run_experiment(compose(["cas=nocas", "rate=0"]))
     cfg = compose(["cas=nocas"])
-    cfg.cas.name = "bogus"
-    with pytest.raises(ConfigError, match="valid: .*nocas"):
+    cfg.cas._target_ = "dac.cas.bogus"     # a CAS is what its factory builds
+    with pytest.raises(ConfigError, match="valid cas options: .*nocas"):
         run_experiment(cfg)
 
 
