@@ -2,7 +2,7 @@
 
 `validate(cfg, reference)` runs the rule table (`dac.config.check_values`: type and range of
 every number) and then each module's own cross-key checks (`VALIDATORS`: the grid and model,
-the airborne-count memory guard, the simulator, the DQN, the CAS); `check_jobs(jobs)` does it
+the airborne-count memory guard, the simulator, the CAS); `check_jobs(jobs)` does it
 for every cell of a command line and `check_overrides(overrides)` for an override list.
 `dac.entry` calls these before any job starts; the ground layer (`dac.config`) imports no
 dac module, so the checks that need the modules live here.
@@ -27,13 +27,6 @@ def _check_mdp(cfg) -> None:
 
 def _check_sim(cfg) -> None:
     validate_sim(cfg)
-
-
-def _check_dqn(cfg) -> None:
-    if "correction" in cfg and "dqn" in cfg.correction:
-        from dac.correction import dqn  # torch: imported only where a config has a DQN
-
-        dqn.validate(cfg.correction.dqn)
 
 
 def _check_cas(cfg) -> None:
@@ -64,7 +57,7 @@ def _check_airborne(cfg) -> None:
 
 
 # every cross-key check run on each composed cell, in this order (extend by appending)
-VALIDATORS: list = [_check_mdp, _check_airborne, _check_sim, _check_dqn, _check_cas]
+VALIDATORS: list = [_check_mdp, _check_airborne, _check_sim, _check_cas]
 
 
 def validate(cfg, reference=None) -> None:

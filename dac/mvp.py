@@ -230,16 +230,6 @@ def mvp_cas(cfg) -> MVP:
     require(c.variant in VARIANTS, "cas.variant", f"must be one of {', '.join(VARIANTS)}",
             c.variant)
     require(c.resume in RESUMES, "cas.resume", f"must be one of {', '.join(RESUMES)}", c.resume)
-    require(c.nmac_radius_m > 0, "cas.nmac_radius_m", "must be > 0", c.nmac_radius_m)
-    require(c.pz_margin > 0, "cas.pz_margin", "must be > 0", c.pz_margin)
-    require(c.lookahead_s > 0, "cas.lookahead_s", "must be > 0", c.lookahead_s)
-    require(c.resolution_factor >= 1, "cas.resolution_factor", "must be >= 1",
-            c.resolution_factor)
-    require(c.headon_dcpa_m > 0, "cas.headon_dcpa_m", "must be > 0", c.headon_dcpa_m)
-    require(c.tcpa_floor_s > 0, "cas.tcpa_floor_s", "must be > 0", c.tcpa_floor_s)
-    require(cfg.sim.dt > 0, "sim.dt", "must be > 0", cfg.sim.dt)
-    require(0 <= c.bounce_deg <= 180, "cas.bounce_deg", "must lie in [0, 180]", c.bounce_deg)
-    require(c.continuity >= 1, "cas.continuity", "must be >= 1", c.continuity)
     return MVP(str(c.name), str(c.variant), float(c.nmac_radius_m) * float(c.pz_margin),
                float(c.lookahead_s), float(c.resolution_factor), float(c.headon_dcpa_m),
                float(c.tcpa_floor_s), str(c.resume), float(cfg.sim.dt),

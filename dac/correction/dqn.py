@@ -41,7 +41,7 @@ import torch.nn.functional as F
 from tqdm.auto import tqdm
 
 from dac.artifacts import atomic_write
-from dac.config import require
+from dac.config import check_values
 from dac.correction.env import EnvParams, TrafficBatch
 from dac.correction.network import CorrectionNet, corrected_q
 from dac.correction.replay import make_buffer
@@ -57,17 +57,6 @@ def linear_schedule(start: float, end: float, duration: float, t: float) -> floa
     if duration <= 0:
         return end
     return start + (end - start) * min(t / duration, 1.0)
-
-
-def validate(dqn) -> None:
-    for key in ("total_steps", "batch_size", "train_freq", "target_update", "buffer_size"):
-        require(int(dqn[key]) > 0, f"correction.dqn.{key}", "must be a positive integer", dqn[key])
-    require(int(dqn.learning_starts) >= 0, "correction.dqn.learning_starts", "must be >= 0",
-            dqn.learning_starts)
-    require(0 < float(dqn.discount) < 1, "correction.dqn.discount", "must lie in (0, 1)",
-            dqn.discount)
-    require(float(dqn.lr) > 0, "correction.dqn.lr", "must be > 0", dqn.lr)
-    require(int(dqn.threads) >= 1, "correction.dqn.threads", "must be >= 1", dqn.threads)
 
 
 def make_networks(dqn, device) -> tuple[CorrectionNet, CorrectionNet, torch.optim.Optimizer]:
@@ -205,10 +194,9 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     the uninterrupted one. `on_step(step)` is called after every iteration (tests interrupt
     a run from it).
     """
+    check_values(cfg)  # the rule table: every range of the correction, mdp and sim keys
     corr, dqn = cfg.correction, cfg.correction.dqn
-    validate(dqn)
     w_c = float(corr.w_c)
-    require(0.0 <= w_c <= 1.0, "correction.w_c", "must lie in [0, 1]", w_c)
     device = torch.device(str(cfg.device))
     torch.set_num_threads(int(dqn.threads))
     gamma, double_q, huber = float(dqn.discount), bool(dqn.double_q), float(dqn.huber_delta)

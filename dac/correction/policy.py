@@ -123,7 +123,6 @@ class CorrectedCAS:
 
     def __init__(self, name: str, table, encoder: Encoder, net: CorrectionNet, w_c: float,
                  device: str = "cpu", coc_when_clear: bool = True, q_lo: str = "slots"):
-        require(0.0 <= w_c <= 1.0, "cas.w_c", "must lie in [0, 1]", w_c)
         require(q_lo in self.Q_LO, "cas.q_lo", f"must be one of {', '.join(self.Q_LO)}", q_lo)
         self.q_lo = q_lo
         self.name = name

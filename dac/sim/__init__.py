@@ -10,7 +10,7 @@ import importlib
 
 import pandas as pd
 
-from dac.config import ConfigError
+from dac.config import ConfigError, check_values
 
 EXPERIMENTS = ("airspace", "stress", "alerts", "slices", "trajectories")
 
@@ -22,9 +22,11 @@ def experiment_module(name: str):
 
 
 def validate(cfg) -> None:
-    """Check every input of the experiment (and the CAS name) before anything runs."""
+    """Check every input of the experiment (the rule table's ranges, the CAS factory, the
+    experiment's cross-key checks) before anything runs."""
     from dac.cas import check_cas
 
+    check_values(cfg)
     check_cas(cfg)
     experiment_module(str(cfg.sim.name)).validate(cfg)
 

@@ -93,15 +93,8 @@ def draw_traffic(sim, rate: float, seed: int, n_steps: int) -> Traffic:
 
 def validate(cfg) -> None:
     sim = cfg.sim
-    require(cfg.rate > 0, "rate", "take-off rate (flights / km^2 / h) must be > 0", cfg.rate)
-    require(sim.square_m > 0, "sim.square_m", "must be > 0", sim.square_m)
     require(sim.duration_s >= sim.dt, "sim.duration_s", f"must be >= sim.dt ({sim.dt})",
             sim.duration_s)
-    require(sim.n_initial >= 0, "sim.n_initial", "must be >= 0", sim.n_initial)
-    require(sim.speed > 0, "sim.speed", "must be > 0", sim.speed)
-    require(sim.arrival_radius > 0, "sim.arrival_radius", "must be > 0", sim.arrival_radius)
-    require(sim.sensing_range > 0, "sim.sensing_range", "must be > 0", sim.sensing_range)
-    require(sim.nmac_radius > 0, "sim.nmac_radius", "must be > 0", sim.nmac_radius)
     require(sim.nmac_radius <= sim.sensing_range, "sim.nmac_radius",
             f"must be <= sim.sensing_range ({sim.sensing_range})", sim.nmac_radius)
     require(sim.initial_heading in ("uniform", "destination"), "sim.initial_heading",

@@ -27,7 +27,6 @@ def validate(cfg) -> None:
     sim = cfg.sim
     ks = [int(k) for k in sim.n_intruders]
     require(len(ks) > 0 and min(ks) >= 1, "sim.n_intruders", "every k must be >= 1", ks)
-    require(sim.samples >= 1, "sim.samples", "must be >= 1", sim.samples)
     require(0 <= sim.rho_min < sim.sensing_range, "sim.rho_min",
             f"must lie in [0, sim.sensing_range={sim.sensing_range})", sim.rho_min)
 

@@ -11,15 +11,12 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from dac.config import require
 from dac.mdp import ACTION_NAMES
 from dac.sim.traffic import observe
 
 
 def validate(cfg) -> None:
-    sim = cfg.sim
-    require(sim.cells >= 2, "sim.cells", "must be >= 2", sim.cells)
-    require(sim.extent > 0, "sim.extent", "must be > 0", sim.extent)
+    """No cross-key check: the ranges of sim.cells and sim.extent are the rule table's."""
 
 
 def policy_slice(cas, sim) -> pd.DataFrame:

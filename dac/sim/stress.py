@@ -42,15 +42,10 @@ def validate(cfg) -> None:
     ns = n_list(sim)
     require(len(ns) > 0 and all(n >= 2 for n in ns), "sim.n_aircraft",
             "every number of aircraft must be >= 2", ns)
-    require(sim.episodes >= 1, "sim.episodes", "must be >= 1", sim.episodes)
     require(0 < sim.radius_min <= sim.radius_max, "sim.radius_min",
             f"must satisfy 0 < radius_min <= radius_max ({sim.radius_max})", sim.radius_min)
     require(sim.n_angles >= max(ns), "sim.n_angles", f"must be >= the largest N ({max(ns)})",
             sim.n_angles)
-    require(sim.min_separation >= 0, "sim.min_separation", "must be >= 0", sim.min_separation)
-    require(sim.arrival_radius > 0, "sim.arrival_radius", "must be > 0", sim.arrival_radius)
-    require(sim.max_steps >= 1, "sim.max_steps", "must be >= 1", sim.max_steps)
-    require(sim.batch_episodes >= 1, "sim.batch_episodes", "must be >= 1", sim.batch_episodes)
 
 
 def draw_episodes(sim, n: int, episodes: int, rng: np.random.Generator):

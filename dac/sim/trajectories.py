@@ -19,7 +19,6 @@ def validate(cfg) -> None:
     sim = cfg.sim
     require(len(sim.aircraft) >= 1, "sim.aircraft", "needs at least one aircraft",
             len(sim.aircraft))
-    require(sim.max_steps >= 1, "sim.max_steps", "must be >= 1", sim.max_steps)
 
 
 def fly(cfg, cas, aircraft=None) -> pd.DataFrame:
