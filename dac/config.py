@@ -82,14 +82,16 @@ def subtree(cfg: DictConfig, key: str) -> dict:
 # ---------------------------------------------------------------- result keys -------------
 # The config keys that change no result, stated once: where files go, Hydra and its launcher,
 # the study's bookkeeping (its stage lists, seeds and rates to sweep: each cell has its own
-# seed and rate), progress bars, thread counts and logging cadence. The result key
+# seed and rate), progress bars, thread counts and logging cadence, the CAS factory's import
+# path (`cas._target_`: `cas.name` already names the CAS). The result key
 # (`dac.results.result_config`), the table key (`dac.vi.table_key`), the network key and the
 # training checkpoint's key (`dac.correction.policy.network_key`) all drop them; conf/config.yaml's
 # `override_dirname.exclude_keys` is checked against them (tests/test_results.py).
 NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progress",
                    "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
                    "correction.dqn.log_every", "correction.dqn.checkpoint_every",
-                   "cas.threads", "cas.train_if_missing", "sim.timeseries")
+                   "cas.threads", "cas.train_if_missing", "sim.timeseries",
+                   "cas._target_")
 # names that label a subtree: the artifact built from it (table, network) does not depend
 # on them (a result still records them)
 NAME_KEYS = ("mdp.name", "correction.name")
@@ -233,11 +235,21 @@ RULES: dict[str, Rule] = {
     "sim.extent": POS,
     "sim.dest_distance": POS,
     "sim.rho_min": NONNEG,
+    "sim.steering.snap_deg": NONNEG,
     "sim.steering.*": POS,
     # the corrected CAS and its training
     "cas.w_c": UNIT,
     "cas.train_seed": Rule("int", 0, 2**32 - 1),
     "cas.threads": POS_INT,
+    # the MVP baseline (conf/cas/mvp.yaml)
+    "cas.nmac_radius_m": POS,
+    "cas.pz_margin": POS,
+    "cas.lookahead_s": POS,
+    "cas.resolution_factor": Rule("float", 1.0),
+    "cas.headon_dcpa_m": POS,
+    "cas.tcpa_floor_s": POS,
+    "cas.bounce_deg": Rule("float", 0.0, 180.0),
+    "cas.continuity": Rule("float", 1.0),
     "correction.w_c": UNIT,
     "correction.sensing_range": POS,
     "correction.scale.*": POS,
@@ -254,6 +266,7 @@ RULES: dict[str, Rule] = {
     "correction.dqn.buffer_size": POS_INT,
     "correction.dqn.log_every": POS_INT,
     "correction.dqn.checkpoint_every": NONNEG_INT,
+    "correction.dqn.threads": POS_INT,
     "correction.dqn.*": Rule("float", 0.0, lo_open=True),
     "correction.env.n_envs": POS_INT,
     "correction.env.max_steps": POS_INT,

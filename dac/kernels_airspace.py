@@ -170,13 +170,14 @@ def _interp3(q, r0, r1, r2, lo, hi, sp, nn, per, strides):
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, sp, nn, per,
                     strides, rho_max, q_term, fusion, coc):
-    """One step of a table CAS over all n aircraft: (counts, close, fused, advisory).
+    """One step of a table CAS over all n aircraft: (counts, close, fused, advisory, nearest).
 
     xy (n, 2) m, heading (n,) rad, speed (n,) m/s. counts (n,): intruders each aircraft
     senses (range <= sensing_range); close (k, 2): the pairs i < j closer than nmac_radius,
     by i then j; fused (n, 6): the fused Q row (fusion 0 = min over intruders, 1 = sum,
     2 = the nearest intruder's row, first on a tie); advisory (n,): its argmax (first on
-    ties), `coc` for an aircraft that senses nobody. The grid arrays are those of
+    ties), `coc` for an aircraft that senses nobody; nearest (n,): each aircraft's nearest
+    sensed intruder (-1 for none; on an exact tie of ranges, the first found). The grid arrays are those of
     `kernels.axis_arrays` (a 3-axis grid reads states' first three columns).
     """
     n = xy.shape[0]
@@ -184,8 +185,9 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
     n_close = np.zeros(n, dtype=np.int64)
     fused = np.zeros((n, N_ACTIONS))
     adv = np.full(n, coc, dtype=np.int64)
+    nearest = np.full(n, -1, dtype=np.int64)
     if n == 0:
-        return counts, np.empty((0, 2), dtype=np.int64), fused, adv
+        return counts, np.empty((0, 2), dtype=np.int64), fused, adv, nearest
     ncx, ncy, size, x0, y0, start, members = cell_grid(xy, sensing_range)
     n_blocks = (n + BLOCK - 1) // BLOCK
     three = lo.shape[0] == 3
@@ -201,6 +203,7 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
             c = 0
             nc = 0
             best = math.inf
+            near = math.inf
             f0 = f1 = f2 = f3 = f4 = f5 = 0.0
             for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
                 for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
@@ -216,6 +219,9 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
                         rho = math.hypot(dx, dy)
                         if rho > sensing_range:
                             continue
+                        if rho < near:
+                            near = rho
+                            nearest[i] = j
                         if j > i and rho < nmac_radius:
                             nc += 1
                         if fusion == 2 and not rho < best:
@@ -274,7 +280,7 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
                 best_a = 5
             adv[i] = best_a
     close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
-    return counts, close, fused, adv
+    return counts, close, fused, adv, nearest
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

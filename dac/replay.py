@@ -29,6 +29,7 @@ from dac.artifacts import atomic_write
 from dac.config import CONF_DIR, ConfigError, compose, require
 from dac.mdp import COC
 from dac.sim.record import Recorder
+from dac.sim.traffic import sense_pairs
 
 REPLAY_CONF = Path(CONF_DIR) / "replay.yaml"
 PREFIX = "replay."
@@ -58,17 +59,20 @@ class CaptureRecorder(Recorder):
         self.nmac_radius = float(sim_cfg.nmac_radius)
         self.capture = Capture(cas)
 
-    def step(self, sim, obs, advisory, dist_after, arrival_radius) -> None:
-        super().step(sim, obs, advisory, dist_after, arrival_radius)
+    def step(self, sim, advisory, nearest, dist_before, dist_after, arrival_radius) -> None:
+        super().step(sim, advisory, nearest, dist_before, dist_after, arrival_radius)
         if not self.start <= sim.t < self.end:
             return
         c = self.capture
-        near = (obs.states[:, 0] < self.nmac_radius) & (obs.own < obs.intruder)
-        mid = 0.5 * (obs.xy[obs.own[near]] + obs.xy[obs.intruder[near]])
+        # the aircraft as they are after this step's move; the pairs closer than the NMAC
+        # radius among them (found here, inside the window only)
+        close = sense_pairs(sim.xy, self.nmac_radius)
+        close = close[close[:, 0] < close[:, 1]]
+        mid = 0.5 * (sim.xy[close[:, 0]] + sim.xy[close[:, 1]])
         c.t.append(sim.t)
-        c.ids.append(obs.ids.copy())
-        c.xy.append(obs.xy.copy())
-        c.heading.append(obs.heading.copy())
+        c.ids.append(sim.ids.copy())
+        c.xy.append(sim.xy.copy())
+        c.heading.append(sim.heading.copy())
         c.advisory.append(np.asarray(advisory).copy())
         c.nmac_xy.append(mid)
         c.nmac_total.append(int(sim.nmac.pair_steps))

@@ -64,10 +64,15 @@ def test_one_kernel_step_matches_the_reference(small_table, fusion, speeds):
         xy[:20] = xy[20:40] + rng.normal(0, 60.0, (20, 2))   # some NMAC pairs
         heading = rng.uniform(0, 2 * np.pi, n)
         speed = np.full(n, 50.0) if speeds == "node" else rng.uniform(40.0, 60.0, n)
-        counts, close, fused, adv = small_table.airspace_advice(xy, heading, speed, RANGE,
-                                                                NMAC, fusion)
+        counts, close, fused, adv, nearest = small_table.airspace_advice(
+            xy, heading, speed, RANGE, NMAC, fusion)
         r_counts, r_close, has, q, r_adv = reference(small_table, fusion, xy, heading, speed)
         np.testing.assert_array_equal(counts, r_counts)
+        # each aircraft's nearest sensed intruder, brute force (random positions: no ties)
+        d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
+        np.fill_diagonal(d, np.inf)
+        d[d > RANGE] = np.inf
+        np.testing.assert_array_equal(nearest, np.where(np.isfinite(d.min(1)), d.argmin(1), -1))
         np.testing.assert_array_equal(close, r_close)
         assert close.shape[0] >= 10
         scale = np.maximum(1.0, np.abs(q).max(axis=1, keepdims=True))
@@ -107,7 +112,8 @@ def test_airspace_one_kernel_against_the_reference_run(small_table):
     while ref.t < ref.n_steps:
         ref._take_off()
         speed = np.full(ref.n, ref.speed)
-        counts, _, adv = fast.airspace_step(ref.xy, ref.heading, speed, RANGE, NMAC)
+        one = fast.airspace_step(ref.xy, ref.heading, speed, RANGE, NMAC)
+        counts, adv = one.counts, one.advisory
         r_counts, _, has, q, r_adv = reference(small_table, "min", ref.xy, ref.heading, speed)
         np.testing.assert_array_equal(counts, r_counts)
         ok = np.flatnonzero(has)[not_tied(q)]

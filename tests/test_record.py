@@ -10,7 +10,7 @@ from dac.config import compose
 from dac.mdp import ACTION_NAMES
 from dac.run import run_cell
 from dac.sim.airspace import Airspace, Traffic
-from dac.sim.record import SERIES_COLUMNS, mutual_nearest
+from dac.sim.record import SERIES_COLUMNS, mutual_nearest, nearest_intruder
 from dac.sim.traffic import observe, sense_pairs
 
 MAINTAIN = ACTION_NAMES.index("MAINTAIN")
@@ -100,7 +100,7 @@ def test_mutual_nearest_matches_brute_force():
     xy = rng.uniform(0, 4000, size=(300, 2))
     heading = rng.uniform(0, 2 * np.pi, 300)
     obs = observe(xy, heading, np.full(300, 50.0), xy + 1.0, sense_pairs(xy, 1000.0))
-    i, j = mutual_nearest(obs)
+    i, j = mutual_nearest(nearest_intruder(obs))
     d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
     np.fill_diagonal(d, np.inf)
     d[d > 1000.0] = np.inf

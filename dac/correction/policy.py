@@ -137,7 +137,6 @@ class CorrectedCAS:
     def __init__(self, name: str, table, encoder: Encoder, net: CorrectionNet, w_c: float,
                  device: str = "cpu", coc_when_clear: bool = True, q_lo: str = "slots",
                  dest_scale: str = "fixed"):
-        require(0.0 <= w_c <= 1.0, "cas.w_c", "must lie in [0, 1]", w_c)
         require(q_lo in self.Q_LO, "cas.q_lo", f"must be one of {', '.join(self.Q_LO)}", q_lo)
         require(dest_scale in DEST_SCALES, "sim.casim.dest_scale",
                 f"must be one of {', '.join(DEST_SCALES)}", dest_scale)

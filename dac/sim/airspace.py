@@ -98,15 +98,8 @@ def draw_traffic(sim, rate: float, seed: int, n_steps: int) -> Traffic:
 
 def validate(cfg) -> None:
     sim = cfg.sim
-    require(cfg.rate > 0, "rate", "take-off rate (flights / km^2 / h) must be > 0", cfg.rate)
-    require(sim.square_m > 0, "sim.square_m", "must be > 0", sim.square_m)
     require(sim.duration_s >= sim.dt, "sim.duration_s", f"must be >= sim.dt ({sim.dt})",
             sim.duration_s)
-    require(sim.n_initial >= 0, "sim.n_initial", "must be >= 0", sim.n_initial)
-    require(sim.speed > 0, "sim.speed", "must be > 0", sim.speed)
-    require(sim.arrival_radius > 0, "sim.arrival_radius", "must be > 0", sim.arrival_radius)
-    require(sim.sensing_range > 0, "sim.sensing_range", "must be > 0", sim.sensing_range)
-    require(sim.nmac_radius > 0, "sim.nmac_radius", "must be > 0", sim.nmac_radius)
     require(sim.nmac_radius <= sim.sensing_range, "sim.nmac_radius",
             f"must be <= sim.sensing_range ({sim.sensing_range})", sim.nmac_radius)
     require(sim.initial_heading in ("uniform", "destination"), "sim.initial_heading",
@@ -117,6 +110,24 @@ def validate(cfg) -> None:
     record.validate(sim)
     require(sim.casim.dest_scale in DEST_SCALES, "sim.casim.dest_scale",
             f"must be one of {', '.join(DEST_SCALES)}", sim.casim.dest_scale)
+
+
+class StageTimer:
+    """Seconds spent in each stage of `Airspace.step` (benchmarks/profile_multi.py): set
+    `airspace.timer = StageTimer()`; `mark(stage)` charges the time since the previous mark
+    (or `start()`) to `stage`, so a CAS may mark its own stages within "decide"."""
+
+    def __init__(self):
+        self.seconds: dict[str, float] = {}
+        self._last = time.perf_counter()
+
+    def start(self) -> None:
+        self._last = time.perf_counter()
+
+    def mark(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.seconds[stage] = self.seconds.get(stage, 0.0) + now - self._last
+        self._last = now
 
 
 @dataclass
@@ -144,6 +155,8 @@ class Airspace:
         self.nmac_radius = float(sim.nmac_radius)
         self.arrival_radius = float(sim.arrival_radius)
         self.shared_sensor = bool(sim.casim.shared_sensor)
+        # stage timing of `step` (a StageTimer; None: off, the default)
+        self.timer: StageTimer | None = None
         # how `observe` sorts the pairs and forms their states (same arrays either way)
         self.backend = check_backend(str(cfg.get("backend", "numba")))
         self.kin = Kinematics.from_config(
@@ -194,32 +207,48 @@ class Airspace:
                 [self.prev_dist, np.hypot(*(self.traffic.dest[new] - origin).T)])
 
     def step(self) -> StepInfo:
+        """One step: take-offs, pairs, observations, metrics, advisories, moves, arrivals
+        (each timed by `self.timer`, a `StageTimer`, when set; None: no timing)."""
         kin = self.kin
+        timer = self.timer
+        if timer is not None:
+            timer.start()
         self._take_off()
         n = self.n
         dest = self.dest
         speed = np.full(n, self.speed)
+        if timer is not None:
+            timer.mark("take-off")
         # a table CAS on the compiled backend does sense + observe + decide in one kernel
         whole = getattr(self.cas, "airspace_step", None) if self.backend == "numba" else None
         fused = whole(self.xy, self.heading, speed, self.sensing_range, self.nmac_radius) \
             if whole is not None else None
         if fused is None:
             pairs = sense_pairs(self.xy, self.sensing_range)
+            if timer is not None:
+                timer.mark("pair search")
             obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
                           ids=self.ids, backend=self.backend,
                           route_len=self.route_len[self.ids])
-            counts = obs.counts
+            if timer is not None:
+                timer.mark("relative states")
+            counts, nearest = obs.counts, None
             d = self.xy[pairs[:, 1]] - self.xy[pairs[:, 0]]
             close = pairs[np.hypot(d[:, 0], d[:, 1]) < self.nmac_radius]
         else:
-            counts, close, _ = fused
+            obs = None
+            counts, close, nearest = fused.counts, fused.close, fused.nearest
+            if timer is not None:
+                timer.mark("one-kernel step")
         # metrics of this step's geometry
         self.aircraft_steps += n
         self.enc_counts += metrics.encounter_counts(counts)
         new_nmac = self.nmac.update(metrics.pair_keys(self.ids[close[:, 0]],
                                                       self.ids[close[:, 1]]))
+        if timer is not None:
+            timer.mark("metrics")
         # decide, then everyone moves
-        advisory, turn_rate = decide(self.cas, obs) if fused is None else (fused[2], None)
+        advisory, turn_rate = decide(self.cas, obs) if fused is None else (fused.advisory, None)
         issued = int(np.count_nonzero(advisory != COC))
         dropped = 0
         if self.shared_sensor and issued and counts[-1] == 0:
@@ -230,13 +259,17 @@ class Airspace:
         alerts = issued - dropped
         self.issued_steps += issued
         self.alert_steps += alerts
+        if timer is not None:
+            timer.mark("decide")
         dist_now = np.hypot(*(dest - self.xy).T)   # Observations.dest_dist
         self.heading = kin.new_headings(self.xy, self.heading, dest, advisory, turn_rate)
         self.xy = kin.move(self.xy, self.heading, speed)
         self.flown = self.flown + speed * kin.dt
         self.prev_dist = dist_now
         dist_after = np.hypot(*(dest - self.xy).T)
-        self.recorder.step(self, obs, advisory, dist_after, self.arrival_radius)
+        if nearest is None:
+            nearest = record.nearest_intruder(obs)
+        self.recorder.step(self, advisory, nearest, dist_now, dist_after, self.arrival_radius)
         arrived = dist_after < self.arrival_radius
         if arrived.any():
             self.arrived_flown.append(self.flown[arrived])
@@ -246,6 +279,8 @@ class Airspace:
             self.flown, self.prev_dist = self.flown[keep], self.prev_dist[keep]
         info = StepInfo(self.t, n, int(close.shape[0]), new_nmac, alerts, dropped)
         self.t += 1
+        if timer is not None:
+            timer.mark("steering + arrivals")
         return info
 
     def run(self, progress: bool = False) -> Airspace:

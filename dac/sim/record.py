@@ -1,6 +1,7 @@
 """What an airspace run records beside its tallies: locked pairs and a per-run time series.
 
-`Recorder.step(sim, obs, advisory, dist_after)` is called once per `Airspace.step`, after
+`Recorder.step(sim, advisory, nearest, dist_before, dist_after, arrival_radius)` is called
+once per `Airspace.step`, after
 every aircraft has moved and before the arrived ones are removed.
 
 Locked pair (conf/sim/airspace.yaml `locks`): two aircraft that are each other's nearest
@@ -46,21 +47,25 @@ def validate(sim) -> None:
                 f"must be 0 or a positive multiple of sim.dt ({sim.dt})", every)
 
 
-def mutual_nearest(obs) -> tuple[np.ndarray, np.ndarray]:
-    """(i, j), i < j: the pairs of aircraft each of which is the other's nearest sensed
-    intruder (by range rho; `obs` rows sorted by ownship)."""
-    n = obs.n
+def nearest_intruder(obs) -> np.ndarray:
+    """(n,) each ownship's nearest sensed intruder by range rho (-1 for none; on an exact tie
+    the first in `obs` order). `obs` rows sorted by ownship."""
+    nearest = np.full(obs.n, -1, dtype=np.int64)
     if obs.own.size == 0:
-        e = np.empty(0, dtype=np.int64)
-        return e, e
+        return nearest
     rho = obs.states[:, 0]
     has = np.flatnonzero(obs.counts)
-    min_rho = np.full(n, np.inf)
+    min_rho = np.full(obs.n, np.inf)
     min_rho[has] = np.minimum.reduceat(rho, obs.starts[has])
-    hit = rho == min_rho[obs.own]
-    nearest = np.full(n, -1, dtype=np.int64)
+    hit = np.flatnonzero(rho == min_rho[obs.own])[::-1]   # reversed: the first hit is kept
     nearest[obs.own[hit]] = obs.intruder[hit]
-    i = np.flatnonzero(nearest > np.arange(n))
+    return nearest
+
+
+def mutual_nearest(nearest: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(i, j), i < j: the pairs of aircraft each of which is the other's nearest sensed
+    intruder (`nearest`: (n,) index of each aircraft's nearest, -1 for none)."""
+    i = np.flatnonzero(nearest > np.arange(nearest.size))
     j = nearest[i]
     keep = nearest[j] == i
     return i[keep], j[keep]
@@ -144,21 +149,22 @@ class Recorder:
         self.arrivals = 0
         self.rows: list[tuple] = []
 
-    def step(self, sim, obs, advisory, dist_after, arrival_radius) -> None:
-        dist_before = obs.dest_dist
+    def step(self, sim, advisory, nearest, dist_before, dist_after, arrival_radius) -> None:
+        """Account one step: `nearest` (n,) each aircraft's nearest sensed intruder (-1 for
+        none), distances to destination before and after the move, m."""
         excess = self.step_len - (dist_before - dist_after)
         self.total_excess += float(excess.sum())
         cand = (advisory != COC) & (dist_after > dist_before)
         if cand.any():
-            i, j = mutual_nearest(obs)
+            i, j = mutual_nearest(nearest)
             ok = cand[i] & cand[j]
             i, j = i[ok], j[ok]
         else:
             i = j = np.empty(0, dtype=np.int64)
-        self.locks.update(pair_keys(obs.ids[i], obs.ids[j]), excess[i] + excess[j], sim.t)
+        self.locks.update(pair_keys(sim.ids[i], sim.ids[j]), excess[i] + excess[j], sim.t)
         self.arrivals += int(np.count_nonzero(dist_after < arrival_radius))
         if self.every and (sim.t + 1) % self.every == 0:
-            n = obs.n
+            n = advisory.size
             self.rows.append(((sim.t + 1) * self.dt, n, int(sim._next), self.arrivals,
                               int(np.count_nonzero(advisory != COC)),
                               int(sim.nmac.pair_steps), self.locks.locked_now(),
