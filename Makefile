@@ -12,11 +12,14 @@ $(BIN)/python:
 
 venv: $(BIN)/python
 
+# the suite in parallel (pytest-xdist: one worker per core); tests that share a module-scoped
+# fixture are kept on one worker by their xdist_group mark
+XDIST := -n auto --dist loadgroup
 test: venv
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(XDIST)
 
 test-all: venv
-	$(BIN)/python -m pytest -q -m ''
+	$(BIN)/python -m pytest -q -m '' $(XDIST)
 
 solve: venv
 	$(BIN)/python -m dac.solve

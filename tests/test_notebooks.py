@@ -229,6 +229,7 @@ def test_every_notebook_is_covered():
     assert names == set(EXPECTED), names
 
 
+@pytest.mark.xdist_group("notebooks")  # one worker renders the module fixture
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_notebook_writes_its_figures(rendered, name):
     rc, figures, summary = rendered
@@ -246,10 +247,12 @@ def test_notebook_writes_its_figures(rendered, name):
     assert (figures / "notebooks" / f"{name}.ipynb").exists()
 
 
+@pytest.mark.xdist_group("notebooks")  # one worker renders the module fixture
 def test_report_exit_code(rendered):
     assert rendered[0] == 0
 
 
+@pytest.mark.xdist_group("notebooks")  # one worker renders the module fixture
 def test_performance_table_has_paper_beside_ours(rendered):
     _, figures, _ = rendered
     t = pd.read_csv(figures / "performance.csv")

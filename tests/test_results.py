@@ -49,6 +49,7 @@ def sweep_dir(tmp_path_factory):
     return out
 
 
+@pytest.mark.xdist_group("results_sweep")  # one worker runs the module fixture's sweep
 def test_truncated_parquet_is_reported_and_fails_by_default(sweep_dir, tmp_path):
     import shutil
 
@@ -154,6 +155,7 @@ def test_paths_resolve_against_the_project_not_the_current_folder(tmp_path):
         str(ROOT / "p3" / "artifacts")
 
 
+@pytest.mark.xdist_group("results_sweep")  # one worker runs the module fixture's sweep
 def test_report_and_load_table_honour_dac_outputs_from_notebooks_folder(sweep_dir, tmp_path):
     import shutil
 

@@ -65,6 +65,10 @@ def test_cas_all_multirun_one_parquet_per_cell_and_resume(tmp_path):
     assert res.stdout.count("skipped") == len(kept)
 
 
+# slow: the lock is covered fast by test_artifacts::test_concurrent_callers_build_once (threads),
+# test_reward::test_parallel_joblib_jobs_build_a_shared_table_once (processes) and
+# test_reward::test_grid_runs_on_the_small_table_shares_tables_and_resumes (real tables, once each)
+@pytest.mark.slow
 def test_racing_jobs_build_the_table_once(tmp_path):
     code = ("import json; from dac.vi import load_table; "
             f"t = load_table(['mdp=small', 'paths.outputs={tmp_path}'], progress=False); "
@@ -119,7 +123,10 @@ def test_study_commands_cover_every_stage():
     assert len(commands["train"]) == 2
 
 
-@pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
+# joblib is slow here: a joblib sweep runs to completion, fast, in
+# test_entry::test_sigterm_ends_a_joblib_sweep_and_its_workers_and_a_rerun_resumes (its rerun)
+@pytest.mark.parametrize("launcher", [pytest.param("joblib", marks=pytest.mark.slow),
+                                      "submitit_local"])
 def test_sweep_runs_under_hydra_launchers(launcher, tmp_path):
     # the cluster launchers run the same jobs; submitit's local executor stands in for SLURM
     res = run_cli(["dac.run", "-m", "cas=nocas,vicas_closest", "rate=5", *TINY,
