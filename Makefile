@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test test-all solve study smoke figures lab bench lint clean
+.PHONY: venv test test-all solve study smoke figures lab mutate bench lint clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -35,9 +35,19 @@ figures: venv
 # read DAC_RESULTS / DAC_FIGURES, else the config's paths (outputs/multirun, outputs/figures
 # under DAC_OUTPUTS or the project). Lab settings are kept in .jupyter/ (git-ignored).
 LAB_CONFIG := $(CURDIR)/.jupyter
+# (as root, e.g. in a container, JupyterLab needs --allow-root: added when `id -u` is 0)
+LAB_ROOT := $(if $(filter 0,$(shell id -u)),--allow-root,)
 lab: venv
 	JUPYTER_CONFIG_DIR=$(LAB_CONFIG) $(BIN)/jupytext-config set-default-viewer python
-	JUPYTER_CONFIG_DIR=$(LAB_CONFIG) $(BIN)/jupyter lab notebooks
+	JUPYTER_CONFIG_DIR=$(LAB_CONFIG) $(BIN)/jupyter lab $(LAB_ROOT) notebooks
+
+# mutation testing (mutmut, [tool.mutmut] in pyproject.toml; docs/testing.md): every mutant
+# of the headline modules against the fast tests that cover it. MUTANTS='dac.metrics*'
+# restricts the run to one module; `$(BIN)/mutmut browse` lists the survivors.
+MUTANTS ?=
+mutate: venv
+	$(BIN)/mutmut run $(MUTANTS)
+	$(BIN)/mutmut results
 
 bench: venv
 	$(BIN)/python benchmarks/bench_vi.py
@@ -46,4 +56,4 @@ lint: venv
 	$(BIN)/ruff check dac tests benchmarks hydra_plugins
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis .jupyter
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis .jupyter mutants

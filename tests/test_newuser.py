@@ -64,3 +64,32 @@ def test_damaged_checkpoint_prints_that_training_restarts(tmp_path, small_output
     assert f"[note] {partial}: damaged checkpoint" in out.stderr
     assert "training restarts from step 0" in out.stderr
     assert "trained correction network" in out.stdout
+
+
+def test_missing_network_hint_is_the_command_that_builds_it(tmp_path, small_outputs,
+                                                            small_table):
+    """Under experiment=smoke the hint names experiment=smoke (the command that builds that
+    network); with overrides of the training it says to add them."""
+    art = tmp_path / "art"
+    art.mkdir()
+    (art / "qtable").symlink_to(small_outputs / "artifacts" / "qtable")   # no network here
+    args = ["experiment=smoke", "cas=corrected_closest", "cas.train_if_missing=false",
+            "sim=airspace", "sim.duration_s=10", "sim.n_initial=5", "rate=5",
+            f"paths.artifacts={art}"]
+    out = cli("dac.run", args, tmp_path)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    hint = out.stderr.split("build it with: ")[1].strip()
+    assert hint == "python -m dac.train experiment=smoke correction=closest mdp=small seed=0"
+    other = cli("dac.run", args + ["correction.dqn.total_steps=200"], tmp_path)
+    hint = other.stderr.split("build it with: ")[1].strip()
+    assert hint.startswith("python -m dac.train correction=closest mdp=small seed=0 plus the "
+                           "overrides of correction.*"), hint
+
+
+def test_make_lab_allows_root_only_as_root():
+    out = subprocess.run(["make", "-n", "lab"], cwd=ROOT, capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    lab = [line for line in out.stdout.splitlines() if "jupyter lab" in line]
+    assert len(lab) == 1
+    assert ("--allow-root" in lab[0]) == (os.geteuid() == 0)

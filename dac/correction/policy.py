@@ -83,8 +83,7 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
     if not allow_train and not (path.exists() and _is_valid(path)):
         raise ConfigError(
             f"no trained correction network at {path} for correction={cfg.correction.name} "
-            f"mdp={cfg.mdp.name} seed={cfg.seed}; build it with: python -m dac.train "
-            f"correction={cfg.correction.name} mdp={cfg.mdp.name} seed={cfg.seed}")
+            f"mdp={cfg.mdp.name} seed={cfg.seed}; build it with: {train_command(cfg, key)}")
 
     def build(tmp):
         tab = table if table is not None else table_from_config(cfg, progress=progress)
@@ -100,6 +99,31 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
         partial.unlink()
     net, _ = load_network(path, str(cfg.device))
     return net, path, cached
+
+
+def train_command(cfg, key: dict | None = None) -> str:
+    """The `python -m dac.train` command line that builds the network of `cfg`: the first of
+    the chosen experiment, none and each `experiment=` option whose network key is `cfg`'s."""
+    from dac.config import compose, group_options
+
+    key = network_key(cfg) if key is None else key
+    base = [f"correction={cfg.correction.name}", f"mdp={cfg.mdp.name}", f"seed={cfg.seed}"]
+    chosen = []
+    try:   # the experiment the command line chose comes first
+        from hydra.core.hydra_config import HydraConfig
+
+        chosen = [HydraConfig.get().runtime.choices.get("experiment")]
+    except ValueError:     # not inside a Hydra job
+        pass
+    for exp in dict.fromkeys([*chosen, None, *group_options("experiment")]):
+        over = ([f"experiment={exp}"] if exp else []) + base
+        try:
+            if network_key(compose(over)) == key:
+                return "python -m dac.train " + " ".join(over)
+        except Exception:      # an experiment that does not compose with these choices
+            continue
+    return ("python -m dac.train " + " ".join(base)
+            + " plus the overrides of correction.*, mdp.*, sim.dt and sim.steering you flew")
 
 
 def all_q_lo(table, pair_states, owner, n_own: int, sensing_range: float) -> np.ndarray:
