@@ -84,7 +84,42 @@ def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
     except ConfigError as err:
         fail(str(err))
     check_cells(jobs)
+    check_writable(jobs[0] if jobs else [], multirun)
     return argv
+
+
+def writable_problem(folder) -> str | None:
+    """Why `folder` cannot be written (created if missing, then a probe file), else None."""
+    import tempfile
+    from pathlib import Path
+
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".dac-probe-"):
+            pass
+    except OSError as err:
+        return err.strerror or str(err)
+    return None
+
+
+def check_writable(job: list[str], multirun: bool) -> None:
+    """Exit 2 with one line naming the folder when the outputs (artifacts, multirun) of `job`
+    cannot be written: missing under a read-only tree, read-only, or full."""
+    from dac.config import compose
+
+    paths = compose(job).paths
+    for key in ("outputs", "artifacts") + (("multirun",) if multirun else ()):
+        problem = writable_problem(paths[key])
+        if problem:
+            fail(f"cannot write paths.{key} = {paths[key]}: {problem} (set DAC_OUTPUTS or "
+                 "paths.outputs= to a writable folder)")
+
+
+def fail_on_os_error(err: OSError):
+    """One line for a write that failed mid-run (a full disk, a folder made read-only)."""
+    where = f"{err.filename}: " if getattr(err, "filename", None) else ""
+    fail(f"could not write {where}{err.strerror or err} (finished cells are kept; free space "
+         "or fix the folder, then rerun to resume)")
 
 
 def check_cells(jobs: list[list[str]]) -> None:

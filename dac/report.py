@@ -215,7 +215,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err} (run the study first: python -m dac.study experiment=smoke, or "
               "name the folder with --results / DAC_RESULTS)", file=sys.stderr, flush=True)
         return 2
-    figures.mkdir(parents=True, exist_ok=True)
+    from dac.entry import writable_problem
+
+    problem = writable_problem(figures)
+    if problem:
+        print(f"error: cannot write the figures folder {figures}: {problem} (name a writable "
+              "one with --figures / DAC_FIGURES)", file=sys.stderr, flush=True)
+        return 2
     print(f"results: {results}\nfigures: {figures}", flush=True)
     summary = []
     for p in paths:

@@ -98,6 +98,8 @@ def main(cfg: DictConfig) -> dict | tuple[float, ...] | None:
                        list(hc.overrides.task))
     except ConfigError as err:
         entry.fail(str(err))
+    except OSError as err:
+        entry.fail_on_os_error(err)
     objectives = out.pop("objectives", None)
     return objectives if objectives is not None else out
 

@@ -37,6 +37,8 @@ def main(cfg: DictConfig) -> dict:
         out = run(cfg)
     except ConfigError as err:
         entry.fail(str(err))
+    except OSError as err:
+        entry.fail_on_os_error(err)
     print(json.dumps(out))
     return out
 

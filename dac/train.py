@@ -36,6 +36,8 @@ def main(cfg: DictConfig) -> dict:
         out = run(cfg)
     except ConfigError as err:
         entry.fail(str(err))
+    except OSError as err:
+        entry.fail_on_os_error(err)
     state = "found cached" if out["cached"] else "trained"
     print(f"{state} correction network: {out['network']}\ntraining log: {out['log']}")
     return out

@@ -93,3 +93,35 @@ def test_make_lab_allows_root_only_as_root():
     lab = [line for line in out.stdout.splitlines() if "jupyter lab" in line]
     assert len(lab) == 1
     assert ("--allow-root" in lab[0]) == (os.geteuid() == 0)
+
+
+@pytest.mark.parametrize("outputs", ["/proc/dac-outputs", "file"])
+def test_unwritable_outputs_are_one_line_naming_the_folder(tmp_path, outputs):
+    """Missing under /proc (cannot be made), or a file in the folder's place (root ignores
+    permission bits, so a read-only folder cannot be made here): one line, exit 2."""
+    if outputs == "file":
+        outputs = tmp_path / "outputs"
+        outputs.write_text("not a folder")
+    for module, args in [("dac.run", ["sim=airspace", "cas=nocas", "sim.duration_s=5"]),
+                         ("dac.run", ["-m", "sim=airspace", "cas=nocas", "seed=0,1"]),
+                         ("dac.solve", ["mdp=small"])]:
+        out = cli(module, args, outputs, timeout=120)
+        assert out.returncode == 2, (module, args, out.stderr[-2000:])
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: cannot write paths.outputs = ")
+        assert str(outputs) in lines[0]
+
+
+def test_report_to_unwritable_figures_is_one_line(tmp_path):
+    import pandas as pd
+
+    from dac.results import write_parquet
+
+    write_parquet(pd.DataFrame([{"cas": "nocas", "rate": 5.0, "seed": 0, "nmac_paper": 1.0}]),
+                  tmp_path / "res" / "x" / "airspace.parquet")
+    out = subprocess.run([sys.executable, "-m", "dac.report", "--results",
+                          str(tmp_path / "res"), "--figures", "/proc/dac-figures"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr[-2000:]
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot write the figures folder /proc/dac-figures" in lines[0]
