@@ -20,6 +20,8 @@ import sys
 from dac.config import ConfigError, cells, check_jobs, group_options
 
 EXIT_BAD_INPUT = 2
+# config groups (conf/<group>/) that `+group=option` may add
+GROUPS = ("cas", "correction", "experiment", "mdp", "sim")
 # overrides that configure Hydra or the launcher, not the result (not composed into cells)
 _HYDRA_FLAGS_WITH_VALUE = ("--config-name", "-cn", "--config-path", "-cp", "--config-dir",
                            "-cd", "--experimental-rerun", "--info", "-i")
@@ -77,6 +79,7 @@ def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
     if {"--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc"} & set(flags):
         return argv
     multirun = bool({"-m", "--multirun"} & set(flags))
+    check_added_keys(overrides)
     # Hydra's own settings (launcher, run dir) are not part of a job's config
     try:
         jobs = cells([o for o in overrides if not o.lstrip("+~").startswith("hydra")],
@@ -120,6 +123,23 @@ def fail_on_os_error(err: OSError):
     where = f"{err.filename}: " if getattr(err, "filename", None) else ""
     fail(f"could not write {where}{err.strerror or err} (finished cells are kept; free space "
          "or fix the folder, then rerun to resume)")
+
+
+def check_added_keys(overrides: list[str]) -> None:
+    """Exit 2 on `+key=value` adding a top-level key the config does not have (a typo would
+    otherwise be carried along silently); config groups and Hydra's keys may be added."""
+    from dac.config import compose
+
+    added = [o for o in overrides if o.startswith("+") and not o.startswith("++")]
+    names = {o.lstrip("+").split("=", 1)[0] for o in added}
+    unknown = sorted(n for n in names if "." not in n and "/" not in n and n != "hydra")
+    if not unknown:
+        return
+    root = compose([])
+    valid = sorted(set(root) | set(GROUPS))
+    for name in unknown:
+        if name not in valid:
+            fail(f"+{name}: unknown top-level key; valid: {', '.join(valid)}")
 
 
 def check_cells(jobs: list[list[str]]) -> None:

@@ -66,6 +66,7 @@ def check_study(overrides: list[str]) -> None:
     """Validate the study before any stage: every seed, and one cell per experiment, CAS and
     rate (seeds change no other check), composed as its sweep will compose it."""
     cfg = compose(overrides)
+    check_study_keys(cfg.study)
     rule = rule_for("seed")
     for seed in list(cfg.study.seeds) + list(cfg.study.wc_selection.get("seeds", [])):
         if not rule.ok(seed):
@@ -81,6 +82,40 @@ def check_study(overrides: list[str]) -> None:
                 cell = [f"sim={sim}", f"cas={cas}", f"seed={seed}"]
                 jobs.append(cell + ([f"rate={rate}"] if rate is not None else []) + child)
     check_jobs(jobs)
+
+
+def _nonempty_list(study, key: str) -> list:
+    value = OmegaConf.select(study, key)
+    values = OmegaConf.to_container(value) if OmegaConf.is_config(value) else value
+    require(isinstance(values, list) and len(values) > 0, f"study.{key}",
+            "must be a non-empty list", values)
+    return values
+
+
+def check_study_keys(study) -> None:
+    """The study's own keys (not part of any cell), checked before the first stage: seeds,
+    rates, encodings and the w_c selection's values, seeds, rates and metric."""
+    from dac.encoding import ENCODINGS
+    from dac.results import AIRSPACE_COLUMNS
+
+    _nonempty_list(study, "seeds")
+    sel = study.wc_selection
+    selecting = len(sel.get("values") or []) > 0      # no values: no selection stage
+    rule = rule_for("rate")
+    for key in ("rates", "wc_selection.rates") if selecting else ("rates",):
+        for rate in _nonempty_list(study, key):
+            require(rule.ok(rate), f"study.{key}", f"each rate {rule.describe()}", rate)
+    for enc in _nonempty_list(study, "encodings"):
+        require(enc in ENCODINGS, "study.encodings", f"each one of {', '.join(ENCODINGS)}", enc)
+    if not selecting:
+        return
+    for w in _nonempty_list(study, "wc_selection.values"):
+        require(isinstance(w, int | float) and 0.0 <= w <= 1.0, "study.wc_selection.values",
+                "each w_c must lie in [0, 1]", w)
+    _nonempty_list(study, "wc_selection.seeds")
+    metrics = [c for c in AIRSPACE_COLUMNS if c not in ("cas", "rate", "seed", "wall_s")]
+    require(str(sel.metric) in metrics, "study.wc_selection.metric",
+            f"must be an airspace result column: {', '.join(metrics)}", sel.metric)
 
 
 def train_seeds(study) -> list[int]:

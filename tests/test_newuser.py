@@ -125,3 +125,27 @@ def test_report_to_unwritable_figures_is_one_line(tmp_path):
     assert out.returncode == 2, out.stderr[-2000:]
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "cannot write the figures folder /proc/dac-figures" in lines[0]
+
+
+@pytest.mark.parametrize("bad, key", [
+    ("study.wc_selection.metric=bogus", "study.wc_selection.metric"),
+    ("study.wc_selection.values=[2.0]", "study.wc_selection.values"),
+    ("study.wc_selection.rates=[-1]", "study.wc_selection.rates"),
+    ("study.seeds=[]", "study.seeds"),
+    ("study.encodings=[bogus]", "study.encodings"),
+])
+def test_study_keys_are_checked_before_the_first_stage(tmp_path, bad, key):
+    out = cli("dac.study", ["experiment=smoke", bad], tmp_path, timeout=120)
+    assert out.returncode == 2, out.stdout[-1000:] + out.stderr[-2000:]
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {key}"), lines
+    assert "===" not in out.stdout                       # no stage started
+    assert not list((tmp_path / "artifacts").rglob("*.npz")) and not list(
+        (tmp_path / "artifacts").rglob("*.pt"))               # nothing was solved or trained
+
+
+def test_run_refuses_an_unknown_added_top_level_key(tmp_path):
+    out = cli("dac.run", ["sim=airspace", "cas=nocas", "+bogus=1"], tmp_path, timeout=120)
+    assert out.returncode == 2, out.stderr[-2000:]
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: +bogus: unknown top-level key")
