@@ -29,6 +29,8 @@ from dac.checks import check_jobs
 from dac.config import CONF_DIR, ConfigError, cells, group_options
 
 EXIT_BAD_INPUT = 2
+# config groups (conf/<group>/) that `+group=option` may add
+GROUPS = ("cas", "correction", "experiment", "mdp", "sim")
 # overrides that configure Hydra or the launcher, not the result (not composed into cells)
 _HYDRA_FLAGS_WITH_VALUE = ("--config-name", "-cn", "--config-path", "-cp", "--config-dir",
                            "-cd", "--experimental-rerun", "--info", "-i")
@@ -86,6 +88,7 @@ def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
     if {"--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc"} & set(flags):
         return argv
     multirun = bool({"-m", "--multirun"} & set(flags))
+    check_added_keys(overrides)
     # Hydra's own settings (launcher, run dir) are not part of a job's config
     try:
         jobs = cells([o for o in overrides if not o.lstrip("+~").startswith("hydra")],
@@ -93,7 +96,59 @@ def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
     except ConfigError as err:
         fail(str(err))
     check_cells(jobs)
+    check_writable(jobs[0] if jobs else [], multirun)
     return argv
+
+
+def writable_problem(folder) -> str | None:
+    """Why `folder` cannot be written (created if missing, then a probe file), else None."""
+    import tempfile
+    from pathlib import Path
+
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".dac-probe-"):
+            pass
+    except OSError as err:
+        return err.strerror or str(err)
+    return None
+
+
+def check_writable(job: list[str], multirun: bool) -> None:
+    """Exit 2 with one line naming the folder when the outputs (artifacts, multirun) of `job`
+    cannot be written: missing under a read-only tree, read-only, or full."""
+    from dac.config import compose
+
+    paths = compose(job).paths
+    for key in ("outputs", "artifacts") + (("multirun",) if multirun else ()):
+        problem = writable_problem(paths[key])
+        if problem:
+            fail(f"cannot write paths.{key} = {paths[key]}: {problem} (set DAC_OUTPUTS or "
+                 "paths.outputs= to a writable folder)")
+
+
+def fail_on_os_error(err: OSError):
+    """One line for a write that failed mid-run (a full disk, a folder made read-only)."""
+    where = f"{err.filename}: " if getattr(err, "filename", None) else ""
+    fail(f"could not write {where}{err.strerror or err} (finished cells are kept; free space "
+         "or fix the folder, then rerun to resume)")
+
+
+def check_added_keys(overrides: list[str]) -> None:
+    """Exit 2 on `+key=value` adding a top-level key the config does not have (a typo would
+    otherwise be carried along silently); config groups and Hydra's keys may be added."""
+    from dac.config import compose
+
+    added = [o for o in overrides if o.startswith("+") and not o.startswith("++")]
+    names = {o.lstrip("+").split("=", 1)[0] for o in added}
+    unknown = sorted(n for n in names if "." not in n and "/" not in n and n != "hydra")
+    if not unknown:
+        return
+    root = compose([])
+    valid = sorted(set(root) | set(GROUPS))
+    for name in unknown:
+        if name not in valid:
+            fail(f"+{name}: unknown top-level key; valid: {', '.join(valid)}")
 
 
 def check_cells(jobs: list[list[str]]) -> None:
@@ -163,6 +218,8 @@ def command(task: Callable, doc: str, prog: str, hydra_app: bool = True,
             return task(*args)
         except ConfigError as err:
             fail(str(err))
+        except OSError as err:   # a write that failed mid-run: one line, not a traceback
+            fail_on_os_error(err)
 
     if hydra_app:  # wraps: Hydra names the job (its log file) after the task's module
         job = hydra.main(config_path=str(CONF_DIR), config_name="config",

@@ -62,3 +62,88 @@ def test_damaged_checkpoint_prints_that_training_restarts(tmp_path, small_output
     assert f"[note] {partial}: damaged checkpoint" in out.stderr
     assert "training restarts from step 0" in out.stderr
     assert "trained correction network" in out.stdout
+
+
+def test_missing_network_hint_is_the_command_that_builds_it(tmp_path, small_outputs,
+                                                            small_table):
+    """Under experiment=smoke the hint names experiment=smoke (the command that builds that
+    network); with overrides of the training it says to add them."""
+    art = tmp_path / "art"
+    art.mkdir()
+    (art / "qtable").symlink_to(small_outputs / "artifacts" / "qtable")   # no network here
+    args = ["experiment=smoke", "cas=corrected_closest", "cas.train_if_missing=false",
+            "sim=airspace", "sim.duration_s=10", "sim.n_initial=5", "rate=5",
+            f"paths.artifacts={art}"]
+    out = cli("dac.run", args, tmp_path)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    hint = out.stderr.split("build it with: ")[1].strip()
+    assert hint == "python -m dac.train experiment=smoke correction=closest mdp=small seed=0"
+    other = cli("dac.run", args + ["correction.dqn.total_steps=200"], tmp_path)
+    hint = other.stderr.split("build it with: ")[1].strip()
+    assert hint.startswith("python -m dac.train correction=closest mdp=small seed=0 plus the "
+                           "overrides of correction.*"), hint
+
+
+def test_make_lab_allows_root_only_as_root():
+    out = subprocess.run(["make", "-n", "lab"], cwd=ROOT, capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    lab = [line for line in out.stdout.splitlines() if "jupyter lab" in line]
+    assert len(lab) == 1
+    assert ("--allow-root" in lab[0]) == (os.geteuid() == 0)
+
+
+@pytest.mark.parametrize("outputs", ["/proc/dac-outputs", "file"])
+def test_unwritable_outputs_are_one_line_naming_the_folder(tmp_path, outputs):
+    """Missing under /proc (cannot be made), or a file in the folder's place (root ignores
+    permission bits, so a read-only folder cannot be made here): one line, exit 2."""
+    if outputs == "file":
+        outputs = tmp_path / "outputs"
+        outputs.write_text("not a folder")
+    for module, args in [("dac.run", ["sim=airspace", "cas=nocas", "sim.duration_s=5"]),
+                         ("dac.run", ["-m", "sim=airspace", "cas=nocas", "seed=0,1"]),
+                         ("dac.solve", ["mdp=small"])]:
+        out = cli(module, args, outputs, timeout=120)
+        assert out.returncode == 2, (module, args, out.stderr[-2000:])
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: cannot write paths.outputs = ")
+        assert str(outputs) in lines[0]
+
+
+def test_report_to_unwritable_figures_is_one_line(tmp_path):
+    import pandas as pd
+
+    from dac.results import write_parquet
+
+    write_parquet(pd.DataFrame([{"cas": "nocas", "rate": 5.0, "seed": 0, "nmac_paper": 1.0}]),
+                  tmp_path / "res" / "x" / "airspace.parquet")
+    out = subprocess.run([sys.executable, "-m", "dac.report", "--results",
+                          str(tmp_path / "res"), "--figures", "/proc/dac-figures"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr[-2000:]
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot write the figures folder /proc/dac-figures" in lines[0]
+
+
+@pytest.mark.parametrize("bad, key", [
+    ("study.wc_selection.metric=bogus", "study.wc_selection.metric"),
+    ("study.wc_selection.values=[2.0]", "study.wc_selection.values"),
+    ("study.wc_selection.rates=[-1]", "study.wc_selection.rates"),
+    ("study.seeds=[]", "study.seeds"),
+    ("study.encodings=[bogus]", "study.encodings"),
+])
+def test_study_keys_are_checked_before_the_first_stage(tmp_path, bad, key):
+    out = cli("dac.study", ["experiment=smoke", bad], tmp_path, timeout=120)
+    assert out.returncode == 2, out.stdout[-1000:] + out.stderr[-2000:]
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {key}"), lines
+    assert "===" not in out.stdout                       # no stage started
+    assert not list((tmp_path / "artifacts").rglob("*.npz")) and not list(
+        (tmp_path / "artifacts").rglob("*.pt"))               # nothing was solved or trained
+
+
+def test_run_refuses_an_unknown_added_top_level_key(tmp_path):
+    out = cli("dac.run", ["sim=airspace", "cas=nocas", "+bogus=1"], tmp_path, timeout=120)
+    assert out.returncode == 2, out.stderr[-2000:]
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: +bogus: unknown top-level key")
