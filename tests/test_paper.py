@@ -205,3 +205,18 @@ def test_pareto_figure_matches_source(tex):
     for coords, rate in lines:
         got = [(float(x), float(y)) for x, y in re.findall(r"\(([\d.]+),\s*([\d.]+)\)", coords)]
         assert got == paper.PARETO_LINES[int(rate)]
+
+
+def test_comparison_caveat_names_what_differs_from_the_papers_settings():
+    import pandas as pd
+
+    from dac.paper import comparison_caveat
+
+    full = pd.DataFrame({"duration_s": [5000.0, 5000.0], "choice_mdp": ["mid3", "mid3"]})
+    assert comparison_caveat(full) == ""
+    short = full.assign(duration_s=[300.0, 5000.0])
+    assert "airspace runs of 300 s (the paper's: 5000 s)" in comparison_caveat(short)
+    coarse = full.assign(choice_mdp=["small", "mid3"])
+    assert "the small table (the paper's: mid3)" in comparison_caveat(coarse)
+    stress = pd.DataFrame({"episodes": [200, 200]})
+    assert "200 stress episodes per cell (the paper's: 2000)" in comparison_caveat(stress)
