@@ -215,7 +215,7 @@ def render(captures: list[Capture], cfg, rp, out: Path, titles=None) -> dict:
                               label="NMAC"))
     fig.legend(handles=handles, loc="lower center", ncol=7 if n_panels > 1 else 4,
                fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.05 if n_panels > 1 else 0.09, 1, 1))
+    fig.tight_layout(rect=(0, 0.1 if n_panels > 1 else 0.12, 1, 0.97))
     canvas = fig.canvas
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
