@@ -5,9 +5,9 @@
 NMAC pair test do together: a uniform grid of cells at least one sensing range wide holds the
 aircraft; each ownship visits the 3 x 3 cells around its own, forms the relative state of
 every intruder within the sensing range, interpolates the Q table there (`kernels._corners`,
-the same arithmetic as `fused_advice`) and fuses the rows (min, sum or nearest). Ownships run
-in parallel (numba prange; each is independent, so the result does not depend on the thread
-count).
+the same arithmetic as `fused_advice`) and fuses the rows (min, sum or nearest). One thread: numba's
+prange across ownships measured 5x slower on this shared 2-core machine (threads waiting on
+each other at every step), and a sweep runs one single-threaded job per core anyway.
 
 Against the reference path (tests/test_kernels_airspace.py): the sensed pairs and counts are
 the same; theta takes libm's atan2 where the reference takes numpy's (which differs from it
@@ -21,14 +21,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from dac.geometry import TWO_PI
 from dac.grid import _SNAP
 from dac.kernels import MAX_CORNERS, _corners, _wrap_2pi_diff
 from dac.mdp import N_ACTIONS
 
-# ownships per parallel block (each block allocates its scratch arrays once)
+# ownships per block (each block allocates its scratch arrays once)
 BLOCK = 64
 
 
@@ -167,7 +167,7 @@ def _interp3(q, r0, r1, r2, lo, hi, sp, nn, per, strides):
     return a0, a1, a2, a3, a4, a5
 
 
-@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, sp, nn, per,
                     strides, rho_max, q_term, fusion, coc):
     """One step of a table CAS over all n aircraft: (counts, close, fused, advisory).
@@ -190,7 +190,7 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
     n_blocks = (n + BLOCK - 1) // BLOCK
     three = lo.shape[0] == 3
     far = sensing_range * sensing_range * (1.0 + 1e-9)
-    for b in prange(n_blocks):
+    for b in range(n_blocks):
         idx = np.empty(MAX_CORNERS, dtype=np.int64)
         w = np.empty(MAX_CORNERS)
         x = np.empty(5)

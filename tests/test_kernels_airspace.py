@@ -78,22 +78,6 @@ def test_one_kernel_step_matches_the_reference(small_table, fusion, speeds):
         np.testing.assert_array_equal(adv[ok], r_adv[ok])
 
 
-def test_one_kernel_step_thread_count_changes_nothing(small_table):
-    import numba
-
-    rng = np.random.default_rng(5)
-    xy = rng.uniform(0, 6000.0, (800, 2))
-    heading = rng.uniform(0, 2 * np.pi, 800)
-    speed = np.full(800, 50.0)
-    runs = []
-    for threads in (1, numba.config.NUMBA_NUM_THREADS):
-        numba.set_num_threads(threads)
-        runs.append(small_table.airspace_advice(xy, heading, speed, RANGE, NMAC, "sum"))
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    for a, b in zip(*runs, strict=True):
-        assert a.tobytes() == b.tobytes()
-
-
 def test_airspace_one_kernel_against_the_reference_run(small_table):
     """Lock-step: the reference run's state fed to the one-kernel step at every step; the
     same advisories (up to ties), then both whole runs give the same metrics."""
