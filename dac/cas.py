@@ -107,8 +107,8 @@ class TableCAS:
 
     def airspace_step(self, xy, heading, speed, sensing_range: float, nmac_radius: float):
         """(counts, close pairs, advisory) of a whole airspace step from positions alone,
-        in one compiled kernel (`dac.kernels_airspace`, no pair arrays); None on the numpy backend (then the
-        simulator senses, observes and calls `advise`)."""
+        in one compiled kernel (`dac.kernels_airspace`, no pair arrays); None on the numpy
+        backend (then the simulator senses, observes and calls `advise`)."""
         if getattr(self.table, "backend", "numpy") != "numba":
             return None
         counts, close, _, adv = self.table.airspace_advice(xy, heading, speed, sensing_range,
