@@ -292,8 +292,8 @@ class QTable:
                         fusion: str):
         """A table CAS's whole airspace step in one compiled kernel
         (`dac.kernels_airspace.airspace_advice`): (counts (n,), close pairs (k, 2),
-        fused Q (n, 6), advisory (n,), nearest sensed intruder (n,), -1 for none) for aircraft at xy (n, 2) m, heading (n,) rad,
-        speed (n,) m/s."""
+        fused Q (n, 6), advisory (n,), nearest sensed intruder (n,), -1 for none) for
+        aircraft at xy (n, 2) m, heading (n,) rad, speed (n,) m/s."""
         from dac.kernels import FUSION_CODES
         from dac.kernels_airspace import airspace_advice
 

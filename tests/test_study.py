@@ -124,9 +124,10 @@ def test_study_commands_cover_every_stage():
     assert len(commands["train"]) == 2
 
 
-# None: the default (joblib, one job per core). An explicit joblib is slow here and covered by
-# the default case and test_entry::test_sigterm_ends_a_joblib_sweep_and_its_workers_and_a_rerun_resumes
-@pytest.mark.parametrize("launcher", [None, "basic", pytest.param("joblib", marks=pytest.mark.slow),
+# None: the default (joblib, one job per core). An explicit joblib is slow here and covered
+# by the default case and by test_entry's SIGTERM test (a joblib sweep and its rerun)
+@pytest.mark.parametrize("launcher", [None, "basic",
+                                      pytest.param("joblib", marks=pytest.mark.slow),
                                       "submitit_local"])
 def test_sweep_runs_under_hydra_launchers(launcher, tmp_path):
     # the cluster launchers run the same jobs; submitit's local executor stands in for SLURM;
