@@ -64,7 +64,8 @@ def plot(df: pd.DataFrame, figure: str) -> None:
         g = df.groupby("t")[col].agg(list)
         m = np.array([metrics.mean_se(v) for v in g])
         t = g.index.to_numpy()
-        ax.plot(t, m[:, 0], color="C0", label=f"ours, CASIM mode ({df['seed'].nunique()} seeds)")
+        n = df["seed"].nunique()
+        ax.plot(t, m[:, 0], color="C0", label=f"ours, CASIM mode ({n} seed{'s' * (n > 1)})")
         ax.fill_between(t, m[:, 0] - m[:, 1], m[:, 0] + m[:, 1], color="C0", alpha=0.25)
         v, se = ref.loc[(col, cas, rate), ["value", "se"]]
         ax.axhline(v, color="C3", label=f"paper {v:g} ± {se:g}")
