@@ -177,3 +177,20 @@ def test_sum_target_by_hand(double_q):
     x = torch.zeros(1, 23)
     lo = torch.tensor([[0.1, 0.2, 0.3, 0.4, 0.5, 0.6]])
     torch.testing.assert_close(corrected_q(online, x, lo, 0.9, "sum"), lo + online(x))
+
+
+def test_study_flies_the_selected_weight_in_our_mode_and_the_training_weight_in_casim():
+    """The held-out choice reaches our mode's corrected sweeps only; the CASIM mode's fly
+    cas.w_c=training (one cas.w_c override each), and paper_casim runs no selection."""
+    from dac.study import stage_commands
+
+    sweep = stage_commands(["experiment=paper"], {"corrected_closest": 0.02,
+                                                  "corrected_sector": 0.05})["sweep"]
+    corrected = [c for c in sweep if "sim=airspace" in c and any("corrected_" in x for x in c)]
+    for c in corrected:
+        wcs = [x for x in c if x.startswith("cas.w_c=")]
+        casim = "sweep_id=paper/airspace_casim" in c
+        assert wcs == (["cas.w_c=training"] if casim else
+                       ["cas.w_c=0.02" if "cas=corrected_closest" in c else "cas.w_c=0.05"])
+    assert stage_commands(["experiment=paper_casim"])["select_wc"] == []
+    assert stage_commands(["experiment=paper"])["select_wc"]
