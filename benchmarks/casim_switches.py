@@ -10,7 +10,8 @@ Combinations: `base` (destination inputs / 10 km, the held-out weight `--wc`), `
 (sim.casim.dest_scale=route), `training` (cas.w_c=training), `both`. Trailing arguments after
 `--` are Hydra overrides for every cell (e.g. `sim.duration_s=2500`). A rerun skips the
 complete cells. `table` prints `benchmarks.casim_table`'s table per combination (tag), with
-the paper's tolerance check (2 s.e. + 15 %).
+the paper's tolerance check (2 s.e. + 15 %); `--compact`: one rate x combination table per
+CAS and metric.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 CASIM = ["sim.casim.shared_sensor=true", "sim.casim.unwrapped_heading_error=true"]
@@ -51,7 +53,34 @@ def commands(cas: str, wc: float, sweep: str, rates, seeds, train_seeds, combos,
     return out
 
 
-def table(sweep: str) -> None:
+def compact(df: pd.DataFrame) -> None:
+    """Per CAS and metric: rate x combination, mean ± s.e. (seeds) and the paper's tolerance
+    verdict (`ok` / `OUT`: within 2 s.e. + 15 % of the paper's value, as casim_table)."""
+    from benchmarks.casim_table import TOL_REL, fmt
+    from dac import metrics, paper
+
+    ref = paper.performance_wide().set_index(["cas", "rate"])
+    tags = [t for t in COMBOS if t in set(df["tag"])]
+    for cas, g in df[df["cas"] != "nocas"].groupby("cas"):
+        for col, dec in (("nmac_paper", 2), ("route_len_norm", 3)):
+            print(f"\n**{paper.CAS_LABELS.get(cas, cas)}, {col}** (seeds per cell in brackets)\n")
+            print("| rate | paper | " + " | ".join(tags) + " |\n|" + "---|" * (len(tags) + 2))
+            for rate, r in g.groupby("rate"):
+                pv, pse = ref.loc[(cas, int(rate)), [col, f"{col}_se"]]
+                cells = []
+                for t in tags:
+                    x = r.loc[r["tag"] == t, col]
+                    if x.empty:
+                        cells.append("-")
+                        continue
+                    m, se = metrics.mean_se(x)
+                    tol = 2 * (se if np.isfinite(se) else 0.0) + TOL_REL * abs(pv)
+                    cells.append(f"{fmt(m, se, dec)} ({x.size}) "
+                                 f"{'ok' if abs(m - pv) <= tol else 'OUT'}")
+                print(f"| {rate:g} | {pv:.{dec}f} ± {pse:.{dec}f} | " + " | ".join(cells) + " |")
+
+
+def table(sweep: str, short: bool = False) -> None:
     from benchmarks.casim_table import print_tables, with_d_tv
     from dac import analysis
 
@@ -70,7 +99,11 @@ def table(sweep: str) -> None:
     df["nmac_casim_order"] = float("nan")
     order = {c: i for i, c in enumerate(COMBOS)}
     df = df.sort_values("tag", key=lambda s: s.map(order), kind="stable")
-    print_tables(with_d_tv(df[df["tag"].isin(COMBOS)]))
+    df = df[df["tag"].isin(COMBOS)]
+    if short:
+        compact(df)
+    else:
+        print_tables(with_d_tv(df))
 
 
 def main(argv=None) -> None:
@@ -83,10 +116,12 @@ def main(argv=None) -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--train-seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--combos", nargs="+", default=list(COMBOS), choices=list(COMBOS))
+    ap.add_argument("--compact", action="store_true",
+                    help="table: rate x combination per metric instead of casim_table's")
     args, extra = ap.parse_known_args(argv)
     extra = [o for o in extra if o != "--"]
     if args.what == "table":
-        table(args.sweep)
+        table(args.sweep, args.compact)
         return
     for cmd in commands(args.cas, args.wc, args.sweep, args.rates, args.seeds,
                         args.train_seeds, args.combos, extra):
