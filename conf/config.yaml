@@ -47,6 +47,9 @@ study:
     rates: [20, 60]
     metric: nmac_paper
   jobs: 2
+  # render the figures (dac.report) as the last stage (false: stop after the sweeps, as the
+  # frontier experiment's tuned-table study does)
+  report: true
   # the airspace sweeps write a time series per run, one row every this many seconds
   # (sim.timeseries.every_s; 0 = off)
   timeseries_every_s: 10
@@ -97,7 +100,8 @@ hydra:
                        device, sim.progress, mdp.solver.threads, correction.dqn.threads,
                        cas.threads, study.name, study.seeds, study.rates, study.cas,
                        study.sims, study.encodings, study.jobs, study.modes,
-                       study.train_seeds, study.wc_selection.values, study.wc_selection.seeds,
+                       study.train_seeds, study.report, study.wc_selection.values,
+                       study.wc_selection.seeds,
                        study.wc_selection.rates, study.wc_selection.metric,
                        study.mode_overrides.default, study.mode_overrides.casim,
                        mdp.solver.chunk_states, correction.dqn.log_every,

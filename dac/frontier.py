@@ -114,7 +114,7 @@ def tuned_table_command(cfg, overrides: list[str], weights: dict) -> list[str]:
     name = str(cfg.study.name)
     keep = [o for o in overrides if not o.lstrip("+~").startswith("study.frontier")]
     return PY + ["dac.study", *keep, *[f"{k}={_fmt(v)}" for k, v in weights.items()],
-                 f"study.name={name}/tuned_table", "study.sims=[airspace]",
+                 f"study.name={name}/tuned_table", "study.sims=[airspace]", "study.report=false",
                  "study.cas=[" + ",".join(fr["tuned_table_cas"]) + "]",
                  "study.rates=[" + ",".join(f"{r:g}" for r in fr["rates"]) + "]",
                  "study.seeds=[" + ",".join(map(str, fr["seeds"])) + "]"]

@@ -102,6 +102,8 @@ def check_study_keys(study) -> None:
     from dac.results import AIRSPACE_COLUMNS
 
     _nonempty_list(study, "seeds")
+    report = study.get("report", True)
+    require(isinstance(report, bool), "study.report", "must be true or false", report)
     sel = study.wc_selection
     selecting = len(sel.get("values") or []) > 0      # no values: no selection stage
     rule = rule_for("rate")
@@ -229,7 +231,8 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
     commands["sweep"] = sweeps
     root = Path(cfg.paths.multirun) / str(study.name)
     figures = Path(cfg.paths.figures) / str(study.name)
-    commands["figures"] = [py + ["dac.report", "--results", str(root), "--figures", str(figures)]]
+    commands["figures"] = [py + ["dac.report", "--results", str(root), "--figures", str(figures)]
+                           ] if study.get("report", True) else []
     return commands
 
 
