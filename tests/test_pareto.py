@@ -137,3 +137,16 @@ def test_report_reads_a_run_and_applies_the_rule(tmp_path):
     assert (out["tuned"]["n"] == 2).all()
     rows = set(out["comparison"]["row"])
     assert {"VICASMulti, the paper's weights", "VICASMulti, tuned", "MVP, tuned"} <= rows
+
+
+def test_tuned_table_study_skips_its_figures_and_study_report_is_checked():
+    from dac import frontier, study
+
+    cfg = compose(["experiment=frontier"])
+    cmd = frontier.tuned_table_command(cfg, ["experiment=frontier"],
+                                       {"mdp.reward.w_conflict": 100.0})
+    assert "study.report=false" in cmd and "mdp.reward.w_conflict=100.0" in cmd
+    assert study.stage_commands(["study.report=false"])["figures"] == []
+    assert len(study.stage_commands([])["figures"]) == 1
+    with pytest.raises(ConfigError, match="study.report"):
+        study.check_study_keys(compose(["study.report=3"]).study)
