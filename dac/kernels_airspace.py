@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from dac.geometry import TWO_PI
-from dac.grid import _SNAP
+from dac.grid import SNAP
 from dac.kernels import MAX_CORNERS, _corners, _wrap_2pi_diff
 from dac.mdp import N_ACTIONS
 
@@ -74,7 +74,7 @@ def _bracket(xi, lo, hi, sp, n, per):
     else:
         u = (min(max(xi, lo), hi) - lo) / sp
     nearest = math.floor(u + 0.5)
-    if abs(u - nearest) < _SNAP:
+    if abs(u - nearest) < SNAP:
         u = nearest
     if per:
         base = math.floor(u)

@@ -264,6 +264,7 @@ def plot_frontiers(summary, fronts, defaults: dict, tuned, figures) -> None:
     """One panel per rate: each CAS's frontier (mean +/- s.e.), its default setting (open
     circle), its tuned setting (star) and the paper's point (cross); log axes."""
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
     from dac import paper, plotting
 
@@ -287,9 +288,14 @@ def plot_frontiers(summary, fronts, defaults: dict, tuned, figures) -> None:
             ax.plot(p[X], p[Y], "x", color=color, ms=9, mew=2)
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_title(f"rate {rate:g} flights/km²/h")
-        ax.set_xlabel("route length (normalised)")
-    axes[0][0].set_ylabel("NMAC rate (paper's metric)")
+        lo, hi = ax.get_xlim()
+        ax.xaxis.set_major_locator(FixedLocator(plotting.route_ticks(lo, hi) or [lo, hi]))
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.yaxis.set_major_formatter(ScalarFormatter())
+        ax.set_title(f"rate {rate:g} flights / km²-h")
+        ax.set_xlabel("Normalized route length")
+    axes[0][0].set_ylabel("NMAC / flight hour (×10⁻³)")
     handles, labels = axes[0][0].get_legend_handles_labels()
     marks = [plt.Line2D([], [], ls="none", marker=m, color="0.3", mfc=fc, ms=ms)
              for m, fc, ms in (("o", "none", 9), ("*", "0.3", 12), ("x", "0.3", 9))]
