@@ -63,6 +63,15 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
     validate(cfg)
     path = Path(out_dir) / f"{cfg.sim.name}.parquet"
     keys = results.result_keys(cfg)
+    # one job per cell at a time: an identical sweep started alongside waits, then skips
+    from filelock import FileLock
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(path.with_name(f".{path.name}.lock"))):
+        return _run_cell_locked(cfg, path, keys, choices, overrides)
+
+
+def _run_cell_locked(cfg, path: Path, keys: dict, choices: dict, overrides: list[str]) -> dict:
     state = results.stored_state(path, keys)
     if state == "complete":
         print(f"{cell_name(cfg)}: complete, skipped -> {path}", flush=True)

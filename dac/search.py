@@ -153,6 +153,34 @@ def trial_table(trials, objectives: list[str], directions: list[str], cfg,
     return df
 
 
+def study_config(cfg, searched: list[str]) -> dict:
+    """What the results of a search's trials depend on besides the searched keys: the cell's
+    result config (`dac.results.cell_config`) less the searched keys. A study continues only
+    under the same one (else `study_mismatch` refuses it)."""
+    import json
+
+    from dac.results import _drop, cell_config
+
+    data = cell_config(cfg)
+    for key in searched:
+        _drop(data, key)
+    return json.loads(json.dumps(data))        # JSON-safe (Optuna's user attributes)
+
+
+def _leaves(tree, prefix=""):
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            yield from _leaves(v, f"{prefix}{k}.")
+    else:
+        yield prefix.rstrip("."), tree
+
+
+def study_mismatch(stored: dict, current: dict) -> list[str]:
+    """The dotted keys whose values differ between two `study_config`s."""
+    a, b = dict(_leaves(stored)), dict(_leaves(current))
+    return sorted(k for k in a.keys() | b.keys() if a.get(k) != b.get(k))
+
+
 def write_trial_table(study, objectives: list[str], directions: list[str], cfg,
                       searched: list[str], path) -> pd.DataFrame:
     """`trial_table` of an Optuna study written to `path` (parquet, atomically, with `cfg`

@@ -149,3 +149,54 @@ def test_run_refuses_an_unknown_added_top_level_key(tmp_path):
     assert out.returncode == 2, out.stderr[-2000:]
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: +bogus: unknown top-level key")
+
+
+def test_identical_concurrent_sweeps_compute_each_cell_once(tmp_path):
+    args = ["-m", "sim=airspace", "cas=nocas", "seed=0,1,2", "rate=20", "sim.duration_s=30",
+            "sim.n_initial=10", "sweep_id=twins"]
+    env = dict(os.environ, DAC_OUTPUTS=str(tmp_path))
+    procs = [subprocess.Popen([sys.executable, "-m", "dac.run", *args], cwd=ROOT, env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [e[-2000:] for _, e in outs]
+    stdout = "".join(o for o, _ in outs)
+    computed = [line for line in stdout.splitlines()
+                if line.startswith("airspace cas=nocas") and "nmac_paper=" in line]
+    skipped = [line for line in stdout.splitlines() if "complete, skipped" in line]
+    assert len(computed) == 3 and len(skipped) == 3, stdout
+
+
+def test_search_refuses_another_experiment_and_fails_interrupted_trials(tmp_path, small_outputs,
+                                                                       small_table):
+    """A search continued with another sim.duration_s is refused with one line (its trials
+    would mix two experiments); a trial left RUNNING by a killed sweep is marked FAIL."""
+    pytest.importorskip("optuna")
+    import optuna
+    import pandas as pd
+
+    art = tmp_path / "art"
+    art.mkdir()
+    (art / "qtable").symlink_to(small_outputs / "artifacts" / "qtable")
+    args = ["-m", "experiment=reward_search", "mdp=small", "cas=vicas_multi", "rate=5",
+            "sim.duration_s=20", "sim.n_initial=5", "search.seeds=[0]",
+            "search.objectives=[nmac_paper,alert_frac]", "hydra.sweeper.n_trials=1",
+            f"paths.artifacts={art}"]
+    first = cli("dac.run", args, tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    sweep = tmp_path / "multirun" / "reward_search" / "vicas_multi_rate5"
+    other = cli("dac.run", [a.replace("duration_s=20", "duration_s=40") for a in args],
+                tmp_path)
+    assert other.returncode == 2, other.stderr[-3000:]
+    lines = [ln for ln in other.stderr.strip().splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1 and "sim.duration_s" in lines[0] and str(sweep) in lines[0], lines
+    assert "Traceback" not in other.stderr and other.stderr.strip().endswith(lines[0])
+    # a killed sweep's trial: RUNNING in the storage
+    study = optuna.load_study(study_name="reward_search/vicas_multi_rate5",
+                              storage=f"sqlite:///{sweep}/optuna.db")
+    running = study.ask().number
+    again = cli("dac.run", [a.replace("n_trials=1", "n_trials=0") for a in args], tmp_path)
+    assert again.returncode == 0, again.stderr[-3000:]
+    trials = pd.read_parquet(sweep / "trials.parquet")
+    assert trials.set_index("trial").loc[running, "state"] == "FAIL"
+    assert (trials["duration_s"] == 20).all()

@@ -34,6 +34,31 @@ def _task_config(config):
     return OmegaConf.masked_copy(config, [k for k in config if k != "hydra"])
 
 
+def _check_same_experiment(study, config: dict, sweep_dir) -> None:
+    """A study continues only with the config its trials ran under (the searched keys
+    aside); another experiment under the same sweep_id is refused with one line."""
+    from dac import entry, search
+
+    stored = study.user_attrs.get("dac_config")
+    if stored is None:      # a new study (or one from before the check): record it
+        study.set_user_attr("dac_config", config)
+        return
+    differ = search.study_mismatch(stored, config)
+    if differ:
+        shown = ", ".join(differ[:5]) + (f" (+{len(differ) - 5} more)" if len(differ) > 5 else "")
+        entry.fail(f"the search study {study.study_name} in {sweep_dir} ran with other values "
+                   f"of {shown}; give this search its own sweep_id=... (or delete that folder)")
+
+
+def _fail_interrupted(study) -> None:
+    """Trials left RUNNING by an interrupted sweep are marked FAIL (they never finish)."""
+    from optuna.trial import TrialState
+
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        study._storage.set_trial_state(t._trial_id, TrialState.FAIL)
+        log.info(f"Trial {t.number} was interrupted (RUNNING): marked FAIL")
+
+
 if OptunaSweeper is not None:
     import optuna
     from hydra.utils import instantiate
@@ -62,6 +87,8 @@ if OptunaSweeper is not None:
             searched = sorted(distributions)
             study = optuna.create_study(study_name=impl.study_name, storage=impl.storage,
                                         directions=directions, load_if_exists=True)
+            _check_same_experiment(study, search.study_config(task_cfg, searched), sweep_dir)
+            _fail_interrupted(study)
             settings = search.settings(task_cfg)
             if impl.storage is not None and not study.trials and settings.get(
                     "start_at_config", False):
