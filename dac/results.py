@@ -184,6 +184,26 @@ def stored_state(path, keys: dict) -> str:
     return "complete"
 
 
+def wants_series(cfg) -> bool:
+    """Whether the cell writes a time series (an airspace run with sim.timeseries.every_s)."""
+    return bool(cfg.sim.get("timeseries", {}).get("every_s", 0))
+
+
+def series_path(path) -> Path:
+    """The time series beside the result file at `path`."""
+    path = Path(path)
+    return path.with_name(path.name.removesuffix(".parquet") + SERIES_SUFFIX)
+
+
+def cell_state(cfg, path, keys: dict) -> str:
+    """`stored_state` of a cell's result file, and "complete, but its time series is
+    missing" where the cell wants one (the check a job and the launching process make)."""
+    state = stored_state(path, keys)
+    if state == "complete" and wants_series(cfg) and not series_path(path).exists():
+        return "complete, but its time series is missing"
+    return state
+
+
 def is_complete(path, cfg) -> bool:
     """Whether `path` holds a readable result of the same result key as `cfg`."""
     return stored_state(path, result_keys(cfg)) == "complete"

@@ -54,11 +54,6 @@ def summary_line(cfg, df: pd.DataFrame, path: Path) -> str:
     return f"{cell_name(cfg)}: {' '.join(parts)} -> {path}"
 
 
-def wants_series(cfg) -> bool:
-    """Whether the cell writes a time series (an airspace run with sim.timeseries.every_s)."""
-    return bool(cfg.sim.get("timeseries", {}).get("every_s", 0))
-
-
 def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]) -> dict:
     """Run (or find complete) the cell of `cfg` in `out_dir`; returns its summary:
     {path, skipped, rows, objectives (a `search` job's, else None), <summary values of a
@@ -75,10 +70,7 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
 
 
 def _run_cell_locked(cfg, path: Path, keys: dict, choices: dict, overrides: list[str]) -> dict:
-    state = results.stored_state(path, keys)
-    series_path = Path(out_dir) / f"{cfg.sim.name}{results.SERIES_SUFFIX}"
-    if state == "complete" and wants_series(cfg) and not series_path.exists():
-        state = "complete, but its time series is missing"
+    state = results.cell_state(cfg, path, keys)
     if state == "complete":
         print(f"{cell_name(cfg)}: complete, skipped -> {path}", flush=True)
         return {"path": str(path), "skipped": True,
@@ -101,7 +93,7 @@ def _run_cell_locked(cfg, path: Path, keys: dict, choices: dict, overrides: list
         for col in ("train_seed", "w_c"):
             if col in df:
                 series[col] = df[col].iloc[0]
-        results.write_parquet(series, series_path, cfg, keys)
+        results.write_parquet(series, results.series_path(path), cfg, keys)
     results.write_parquet(df, path, cfg, keys)
     print(summary_line(cfg, df, path), flush=True)
     out = {"path": str(path), "skipped": False, "rows": len(df),

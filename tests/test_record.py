@@ -128,8 +128,13 @@ def test_run_cell_writes_the_series_beside_the_row_and_loaders_keep_them_apart(t
     assert len(results.load_results(tmp_path)) == 1
     loaded = analysis.load_timeseries(tmp_path)
     assert len(loaded) == 4 and set(loaded["label"]) == {"No CAS"}
-    # a complete row whose series went missing is run again
+    # a complete row whose series went missing is run again, by the job and by the launching
+    # process's check (the skip_done sweeper) alike
+    keys = results.result_keys(cfg)
+    assert results.cell_state(cfg, tmp_path / "airspace.parquet", keys) == "complete"
     (tmp_path / f"airspace{results.SERIES_SUFFIX}").unlink()
+    assert results.cell_state(cfg, tmp_path / "airspace.parquet", keys).startswith(
+        "complete, but")
     assert not run_cell(cfg, tmp_path, {"cas": "nocas", "sim": "airspace"}, over)["skipped"]
     assert run_cell(cfg, tmp_path, {"cas": "nocas", "sim": "airspace"}, over)["skipped"]
 

@@ -2,7 +2,7 @@
 
 Before each batch goes to the launcher, the launching process composes every cell, finds its
 job folder (`hydra.sweep.dir/subdir`) and skips the cell when its parquet is complete with
-the same result key (`dac.results.stored_state`, the check a job makes itself): no job starts
+the same result key (`dac.results.cell_state`, the check a job makes itself): no job starts
 for it, so rerunning a finished sweep only reads file metadata. The rest run as under
 `hydra/sweeper=basic`.
 """
@@ -27,7 +27,7 @@ ConfigStore.instance().store(group="hydra/sweeper", name="skip_done",
 def cell_done(sweep_config) -> bool:
     """Whether the cell of `sweep_config` (a composed job config, `hydra` node included) has
     a complete parquet of its result key in its job folder; prints the skip line if so."""
-    from dac.results import result_keys, stored_state
+    from dac.results import cell_state, result_keys
     from dac.run import cell_name
 
     hydra = sweep_config.hydra
@@ -35,7 +35,7 @@ def cell_done(sweep_config) -> bool:
     if "sim" not in task or "name" not in task.sim:
         return False
     path = Path(str(hydra.sweep.dir)) / str(hydra.sweep.subdir) / f"{task.sim.name}.parquet"
-    if not path.exists() or stored_state(path, result_keys(task)) != "complete":
+    if not path.exists() or cell_state(task, path, result_keys(task)) != "complete":
         return False
     print(f"{cell_name(task)}: complete, skipped -> {path}", flush=True)
     return True
