@@ -68,7 +68,8 @@ def broken(page: Path) -> list[str]:
         dest = (page.parent / path).resolve() if path else page
         if not dest.exists():
             bad.append(f"{target}: no file {dest}")
-        elif anchor and dest.suffix == ".md" and anchor not in anchors(dest.read_text(encoding="utf-8")):
+        elif (anchor and dest.suffix == ".md"
+              and anchor not in anchors(dest.read_text(encoding="utf-8"))):
             bad.append(f"{target}: no heading #{anchor} in {dest.name}")
     return bad
 
