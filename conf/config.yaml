@@ -6,6 +6,10 @@ defaults:
   - sim: airspace
   - _self_
   - experiment: null
+  # a multirun runs one job per core (joblib, hydra.launcher.n_jobs: -1 = every core); joblib
+  # caps each worker's OMP/MKL/OpenBLAS/NUMBA threads at cores // n_jobs, so jobs do not
+  # oversubscribe. Another launcher on the command line replaces it (hydra/launcher=basic).
+  - override hydra/launcher: joblib
 
 # Take-off rate of the airspace experiment, flights per km^2 per hour (swept: rate=5,10,20,40,60).
 rate: 20
@@ -43,14 +47,23 @@ study:
     rates: [20, 60]
     metric: nmac_paper
   jobs: 2
+  # render the figures (dac.report) as the last stage (false: stop after the sweeps, as the
+  # frontier experiment's tuned-table study does)
+  report: true
+  # the airspace sweeps write a time series per run, one row every this many seconds
+  # (sim.timeseries.every_s; 0 = off)
+  timeseries_every_s: 10
   # simulator modes of the airspace sweep: "default" (ours) into <study.name>/airspace,
   # any other mode into <study.name>/airspace_<mode>, with that mode's overrides below
   # (the other experiments do not depend on them and run once, in the first mode)
   modes: [default]
   mode_overrides:
     default: []
-    # the authors' simulator behaviours (conf/sim/airspace.yaml, casim)
-    casim: [sim.casim.shared_sensor=true, sim.casim.unwrapped_heading_error=true]
+    # the authors' simulator behaviours (conf/sim/airspace.yaml, casim), and their corrected
+    # CAS's flown weight: the network's training weight (cas.w_c=training, no selection; a
+    # mode's cas.* overrides go to the corrected CAS's sweeps alone)
+    casim: [sim.casim.shared_sensor=true, sim.casim.unwrapped_heading_error=true,
+            sim.casim.dest_scale=route, cas.w_c=training]
 
 # Name of a multirun sweep: its folder is outputs/multirun/<sweep_id>; running the same sweep
 # again with the same sweep_id skips the cells whose parquet is complete.
@@ -80,10 +93,17 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        # settings that do not change a result stay out of the cell folder names
+        # settings that do not change a result stay out of the cell folder names: the
+        # non-result keys of dac.config.NON_RESULT_KEYS (a test checks the two agree)
         exclude_keys: [sweep_id, experiment, hydra/launcher, hydra.launcher.n_jobs,
                        paths.outputs, paths.artifacts, paths.multirun, paths.figures,
                        device, sim.progress, mdp.solver.threads, correction.dqn.threads,
                        cas.threads, study.name, study.seeds, study.rates, study.cas,
                        study.sims, study.encodings, study.jobs, study.modes,
-                       study.train_seeds]
+                       study.train_seeds, study.report, study.wc_selection.values,
+                       study.wc_selection.seeds,
+                       study.wc_selection.rates, study.wc_selection.metric,
+                       study.mode_overrides.default, study.mode_overrides.casim,
+                       mdp.solver.chunk_states, correction.dqn.log_every,
+                       correction.dqn.checkpoint_every, cas.train_if_missing, sim.timeseries.every_s,
+                       cas._target_]

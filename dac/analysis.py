@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from dac import results
-from dac.config import project_path
+from dac.config import is_non_result, project_path
 from dac.metrics import ENCOUNTER_BINS, mean_se, total_variation
 from dac.plotting import cas_label, cas_sort_key
 
@@ -46,8 +46,7 @@ _CELL_KEYS = {"cas", "rate", "seed", "sim", "sweep_id", "cas.train_seed"}
 def _is_cell_key(key: str) -> bool:
     """Whether an override key names a sweep cell or a setting that changes no result (so
     it does not make a variant of the study)."""
-    return key in _CELL_KEYS or key.startswith("hydra") or any(
-        key == k or key.startswith(k + ".") for k in results.NON_RESULT_KEYS)
+    return key in _CELL_KEYS or key.startswith("hydra") or is_non_result(key)
 
 
 
@@ -124,11 +123,6 @@ def drop_repeats(df: pd.DataFrame, kind: str, verbose: bool = True) -> pd.DataFr
     return out.sort_index()
 
 
-def read_config(path):
-    """The resolved config stored in a result file's metadata (None if absent)."""
-    return results.read_config(path)
-
-
 def _variant_tokens(overrides: str) -> tuple[str, ...]:
     out = []
     for tok in str(overrides or "").split():
@@ -166,11 +160,13 @@ CASIM_MODE = "casim"   # rows flown with any of the authors' simulator behaviour
 
 
 def sim_mode(df: pd.DataFrame) -> pd.Series:
-    """Per row: "casim" where any `casim_*` flag column is true, else "default"."""
+    """Per row: "casim" where any `casim_*` flag column is true (or, for
+    `casim_dest_scale`, not "fixed"), else "default"."""
     cols = [c for c in df.columns if c.startswith("casim_")]
     if not cols:
         return pd.Series("default", index=df.index)
-    on = df[cols].fillna(False).astype(bool).any(axis=1)
+    flags = df[cols].fillna(False)
+    on = ((flags != False) & (flags != "fixed")).any(axis=1)  # noqa: E712
     return on.map({True: CASIM_MODE, False: "default"})
 
 
@@ -336,3 +332,53 @@ def pareto_mask(x, y) -> np.ndarray:
     for i in range(x.size):
         keep[i] = not np.any((x <= x[i]) & (y <= y[i]) & ((x < x[i]) | (y < y[i])))
     return keep
+
+
+def network_spread(df: pd.DataFrame, value: str = "nmac_paper") -> pd.DataFrame:
+    """Variance decomposition of a corrected CAS's `value` over trained networks
+    (`train_seed`) x traffic seeds (`seed`), per (cas, rate): a two-way crossed random-effects
+    ANOVA without replication. Columns: networks, seeds, mean, se (over every row), se_networks
+    (s.e. of the network means), se_traffic (of the traffic-seed means), var_networks and
+    var_traffic (the variance components, >= 0), var_residual, and `dominant`."""
+    rows = []
+    if "train_seed" not in df:
+        return pd.DataFrame(rows)
+    d = df[df["train_seed"].notna()]
+    for (cas, rate), g in d.groupby(["cas", "rate"], sort=True):
+        x = g.pivot_table(index="train_seed", columns="seed", values=value, aggfunc="mean")
+        x = x.dropna(axis=1).to_numpy(float)
+        n_net, n_seed = x.shape
+        mean, se = mean_se(x.ravel())
+        row = {"cas": cas, "rate": rate, "networks": n_net, "seeds": n_seed, "mean": mean,
+               "se": se}
+        if n_net > 1 and n_seed > 1:
+            net_means, seed_means = x.mean(axis=1), x.mean(axis=0)
+            resid = x - net_means[:, None] - seed_means[None, :] + x.mean()
+            ms_net = n_seed * net_means.var(ddof=1)
+            ms_seed = n_net * seed_means.var(ddof=1)
+            ms_res = (resid**2).sum() / ((n_net - 1) * (n_seed - 1))
+            row.update(se_networks=float(net_means.std(ddof=1) / np.sqrt(n_net)),
+                       se_traffic=float(seed_means.std(ddof=1) / np.sqrt(n_seed)),
+                       var_networks=max(0.0, (ms_net - ms_res) / n_seed),
+                       var_traffic=max(0.0, (ms_seed - ms_res) / n_net),
+                       var_residual=float(ms_res))
+            row["dominant"] = ("networks" if row["var_networks"] > row["var_traffic"]
+                               else "traffic")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def load_timeseries(path, query: str | None = None, strict: bool = True) -> pd.DataFrame:
+    """Every airspace run's time series under `path` (`<sim>_timeseries.parquet` beside its
+    row, `dac.sim.record.SERIES_COLUMNS` plus cas, rate, seed and the config columns), with
+    `path`, `label` and `variant` columns; the w_c selection runs are left out. Errors as
+    `load_kind` (a missing folder, or one without any time series, raises ResultsError)."""
+    pattern = "**/*" + results.SERIES_SUFFIX
+    frames = [df for p, df in results.read_results(resolve(path), pattern, strict=strict)
+              if not df.empty and not is_selection_run(p)]
+    if not frames:
+        return pd.DataFrame()
+    df = pd.concat(frames, ignore_index=True)
+    if query:
+        df = df.query(query)
+    return add_labels(df, verbose=False)

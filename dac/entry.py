@@ -2,24 +2,35 @@
 
 `guard(argv, doc)` runs before Hydra starts any job: it expands `cas=all`, enumerates EVERY
 cell of a multirun (comma lists, `range()`, `choice()`, `glob()`), composes each one and
-validates the whole composed config (`dac.config.validate`: types and ranges of every number,
+validates the whole composed config (`dac.checks.validate`: types and ranges of every number,
 the grid, the model, the reward, the simulator, the correction, the CAS, the airborne-count
 memory guard). A bad value ends the command with one line on stderr naming the key and the
 allowed range, exit code 2, no traceback. `--help` prints the command's own help.
 
 `handle_signals()` makes SIGINT/SIGTERM end the command's child processes (joblib's loky
 workers, a study's stage commands) before it exits, so nothing keeps running or writing.
+
+`command(task, doc, prog)` makes a command's console script from its task: guard, signals,
+then Hydra (`task(cfg)` per job) or, for the study, `task(argv)`; a ConfigError raised by the
+task ends the command as a bad value does (one line, exit code 2).
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import signal
 import sys
+from collections.abc import Callable
 
-from dac.config import ConfigError, cells, check_jobs, group_options
+import hydra
+
+from dac.checks import check_jobs
+from dac.config import CONF_DIR, ConfigError, cells, group_options
 
 EXIT_BAD_INPUT = 2
+# config groups (conf/<group>/) that `+group=option` may add
+GROUPS = ("cas", "correction", "experiment", "mdp", "sim")
 # overrides that configure Hydra or the launcher, not the result (not composed into cells)
 _HYDRA_FLAGS_WITH_VALUE = ("--config-name", "-cn", "--config-path", "-cp", "--config-dir",
                            "-cd", "--experimental-rerun", "--info", "-i")
@@ -77,6 +88,7 @@ def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
     if {"--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc"} & set(flags):
         return argv
     multirun = bool({"-m", "--multirun"} & set(flags))
+    check_added_keys(overrides)
     # Hydra's own settings (launcher, run dir) are not part of a job's config
     try:
         jobs = cells([o for o in overrides if not o.lstrip("+~").startswith("hydra")],
@@ -84,7 +96,59 @@ def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
     except ConfigError as err:
         fail(str(err))
     check_cells(jobs)
+    check_writable(jobs[0] if jobs else [], multirun)
     return argv
+
+
+def writable_problem(folder) -> str | None:
+    """Why `folder` cannot be written (created if missing, then a probe file), else None."""
+    import tempfile
+    from pathlib import Path
+
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".dac-probe-"):
+            pass
+    except OSError as err:
+        return err.strerror or str(err)
+    return None
+
+
+def check_writable(job: list[str], multirun: bool) -> None:
+    """Exit 2 with one line naming the folder when the outputs (artifacts, multirun) of `job`
+    cannot be written: missing under a read-only tree, read-only, or full."""
+    from dac.config import compose
+
+    paths = compose(job).paths
+    for key in ("outputs", "artifacts") + (("multirun",) if multirun else ()):
+        problem = writable_problem(paths[key])
+        if problem:
+            fail(f"cannot write paths.{key} = {paths[key]}: {problem} (set DAC_OUTPUTS or "
+                 "paths.outputs= to a writable folder)")
+
+
+def fail_on_os_error(err: OSError):
+    """One line for a write that failed mid-run (a full disk, a folder made read-only)."""
+    where = f"{err.filename}: " if getattr(err, "filename", None) else ""
+    fail(f"could not write {where}{err.strerror or err} (finished cells are kept; free space "
+         "or fix the folder, then rerun to resume)")
+
+
+def check_added_keys(overrides: list[str]) -> None:
+    """Exit 2 on `+key=value` adding a top-level key the config does not have (a typo would
+    otherwise be carried along silently); config groups and Hydra's keys may be added."""
+    from dac.config import compose
+
+    added = [o for o in overrides if o.startswith("+") and not o.startswith("++")]
+    names = {o.lstrip("+").split("=", 1)[0] for o in added}
+    unknown = sorted(n for n in names if "." not in n and "/" not in n and n != "hydra")
+    if not unknown:
+        return
+    root = compose([])
+    valid = sorted(set(root) | set(GROUPS))
+    for name in unknown:
+        if name not in valid:
+            fail(f"+{name}: unknown top-level key; valid: {', '.join(valid)}")
 
 
 def check_cells(jobs: list[list[str]]) -> None:
@@ -137,3 +201,38 @@ def handle_signals() -> None:
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
+
+
+# ---------------------------------------------------------------- the command factory ----
+
+def command(task: Callable, doc: str, prog: str, hydra_app: bool = True,
+            prepare: Callable[[list[str]], list[str]] | None = None) -> Callable:
+    """The console script of a command (`cli(argv=None)`, argv defaulting to sys.argv[1:]):
+    validate every cell of argv (`guard`), rewrite it with `prepare` (if given), end the
+    children on SIGINT/SIGTERM, then run
+    `task(cfg)` as the Hydra task of each job (`hydra_app`) or `task(argv)` (the study, which
+    runs commands rather than being one). A ConfigError from the task: `fail`, exit code 2."""
+
+    def no_config_error(*args):
+        try:
+            return task(*args)
+        except ConfigError as err:
+            fail(str(err))
+        except OSError as err:   # a write that failed mid-run: one line, not a traceback
+            fail_on_os_error(err)
+
+    if hydra_app:  # wraps: Hydra names the job (its log file) after the task's module
+        job = hydra.main(config_path=str(CONF_DIR), config_name="config",
+                         version_base="1.3")(functools.wraps(task)(no_config_error))
+
+    def cli(argv: list[str] | None = None):
+        argv = guard(sys.argv[1:] if argv is None else list(argv), doc, prog)
+        if prepare is not None:
+            argv = prepare(argv)
+        handle_signals()
+        if not hydra_app:
+            return no_config_error(argv)
+        sys.argv[1:] = argv
+        return job()
+
+    return cli

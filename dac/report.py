@@ -48,18 +48,6 @@ def default_folders() -> dict[str, Path]:
     return {"results": p["multirun"], "figures": p["figures"]}
 
 
-
-def __getattr__(name: str):
-    """Old homes of the notebook helpers (now `dac.analysis` and `dac.plotting`): forwarded,
-    so a notebook written against `report.<helper>` keeps working; there is one definition."""
-    from dac import analysis, plotting
-
-    for module in (plotting, analysis):
-        if hasattr(module, name):
-            return getattr(module, name)
-    raise AttributeError(f"module 'dac.report' has no attribute {name!r}")
-
-
 def notebook_paths(only: Iterable[str] = ()) -> list[Path]:
     paths = sorted(NOTEBOOKS.glob("[0-9]*.py"))
     only = list(only)
@@ -215,7 +203,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err} (run the study first: python -m dac.study experiment=smoke, or "
               "name the folder with --results / DAC_RESULTS)", file=sys.stderr, flush=True)
         return 2
-    figures.mkdir(parents=True, exist_ok=True)
+    from dac.entry import writable_problem
+
+    problem = writable_problem(figures)
+    if problem:
+        print(f"error: cannot write the figures folder {figures}: {problem} (name a writable "
+              "one with --figures / DAC_FIGURES)", file=sys.stderr, flush=True)
+        return 2
     print(f"results: {results}\nfigures: {figures}", flush=True)
     summary = []
     for p in paths:

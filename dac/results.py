@@ -20,12 +20,10 @@ summary tables) is in `dac.analysis`.
 
 from __future__ import annotations
 
-import copy
 import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -33,26 +31,24 @@ from omegaconf import OmegaConf
 
 from dac import metrics
 from dac.artifacts import atomic_write, config_hash
+from dac.config import NON_RESULT_KEYS, without
 
 CONFIG_KEY = b"dac.config"
 KEYS_KEY = b"dac.keys"
 KEY_COLUMNS = ("result_key", "table_key", "network_key")
+# a run's time series (dac.sim.record) lies beside its row as <sim>_timeseries.parquet; the
+# result loaders skip these files (dac.analysis.load_timeseries reads them)
+SERIES_SUFFIX = "_timeseries.parquet"
 
 AIRSPACE_COLUMNS = ("cas", "rate", "seed", "duration_s", "nmac_paper", "nmac_events_per_fh",
                     "route_len_norm", "alert_frac", "flight_hours", "flights_created",
-                    "flights_arrived", "mean_airborne", *metrics.ENCOUNTER_BINS, "wall_s")
+                    "flights_arrived", "mean_airborne", *metrics.ENCOUNTER_BINS,
+                    "locked_pairs", "locked_mean_s", "locked_excess_frac", "wall_s")
 STRESS_COLUMNS = ("cas", "n_aircraft", "seed", "episodes", "p_nmac", "p_nmac_se",
                   "severity_mean", "v_closing_ratio", "resolution_time_s", "wall_s")
 ALERTS_COLUMNS = ("cas", "n_intruders", "samples", "alert_freq")
 COLUMNS = {"airspace": AIRSPACE_COLUMNS, "stress": STRESS_COLUMNS, "alerts": ALERTS_COLUMNS}
 
-# config keys that do not change a result: where files go, Hydra and its launcher, the
-# study's bookkeeping (its stage lists, seeds and rates to sweep: each cell has its own
-# seed and rate), progress bars, thread counts and logging cadence
-NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progress",
-                   "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
-                   "correction.dqn.log_every", "correction.dqn.checkpoint_every",
-                   "cas.threads", "cas.train_if_missing")
 # sub-folder of a study's sweep folder holding the evaluation-weight selection runs (held-out
 # traffic seeds, several cas.w_c): inputs to a choice, not results to report beside the rest
 WC_SELECTION_DIR = "wc_selection"
@@ -61,20 +57,14 @@ WC_SELECTION_DIR = "wc_selection"
 # keep their result_key; any other value is part of it
 DEFAULT_FREE_KEYS = {"cas.q_dtype": "float64"}
 # CAS options that fly no solved table (every other one is keyed by the table it reads)
-TABLE_FREE_CAS = ("nocas",)
+TABLE_FREE_CAS = ("nocas", "mvp")
+# what a cell flying no table still reads of `mdp`: the simulator's step and advisory turn
+# rates (dac.sim.traffic.Kinematics, MVP's rate limit)
+KINEMATIC_MDP_KEYS = ("dt", "turn_rates_deg_s")
 
 
 class ResultsError(RuntimeError):
     """Results that cannot be used as they are: a missing or empty folder, unreadable files."""
-
-
-def _drop(tree: dict, dotted: str) -> None:
-    *parents, leaf = dotted.split(".")
-    for p in parents:
-        tree = tree.get(p)
-        if not isinstance(tree, dict):
-            return
-    tree.pop(leaf, None)
 
 
 def _get(tree: dict, dotted: str):
@@ -86,16 +76,11 @@ def _get(tree: dict, dotted: str):
 
 
 def result_config(cfg) -> dict:
-    """The resolved config less `NON_RESULT_KEYS` and the `DEFAULT_FREE_KEYS` that hold
-    their default (a plain dict)."""
+    """The resolved config less `dac.config.NON_RESULT_KEYS` and the `DEFAULT_FREE_KEYS`
+    that hold their default (a plain dict)."""
     data = cfg if isinstance(cfg, dict) else OmegaConf.to_container(cfg, resolve=True)
-    data = copy.deepcopy(data)
-    for key in NON_RESULT_KEYS:
-        _drop(data, key)
-    for key, default in DEFAULT_FREE_KEYS.items():
-        if _get(data, key) == default:
-            _drop(data, key)
-    return data
+    data = without(data, NON_RESULT_KEYS)
+    return without(data, [k for k, v in DEFAULT_FREE_KEYS.items() if _get(data, k) == v])
 
 
 def flies_table(cfg) -> bool:
@@ -120,8 +105,20 @@ def result_keys(cfg) -> dict:
         from dac.correction.policy import flown_network_key
 
         network = config_hash(flown_network_key(cfg))
-    result = config_hash({"config": result_config(cfg), "table": table, "network": network})
+    result = config_hash({"config": cell_config(cfg), "table": table, "network": network})
     return {"result_key": result, "table_key": table, "network_key": network}
+
+
+def cell_config(cfg) -> dict:
+    """`result_config` less what the cell's CAS does not fly: of `mdp` only the kinematic
+    keys for a CAS without a table (No CAS, MVP), no `correction` for a CAS without a network
+    (the table's and the network's own keys stand for the rest)."""
+    data = result_config(cfg)
+    if not flies_table(cfg) and isinstance(data.get("mdp"), dict):
+        data["mdp"] = {k: data["mdp"][k] for k in KINEMATIC_MDP_KEYS if k in data["mdp"]}
+    if not flies_network(cfg):
+        data.pop("correction", None)
+    return data
 
 
 def with_config_columns(df: pd.DataFrame, choices: dict, overrides: list[str],
@@ -210,6 +207,8 @@ def read_results(root, pattern: str = "**/*.parquet", strict: bool = True,
     if not root.exists():
         raise ResultsError(f"results folder {root} does not exist")
     files = [root] if root.is_file() else sorted(root.glob(pattern))
+    if not pattern.endswith(SERIES_SUFFIX):
+        files = [f for f in files if not f.name.endswith(SERIES_SUFFIX)]
     if not files:
         raise ResultsError(f"no result files (*.parquet) under {root}")
     out, bad = [], []
@@ -240,49 +239,3 @@ def load_results(root, pattern: str = "**/*.parquet", strict: bool = True,
     `read_results`: a missing or empty folder, unreadable files unless `strict=False`)."""
     frames = [df for _, df in read_results(root, pattern, strict, columns)]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-
-
-def airspace_table(df: pd.DataFrame, values=("nmac_paper", "nmac_events_per_fh",
-                                             "route_len_norm", "d_tv", "alert_frac")):
-    """Mean and standard error over seeds per (cas, variant, rate): `dac.analysis`'s
-    airspace summary (variants kept apart, repeats counted once, one D_TV)."""
-    from dac import analysis
-
-    if "label" not in df:
-        df = analysis.drop_repeats(analysis.add_labels(df, verbose=False), "airspace",
-                                   verbose=False)
-    return analysis.airspace_summary(df, values)
-
-
-def network_spread(df: pd.DataFrame, value: str = "nmac_paper") -> pd.DataFrame:
-    """Variance decomposition of a corrected CAS's `value` over trained networks
-    (`train_seed`) x traffic seeds (`seed`), per (cas, rate): a two-way crossed random-effects
-    ANOVA without replication. Columns: networks, seeds, mean, se (over every row), se_networks
-    (s.e. of the network means), se_traffic (of the traffic-seed means), var_networks and
-    var_traffic (the variance components, >= 0), var_residual, and `dominant`."""
-    rows = []
-    if "train_seed" not in df:
-        return pd.DataFrame(rows)
-    d = df[df["train_seed"].notna()]
-    for (cas, rate), g in d.groupby(["cas", "rate"], sort=True):
-        x = g.pivot_table(index="train_seed", columns="seed", values=value, aggfunc="mean")
-        x = x.dropna(axis=1).to_numpy(float)
-        n_net, n_seed = x.shape
-        mean, se = metrics.mean_se(x.ravel())
-        row = {"cas": cas, "rate": rate, "networks": n_net, "seeds": n_seed, "mean": mean,
-               "se": se}
-        if n_net > 1 and n_seed > 1:
-            net_means, seed_means = x.mean(axis=1), x.mean(axis=0)
-            resid = x - net_means[:, None] - seed_means[None, :] + x.mean()
-            ms_net = n_seed * net_means.var(ddof=1)
-            ms_seed = n_net * seed_means.var(ddof=1)
-            ms_res = (resid**2).sum() / ((n_net - 1) * (n_seed - 1))
-            row.update(se_networks=float(net_means.std(ddof=1) / np.sqrt(n_net)),
-                       se_traffic=float(seed_means.std(ddof=1) / np.sqrt(n_seed)),
-                       var_networks=max(0.0, (ms_net - ms_res) / n_seed),
-                       var_traffic=max(0.0, (ms_seed - ms_res) / n_net),
-                       var_residual=float(ms_res))
-            row["dominant"] = ("networks" if row["var_networks"] > row["var_traffic"]
-                               else "traffic")
-        rows.append(row)
-    return pd.DataFrame(rows)

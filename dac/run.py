@@ -22,14 +22,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import hydra
 import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from dac import entry, results, search
-from dac.config import CONF_DIR, ConfigError, validate
-from dac.entry import expand_all  # noqa: F401  (re-exported: part of this command's API)
+from dac.checks import validate
 
 SUMMARY = {
     "airspace": ("nmac_paper", "nmac_events_per_fh", "route_len_norm", "alert_frac",
@@ -56,6 +54,11 @@ def summary_line(cfg, df: pd.DataFrame, path: Path) -> str:
     return f"{cell_name(cfg)}: {' '.join(parts)} -> {path}"
 
 
+def wants_series(cfg) -> bool:
+    """Whether the cell writes a time series (an airspace run with sim.timeseries.every_s)."""
+    return bool(cfg.sim.get("timeseries", {}).get("every_s", 0))
+
+
 def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]) -> dict:
     """Run (or find complete) the cell of `cfg` in `out_dir`; returns its summary:
     {path, skipped, rows, objectives (a `search` job's, else None), <summary values of a
@@ -63,7 +66,19 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
     validate(cfg)
     path = Path(out_dir) / f"{cfg.sim.name}.parquet"
     keys = results.result_keys(cfg)
+    # one job per cell at a time: an identical sweep started alongside waits, then skips
+    from filelock import FileLock
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(path.with_name(f".{path.name}.lock"))):
+        return _run_cell_locked(cfg, path, keys, choices, overrides)
+
+
+def _run_cell_locked(cfg, path: Path, keys: dict, choices: dict, overrides: list[str]) -> dict:
     state = results.stored_state(path, keys)
+    series_path = Path(out_dir) / f"{cfg.sim.name}{results.SERIES_SUFFIX}"
+    if state == "complete" and wants_series(cfg) and not series_path.exists():
+        state = "complete, but its time series is missing"
     if state == "complete":
         print(f"{cell_name(cfg)}: complete, skipped -> {path}", flush=True)
         return {"path": str(path), "skipped": True,
@@ -74,10 +89,19 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
     from dac.sim import run_experiment
 
     df = search.run_seeds(cfg, run_experiment)  # run_experiment(cfg) without `search`
+    series = df.attrs.pop("timeseries", None)
     df = results.with_config_columns(df, choices, overrides, keys)
     if "train_seed" in cfg.cas:      # corrected CAS: which network flew, at which weight
         df["train_seed"] = int(cfg.cas.train_seed)
-        df["w_c"] = float(cfg.cas.w_c)
+        from dac.correction.policy import flown_w_c
+
+        df["w_c"] = flown_w_c(cfg)   # cas.w_c=training: the network's stored weight
+    if series is not None:   # beside the row, written first: a complete row implies it
+        series = results.with_config_columns(series, choices, overrides, keys)
+        for col in ("train_seed", "w_c"):
+            if col in df:
+                series[col] = df[col].iloc[0]
+        results.write_parquet(series, series_path, cfg, keys)
     results.write_parquet(df, path, cfg, keys)
     print(summary_line(cfg, df, path), flush=True)
     out = {"path": str(path), "skipped": False, "rows": len(df),
@@ -88,24 +112,24 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
     return out
 
 
-@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> dict | tuple[float, ...] | None:
     """Hydra's task function: one cell. Returns the search objectives for a `search` job
     (what the Optuna sweeper reads), else the cell's summary dict."""
     hc = HydraConfig.get()
-    try:
-        out = run_cell(cfg, Path(hc.runtime.output_dir), dict(hc.runtime.choices),
-                       list(hc.overrides.task))
-    except ConfigError as err:
-        entry.fail(str(err))
+    out = run_cell(cfg, Path(hc.runtime.output_dir), dict(hc.runtime.choices),
+                   list(hc.overrides.task))
     objectives = out.pop("objectives", None)
     return objectives if objectives is not None else out
 
 
-def cli() -> None:
-    sys.argv[1:] = entry.guard(sys.argv[1:], __doc__, "python -m dac.run")
-    entry.handle_signals()
-    main()
+def _skip_done(argv: list[str]) -> list[str]:
+    from hydra_plugins.dac_sweeper.sweeper import with_skip_done
+
+    # a multirun's done cells are skipped in this process, before any job starts for them
+    return with_skip_done(argv)
+
+
+cli = entry.command(main, __doc__, "python -m dac.run", prepare=_skip_done)
 
 
 if __name__ == "__main__":

@@ -33,13 +33,16 @@ from omegaconf import OmegaConf
 
 from dac import entry
 from dac.artifacts import atomic_write
-from dac.config import ConfigError, check_jobs, compose, group_options, require, rule_for
+from dac.checks import check_jobs
+from dac.config import ConfigError, compose, group_options, require, rule_for
 
 # experiments that depend on the take-off rate (the others run once per CAS and seed)
 RATE_SIMS = ("airspace",)
 # experiments whose results depend on the simulator mode (study.modes): the only ones run in
 # the modes after the first
 MODE_SIMS = ("airspace",)
+# mode overrides that change only the corrected CAS (their flown weight, destination inputs)
+CORRECTED_ONLY = ("cas.", "sim.casim.dest_scale=")
 # experiments run for every seed (the others for the first seed only: their own sample
 # sizes give their standard errors)
 SEEDED_SIMS = ("airspace",)
@@ -66,6 +69,7 @@ def check_study(overrides: list[str]) -> None:
     """Validate the study before any stage: every seed, and one cell per experiment, CAS and
     rate (seeds change no other check), composed as its sweep will compose it."""
     cfg = compose(overrides)
+    check_study_keys(cfg.study)
     rule = rule_for("seed")
     for seed in list(cfg.study.seeds) + list(cfg.study.wc_selection.get("seeds", [])):
         if not rule.ok(seed):
@@ -81,6 +85,42 @@ def check_study(overrides: list[str]) -> None:
                 cell = [f"sim={sim}", f"cas={cas}", f"seed={seed}"]
                 jobs.append(cell + ([f"rate={rate}"] if rate is not None else []) + child)
     check_jobs(jobs)
+
+
+def _nonempty_list(study, key: str) -> list:
+    value = OmegaConf.select(study, key)
+    values = OmegaConf.to_container(value) if OmegaConf.is_config(value) else value
+    require(isinstance(values, list) and len(values) > 0, f"study.{key}",
+            "must be a non-empty list", values)
+    return values
+
+
+def check_study_keys(study) -> None:
+    """The study's own keys (not part of any cell), checked before the first stage: seeds,
+    rates, encodings and the w_c selection's values, seeds, rates and metric."""
+    from dac.encoding import ENCODINGS
+    from dac.results import AIRSPACE_COLUMNS
+
+    _nonempty_list(study, "seeds")
+    report = study.get("report", True)
+    require(isinstance(report, bool), "study.report", "must be true or false", report)
+    sel = study.wc_selection
+    selecting = len(sel.get("values") or []) > 0      # no values: no selection stage
+    rule = rule_for("rate")
+    for key in ("rates", "wc_selection.rates") if selecting else ("rates",):
+        for rate in _nonempty_list(study, key):
+            require(rule.ok(rate), f"study.{key}", f"each rate {rule.describe()}", rate)
+    for enc in _nonempty_list(study, "encodings"):
+        require(enc in ENCODINGS, "study.encodings", f"each one of {', '.join(ENCODINGS)}", enc)
+    if not selecting:
+        return
+    for w in _nonempty_list(study, "wc_selection.values"):
+        require(isinstance(w, int | float) and 0.0 <= w <= 1.0, "study.wc_selection.values",
+                "each w_c must lie in [0, 1]", w)
+    _nonempty_list(study, "wc_selection.seeds")
+    metrics = [c for c in AIRSPACE_COLUMNS if c not in ("cas", "rate", "seed", "wall_s")]
+    require(str(sel.metric) in metrics, "study.wc_selection.metric",
+            f"must be an airspace result column: {', '.join(metrics)}", sel.metric)
 
 
 def train_seeds(study) -> list[int]:
@@ -140,8 +180,16 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
                          if any(c.endswith(enc) for c in uses_correction) for k in nets]
     launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={study.jobs}"]
     sel = study.wc_selection
+    modes = list(study.modes)
+    require(len(modes) >= 1, "study.modes", "needs at least one mode", modes)
+    for mode in modes:
+        require(mode in study.mode_overrides, "study.modes",
+                f"unknown mode; valid: {', '.join(study.mode_overrides)}", mode)
+    # a mode that sets cas.w_c itself (casim: `training`) flies no selected weight
+    selects_wc = {m: not any(str(o).startswith("cas.w_c=") for o in study.mode_overrides[m])
+                  for m in modes}
     commands["select_wc"] = []
-    if uses_correction and len(sel["values"]):
+    if uses_correction and len(sel["values"]) and any(selects_wc.values()):
         held_out = set(sel.seeds) & set(study.seeds)
         require(not held_out, "study.wc_selection.seeds",
                 "must be held out from study.seeds (the reported ones)", sorted(held_out))
@@ -152,11 +200,6 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
                 "rate=" + _csv(sel.rates), "cas.train_seed=" + _csv(nets),
                 f"sweep_id={study.name}/{WC_SELECTION_DIR}", *launcher, *child])
     sweeps = []
-    modes = list(study.modes)
-    require(len(modes) >= 1, "study.modes", "needs at least one mode", modes)
-    for mode in modes:
-        require(mode in study.mode_overrides, "study.modes",
-                f"unknown mode; valid: {', '.join(study.mode_overrides)}", mode)
     for i, mode in enumerate(modes):
         folder = "" if mode == "default" else f"_{mode}"
         for sim in study.sims:
@@ -166,22 +209,30 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
             args = [f"sim={sim}", "seed=" + ",".join(map(str, seeds))]
             if sim in RATE_SIMS:
                 args.append("rate=" + ",".join(f"{r:g}" for r in study.rates))
+            # a mode's overrides that only the corrected CAS read go to their sweeps alone
+            # (the table CAS's cells keep their folders)
+            mode_cas = []
             if sim in MODE_SIMS:
-                args += list(study.mode_overrides[mode])
+                over = [str(o) for o in study.mode_overrides[mode]]
+                mode_cas = [o for o in over if o.startswith(CORRECTED_ONLY)]
+                args += [o for o in over if not o.startswith(CORRECTED_ONLY)]
+            if sim == "airspace" and study.get("timeseries_every_s", 0):
+                args.append(f"sim.timeseries.every_s={study.timeseries_every_s:g}")
             tail = [f"sweep_id={study.name}/{sim}{folder}", *launcher, *child]
             if plain:
                 sweeps.append(py + ["dac.run", "--multirun", *args, "cas=" + ",".join(plain),
                                     *tail])
             for c in uses_correction:
-                wc = ([] if wc_choice is None or c not in wc_choice
-                      else [f"cas.w_c={wc_choice[c]:g}"])
+                wc = ([] if wc_choice is None or c not in wc_choice or not selects_wc[mode]
+                      else [f"cas.w_c={wc_choice[c]:g}"]) + mode_cas
                 flown = nets[:1] if sim in ILLUSTRATION_SIMS else nets
                 sweeps.append(py + ["dac.run", "--multirun", *args, f"cas={c}", *wc,
                                     "cas.train_seed=" + _csv(flown), *tail])
     commands["sweep"] = sweeps
     root = Path(cfg.paths.multirun) / str(study.name)
     figures = Path(cfg.paths.figures) / str(study.name)
-    commands["figures"] = [py + ["dac.report", "--results", str(root), "--figures", str(figures)]]
+    commands["figures"] = [py + ["dac.report", "--results", str(root), "--figures", str(figures)]
+                           ] if study.get("report", True) else []
     return commands
 
 
@@ -207,14 +258,10 @@ def run_stage(name: str, commands: list[list[str]], parallel: int) -> float:
 
 
 def main(argv: list[str]) -> dict:
-    argv = entry.guard(argv, __doc__, "python -m dac.study")
-    try:
-        check_study(argv)
-        commands = stage_commands(argv)
-        cfg = compose(argv)
-    except ConfigError as err:
-        entry.fail(str(err))
-    entry.handle_signals()
+    """The study's stages, in order, for the (guarded) command line `argv`."""
+    check_study(argv)
+    commands = stage_commands(argv)
+    cfg = compose(argv)
     timings = {}
     t0 = time.perf_counter()
     for stage in list(commands):
@@ -239,5 +286,7 @@ def main(argv: list[str]) -> dict:
     return timings
 
 
+cli = entry.command(main, __doc__, "python -m dac.study", hydra_app=False)
+
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    cli()

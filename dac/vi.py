@@ -19,13 +19,10 @@ import scipy.sparse as sp
 from tqdm.auto import tqdm
 
 from dac.artifacts import artifact_path, get_or_build
-from dac.config import ConfigError, compose, require, subtree
+from dac.config import NAME_KEYS, NON_RESULT_KEYS, ConfigError, compose, require, subtree, without
 from dac.grid import Grid
 from dac.mdp import COC, N_ACTIONS, PairwiseModel
 
-# keys of the mdp config that do not change the solved table
-_NON_MODEL_KEYS = ("name",)
-_SOLVER_NON_MODEL_KEYS = ("chunk_states", "threads")
 # bump when a change to the model's code changes the solved table, so old caches are not reused
 MODEL_VERSION = 2
 
@@ -54,8 +51,7 @@ def check_q_dtype(q_dtype: str) -> str:
 
 def table_key(mdp_cfg: dict) -> dict:
     """The part of the mdp config that determines the table (what its artifact is keyed by)."""
-    key = {k: v for k, v in mdp_cfg.items() if k not in _NON_MODEL_KEYS}
-    key["solver"] = {k: v for k, v in key["solver"].items() if k not in _SOLVER_NON_MODEL_KEYS}
+    key = without(mdp_cfg, NON_RESULT_KEYS + NAME_KEYS, "mdp")
     key["model_version"] = MODEL_VERSION
     return key
 
@@ -291,6 +287,25 @@ class QTable:
         return fused_advice(states, np.asarray(starts, dtype=np.int64),
                             np.asarray(counts, dtype=np.int64), q, *self._axes(grid),
                             self.grid.rho_max, self.q_terminal, FUSION_CODES[fusion], COC)
+
+    def airspace_advice(self, xy, heading, speed, sensing_range: float, nmac_radius: float,
+                        fusion: str):
+        """A table CAS's whole airspace step in one compiled kernel
+        (`dac.kernels_airspace.airspace_advice`): (counts (n,), close pairs (k, 2),
+        fused Q (n, 6), advisory (n,), nearest sensed intruder (n,), -1 for none) for
+        aircraft at xy (n, 2) m, heading (n,) rad, speed (n,) m/s."""
+        from dac.kernels import FUSION_CODES
+        from dac.kernels_airspace import airspace_advice
+
+        xy = np.ascontiguousarray(xy, dtype=np.float64)
+        speed = np.ascontiguousarray(speed, dtype=np.float64)
+        probe = np.zeros((1 if speed.size and (speed == speed[0]).all() else 0, 5))
+        probe[:, 3:] = speed[:1, None]
+        sub = self._speed_slice(probe)   # every pair flies the same node speeds
+        grid, q = sub if sub is not None else (self.grid, self.q)
+        return airspace_advice(xy, np.ascontiguousarray(heading, dtype=np.float64), speed,
+                               float(sensing_range), float(nmac_radius), q, *self._axes(grid),
+                               self.grid.rho_max, self.q_terminal, FUSION_CODES[fusion], COC)
 
     def _speed_slice(self, states: np.ndarray):
         """(grid over rho, theta, psi; its Q (k, 6)) when all states share speeds that sit

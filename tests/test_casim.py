@@ -196,12 +196,19 @@ def test_paper_study_sweeps_the_airspace_in_both_modes_into_separate_folders():
     casim = [c for c in sweeps if "sweep_id=paper/airspace_casim" in c]
     assert ours and len(ours) == len(casim)
     flags = {"sim.casim.shared_sensor=true", "sim.casim.unwrapped_heading_error=true"}
+    corrected_only = {"sim.casim.dest_scale=route", "cas.w_c=training"}
     for a, b in zip(ours, casim, strict=True):
         assert not any(x.startswith("sim.casim.") for x in a)
         assert flags <= set(b)
+        # the corrected CAS alone fly the authors' inputs and weight; the table CAS's cells
+        # keep their folders
+        corrected = any(x.startswith("cas=corrected_") for x in b)
+        assert (corrected_only <= set(b)) == corrected
+        assert not corrected_only & set(b) or corrected
         # the same cells, CAS and networks in both modes
         assert [x for x in a if not x.startswith("sweep_id")] == \
-            [x for x in b if not x.startswith(("sweep_id", "sim.casim."))]
+            [x for x in b if not x.startswith(("sweep_id", "sim.casim."))
+             and x not in corrected_only]
     # the other experiments do not depend on the mode: they run once
     others = [c for c in sweeps if "sim=airspace" not in c]
     assert others and not any("casim" in " ".join(c) for c in others)
@@ -250,7 +257,7 @@ def test_report_keeps_the_two_modes_apart():
 def test_results_table_keeps_the_two_modes_apart():
     import pandas as pd
 
-    from dac import metrics, results
+    from dac import analysis, metrics
 
     rows = []
     for flag in (False, True):
@@ -262,7 +269,9 @@ def test_results_table_keeps_the_two_modes_apart():
                 rows.append({"cas": cas, "rate": 5.0, "seed": seed, "casim_shared_sensor": flag,
                              "casim_unwrapped_heading_error": flag, "nmac_paper": 1.0 + 4 * flag,
                              **dict(zip(metrics.ENCOUNTER_BINS, enc, strict=True))})
-    table = results.airspace_table(pd.DataFrame(rows), values=("nmac_paper", "d_tv"))
+    df = analysis.add_labels(pd.DataFrame(rows), verbose=False)
+    table = analysis.airspace_summary(analysis.drop_repeats(df, "airspace", verbose=False),
+                                      values=("nmac_paper", "d_tv"))
     assert len(table) == 4
     multi = table[table["cas"] == "vicas_multi"]
     multi = multi.set_index(multi["mode"].map({"default": False, "casim": True}))

@@ -160,8 +160,7 @@ def test_corrected_cas_factory(small_outputs, smoke_cfg, small_table):
     load_or_train(smoke_cfg, small_table, progress=False)       # the smoke net, cached
     cas = corrected_cas(cfg)
     assert cas.name == "corrected_closest" and cas.w_c == 0.05
-    if "corrected_closest" in cas_registry.CAS_FACTORIES:
-        assert cas_registry.make_cas(cfg).name == "corrected_closest"
+    assert cas_registry.make_cas(cfg).name == "corrected_closest"
     states = relative_state(np.zeros((1, 2)), [0.0], [50.0], [[400.0, 0.0]], [np.pi], [50.0])
     adv = cas.advise(_obs_for(states, np.zeros(1, int), 2, np.zeros(2)))
     assert adv.shape == (2,) and adv[1] == COC
@@ -406,6 +405,27 @@ def test_interrupted_training_resumes(tmp_path, small_table):
     ref_log = pd.read_csv(network_path(ref).with_suffix(".log.csv"))
     cols = ["step", "updates", "episodes", "episode_return", "td_loss"]
     pd.testing.assert_frame_equal(log[cols], ref_log[cols])
+
+
+def test_resume_ignores_the_solver_thread_count(tmp_path, small_table):
+    """The thread count of the table's solver changes no network (it is not in the network
+    key), so a training interrupted under one count resumes under another from its last
+    checkpoint instead of starting again from step 0."""
+    over = ["experiment=correction_smoke", "correction.dqn.total_steps=600",
+            "correction.dqn.checkpoint_every=200", f"paths.outputs={tmp_path}"]
+    cfg = compose(over + ["mdp.solver.threads=1"])
+
+    def stop(step):
+        if step >= 450:
+            raise _Interrupt
+
+    with pytest.raises(_Interrupt):
+        load_or_train(cfg, small_table, progress=False, on_step=stop)
+    again = compose(over + ["mdp.solver.threads=2"])
+    assert network_path(again) == network_path(cfg)
+    _, path, _ = load_or_train(again, small_table, progress=False)
+    _, extra = load_network(path)
+    assert extra["complete"] and extra["steps"] == 600 and extra["resumed_from"] == 400
 
 
 # -- Q_lo over every sensed intruder ----------------------------------------------------------

@@ -251,6 +251,8 @@ def test_airspace_lock_step_observe_backends(small_table, monkeypatch):
                        "sim.square_m=6000", f"backend={b}"]) for b in ("numba", "numpy")}
 
     class Recording(TableCAS):
+        airspace_step = None   # the sense/observe/advise path (not the one-kernel step)
+
         def advise(self, obs):
             adv = super().advise(obs)
             self.log.append((obs, adv))
@@ -401,7 +403,7 @@ def test_float32_q_on_the_solved_table_changes_no_advisory(small_table):
 
 
 def test_bad_q_dtype_names_the_key_and_the_choices():
-    from dac.config import validate
+    from dac.checks import validate
     from dac.vi import check_q_dtype
 
     with pytest.raises(ConfigError, match=r"cas\.q_dtype='float16': must be one of float64, "

@@ -61,7 +61,7 @@ def write_reward_results(root: Path, rate=10, seeds=(0, 1), casim_offset=None) -
                            flight_hours=20.0, flights_created=200, flights_arrived=150,
                            mean_airborne=50.0, wall_s=1.0, casim_shared_sensor=True,
                            casim_unwrapped_heading_error=True, alerts_dropped_frac=0.4,
-                           **dict(zip(report.ENCOUNTER_BINS, np.full(6, 1 / 6), strict=True)))
+                           **dict(zip(analysis.ENCOUNTER_BINS, np.full(6, 1 / 6), strict=True)))
                 df = pd.DataFrame([row]).assign(**_cells("airspace", "vicas_multi", rate=rate,
                                                          seed=seed, **extra))
                 _write(df, Path(root) / "reward_grid_casim" / f"w{w_rho:g}_{w_conf:g}_{seed}"
@@ -80,7 +80,7 @@ def write_reward_results(root: Path, rate=10, seeds=(0, 1), casim_offset=None) -
                            route_len_norm=1.05 + w_rho / 5000 + rng.normal(0, 0.005),
                            flight_hours=20.0, flights_created=200, flights_arrived=150,
                            mean_airborne=50.0, wall_s=1.0,
-                           **dict(zip(report.ENCOUNTER_BINS, np.full(6, 1 / 6), strict=True)))
+                           **dict(zip(analysis.ENCOUNTER_BINS, np.full(6, 1 / 6), strict=True)))
                 df = pd.DataFrame([row]).assign(**_cells("airspace", c, rate=rate, seed=seed,
                                                          **extra))
                 _write(df, root / f"cas={c},{tag},seed={seed}" / "airspace.parquet",
@@ -137,6 +137,14 @@ def write_synthetic_results(root: Path, cas=CAS, rates=(5, 40), seeds=(0, 1),
                 df = pd.DataFrame([row]).assign(**_cells("airspace", c, rate=rate, seed=seed))
                 _write(df, root / "airspace" / f"cas={c},rate={rate},seed={seed}"
                        / "airspace.parquet")
+                t = np.arange(10.0, 301.0, 10.0)   # a fake time series beside the row
+                ts = pd.DataFrame(dict(time_s=t, airborne=40 + k * t / 30, takeoffs=t,
+                                       arrivals=t / 2, alerting=k * t / 60,
+                                       nmac_pair_steps=rate * t / 100, locked_pairs=k,
+                                       mean_dest_dist_m=3000.0, cas=c, rate=rate, seed=seed))
+                _write(ts.assign(**_cells("airspace", c, rate=rate, seed=seed)),
+                       root / "airspace" / f"cas={c},rate={rate},seed={seed}"
+                       / "airspace_timeseries.parquet")
         ns = (2, 3, 4)
         p = np.clip([0.01 * n * (5 - k) for n in ns], 0, 1)
         df = pd.DataFrame(dict(cas=c, n_aircraft=ns, seed=0, episodes=100, p_nmac=p,
@@ -197,8 +205,56 @@ def write_synthetic_results(root: Path, cas=CAS, rates=(5, 40), seeds=(0, 1),
     return root
 
 
+FRONTIER_GRIDS = {"vicas_multi": {"mdp.reward.w_conflict": [25.0, 50.0]},
+                  "corrected_closest": {"cas.w_c": [0.0, 0.05]},
+                  "mvp": {"cas.lookahead_s": [10.0, 20.0], "cas.pz_margin": [1.2]}}
+
+
+def write_frontier_results(root: Path, rates=(20, 40)) -> Path:
+    """FIXTURE: a fake frontier run (`dac.frontier`): its frontier.json, the knob grids on
+    seeds 0-1 (grid/) and on the held-out seed 100 (tune/), NMAC falling and route growing
+    with each CAS's knob."""
+    import json
+    import shlex
+
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    settings = {"rates": list(rates), "seeds": [0, 1], "tune_seeds": [100],
+                "grids": FRONTIER_GRIDS, "tuned": ["vicas_multi", "mvp"],
+                "reference": {"cas": "corrected_closest", "setting": {"cas.w_c": 0.05}},
+                "tuned_table_rate": 40, "tuned_table_cas": ["corrected_closest"],
+                "defaults": {"vicas_multi": {"mdp.reward.w_conflict": 50.0},
+                             "corrected_closest": {"cas.w_c": 0.05},
+                             "mvp": {"cas.lookahead_s": 10.0, "cas.pz_margin": 1.2}}}
+    (root / "frontier.json").write_text(json.dumps(settings))
+    rng = np.random.default_rng(7)
+    for sweep, seeds in (("grid", (0, 1)), ("tune", (100,))):
+        for cas, grid in FRONTIER_GRIDS.items():
+            keys = list(grid)
+            points = [dict(zip(keys, vals, strict=True)) for vals in
+                      __import__("itertools").product(*grid.values())]
+            for i, point in enumerate(points):
+                for rate in rates:
+                    for seed in seeds:
+                        row = dict(cas=cas, rate=rate, seed=seed, duration_s=300.0,
+                                   nmac_paper=rate / (1 + i) + rng.normal(0, 0.1),
+                                   route_len_norm=1.05 + 0.05 * i + 0.01 * rate / 10,
+                                   nmac_events_per_fh=1.0, alert_frac=0.1, flight_hours=20.0,
+                                   flights_created=200, flights_arrived=150, mean_airborne=50.0,
+                                   wall_s=1.0)
+                        knobs = [f"{k}={v!r}" for k, v in point.items()]
+                        df = pd.DataFrame([row]).assign(**_cells("airspace", cas, rate=rate,
+                                                                 seed=seed))
+                        df["overrides"] = df["overrides"] + " " + " ".join(knobs)
+                        name = shlex.quote(",".join([f"cas={cas}", *knobs, f"rate={rate}",
+                                                     f"seed={seed}"]))
+                        _write(df, root / sweep / name / "airspace.parquet")
+    return root
+
+
 EXPECTED = {  # notebook -> figures it must write from the fixture
-    "01_airspace": ["performance_vs_rate", "pareto", "encounter_distribution"],
+    "01_airspace": ["performance_vs_rate", "pareto", "encounter_distribution",
+                    "airborne_over_time"],
     "02_alerts": ["alert_frequency"],
     "03_stress": ["stress_nmac", "stress_closing_speed", "severity"],
     "04_policy_slices": ["policy_slices"],
@@ -206,9 +262,14 @@ EXPECTED = {  # notebook -> figures it must write from the fixture
     "06_training": ["training_curves"],
     "07_reward_weights": ["reward_tradeoff", "reward_grid_heatmaps", "reward_alert_frequency",
                           "reward_slices"],
+    "08_frontiers": ["frontier"],
+    "09_replay": [],    # needs a solved table and a network: skips on the fixture
 }
+MAY_SKIP = {"09_replay"}
 TABLES = {"01_airspace": ["performance", "encounter_distribution"], "03_stress": ["severity"],
-          "07_reward_weights": ["reward_grid", "reward_dominance", "reward_trials"]}
+          "07_reward_weights": ["reward_grid", "reward_dominance", "reward_trials"],
+          "08_frontiers": ["frontier", "frontier_dominance", "frontier_tuned",
+                           "frontier_comparison"]}
 
 
 @pytest.fixture(scope="module")
@@ -217,8 +278,13 @@ def rendered(tmp_path_factory):
     root = write_synthetic_results(tmp_path_factory.mktemp("results"))
     figures = tmp_path_factory.mktemp("figures")
     os.environ.setdefault("MPLBACKEND", "Agg")
+    os.environ["DAC_ARTIFACTS"] = str(root / "artifacts")   # no table there: 09 skips
+    # the frontier run beside, not inside, the results (its rows would join 01's variants)
+    frontier = write_frontier_results(tmp_path_factory.mktemp("frontier_run") / "frontier")
+    os.environ["DAC_FRONTIER"] = str(frontier)
     rc = report.main(["--results", str(root), "--figures", str(figures),
                       "--training-logs", str(root / "artifacts")])
+    del os.environ["DAC_FRONTIER"]
     import json
 
     return rc, figures, {r["name"]: r for r in json.loads((figures / "report.json").read_text())}
@@ -235,7 +301,7 @@ def test_notebook_writes_its_figures(rendered, name):
     rc, figures, summary = rendered
     r = summary[name]
     assert r["ok"], r["error"]
-    assert r["skipped"] == [], r["skipped"]
+    assert r["skipped"] == [] or name in MAY_SKIP, r["skipped"]
     for fig in EXPECTED[name]:
         for ext in ("png", "pdf"):
             p = figures / f"{fig}.{ext}"

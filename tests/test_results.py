@@ -118,13 +118,10 @@ def test_airspace_table_keeps_durations_apart_and_counts_a_repeat_once(tmp_path)
     write(tmp_path, "long_vicas", [airspace_row("vicas_multi", 5, 0, 5000, 20.0, ref)])
     # the short seed-0 cell run again (a second sweep with the same settings)
     write(tmp_path, "repeat_vicas_0", [airspace_row("vicas_multi", 5, 0, 300, 2.0, alt)])
-    table = results.airspace_table(results.load_results(tmp_path))
-    # the notebooks' loader drops the repeat too (7 files, 6 distinct cells)
+    # the notebooks' loader drops the repeat (7 files, 6 distinct cells)
     rows = analysis.load_kind(tmp_path, "airspace", verbose=False)
     assert len(rows) == 6
-    cols = ["label", "rate", "seeds", "nmac_paper", "nmac_paper_se", "d_tv"]
-    pd.testing.assert_frame_equal(analysis.airspace_summary(analysis.add_d_tv(rows))[cols],
-                                  table[cols])
+    table = analysis.airspace_summary(analysis.add_d_tv(rows))
     v = table[table["cas"] == "vicas_multi"].set_index("label")
     assert len(v) == 2  # one row per duration, never averaged together
     short = v.loc["VICASMulti [duration_s=300]"]
@@ -190,3 +187,31 @@ def test_q_dtype_at_its_default_leaves_every_result_key_as_before_the_key():
         f32 = results.result_keys(compose([f"cas={cas}", "rate=60", "cas.q_dtype=float32"]))
         assert f32["result_key"] != keys["result_key"]
         assert f32["table_key"] == keys["table_key"]
+
+
+def _leaf_keys(node, prefix=""):
+    for k, v in node.items():
+        if isinstance(v, dict) and v:
+            yield from _leaf_keys(v, f"{prefix}{k}.")
+        else:
+            yield f"{prefix}{k}"
+
+
+def test_folder_names_leave_out_exactly_the_non_result_keys():
+    """conf/config.yaml's override_dirname.exclude_keys (Hydra reads it as a list, it cannot
+    derive from code) against dac.config.NON_RESULT_KEYS: every excluded key changes no
+    result (but `experiment`, whose sweep has its own folder), and every non-result key a
+    command line can override is excluded (so overriding it never moves a cell's folder)."""
+    from omegaconf import OmegaConf
+
+    from dac.config import CONF_DIR, NON_RESULT_KEYS, compose, is_non_result
+
+    root = OmegaConf.load(CONF_DIR / "config.yaml")
+    excluded = set(root.hydra.job.config.override_dirname.exclude_keys)
+    assert {k for k in excluded if not is_non_result(k)} == {"experiment"}
+    overridable = set()
+    for over in ([], ["cas=corrected_closest"], ["experiment=paper"]):
+        cfg = OmegaConf.to_container(compose(over))
+        overridable |= {k for k in _leaf_keys(cfg) if is_non_result(k)}
+    assert overridable, NON_RESULT_KEYS
+    assert sorted(overridable - excluded) == []

@@ -15,7 +15,7 @@ arrival_radius: 150.0
 # initial heading: "uniform" (SPEC) or "destination" (pointing at it)
 initial_heading: uniform
 # The authors' simulator behaviours (CASIM, parachutel/DeepCorrectionCAS), off by default;
-# experiment=paper_casim turns both on. Each is a column of the parquet rows (casim_<key>).
+# experiment=paper_casim turns them on. Each is a column of the parquet rows (casim_<key>).
 casim:
   # one sensor object shared by every aircraft (Airspace_Control_module.jl create_ac):
   # every advisory of a step is dropped when the newest airborne flight senses nobody
@@ -24,7 +24,24 @@ casim:
   # COC snaps onto the destination bearing by the unwrapped |bearing - heading|
   # (update_dynamics.jl go_to_dest)
   unwrapped_heading_error: false
+  # the corrected CAS's destination inputs (distance and previous distance) divided by:
+  # fixed (correction.scale.dest, 10 km, as in training) | route (each flight's nominal route
+  # length, so both start at 1.0: get_observation.jl normalize_obs!)
+  dest_scale: fixed
 # memory guard: a run whose expected airborne count (initial flights plus take-offs per s
 # times the mean straight flight time) exceeds this is refused before it starts; the
 # paper's densest cell (rate 60) has about 270 airborne
 max_airborne: 5000
+# Locked pairs (dac.sim.record, docs/visualisation.md): two aircraft that are each other's
+# nearest sensed intruder, both flying an advisory (non-COC) and both getting farther from
+# their destinations, over a run longer than min_s seconds (first to last such step) with
+# no gap (steps without it) longer than gap_s seconds. Counted in every airspace row
+# (locked_pairs, locked_mean_s, locked_excess_frac).
+locks:
+  min_s: 60.0
+  gap_s: 5.0
+# Per-run time series (dac.sim.record.SERIES_COLUMNS) written beside the row as
+# airspace_timeseries.parquet: one row at the end of every every_s seconds (a multiple of
+# dt); 0 = off. The study turns it on for its airspace sweeps (study.timeseries_every_s).
+timeseries:
+  every_s: 0

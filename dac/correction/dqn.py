@@ -9,6 +9,7 @@ step on the Huber TD loss
 
     y = r + gamma * (1 - terminated) * Qc(s', a*; theta_-),   a* = argmax_a Qc(s', a; theta)
     Qc(s, a; theta) = (1 - w_c) Q_lo(s, a) + w_c delta(s, a; theta)
+    (correction.target: sum trains Qc = Q_lo + delta instead, the authors' default)
 
 (double Q: the online network picks a*, the target network values it), Adam, global
 gradient-norm clipping, and a target-network copy every `target_update` environment steps.
@@ -40,9 +41,10 @@ import torch
 import torch.nn.functional as F
 from tqdm.auto import tqdm
 
-from dac.config import require
+from dac.artifacts import atomic_write
+from dac.config import check_values, require
 from dac.correction.env import EnvParams, TrafficBatch
-from dac.correction.network import CorrectionNet, corrected_q
+from dac.correction.network import TARGETS, CorrectionNet, corrected_q
 from dac.correction.replay import make_buffer
 from dac.mdp import N_ACTIONS
 
@@ -58,17 +60,6 @@ def linear_schedule(start: float, end: float, duration: float, t: float) -> floa
     return start + (end - start) * min(t / duration, 1.0)
 
 
-def validate(dqn) -> None:
-    for key in ("total_steps", "batch_size", "train_freq", "target_update", "buffer_size"):
-        require(int(dqn[key]) > 0, f"correction.dqn.{key}", "must be a positive integer", dqn[key])
-    require(int(dqn.learning_starts) >= 0, "correction.dqn.learning_starts", "must be >= 0",
-            dqn.learning_starts)
-    require(0 < float(dqn.discount) < 1, "correction.dqn.discount", "must lie in (0, 1)",
-            dqn.discount)
-    require(float(dqn.lr) > 0, "correction.dqn.lr", "must be > 0", dqn.lr)
-    require(int(dqn.threads) >= 1, "correction.dqn.threads", "must be >= 1", dqn.threads)
-
-
 def make_networks(dqn, device) -> tuple[CorrectionNet, CorrectionNet, torch.optim.Optimizer]:
     """Online network, its target copy and the Adam optimizer."""
     q_net = CorrectionNet(hidden=tuple(dqn.hidden), dueling=bool(dqn.dueling)).to(device)
@@ -80,19 +71,21 @@ def make_networks(dqn, device) -> tuple[CorrectionNet, CorrectionNet, torch.opti
 
 
 def td_loss(batch: dict, q_net, target_net, w_c: float, gamma: float, double_q: bool,
-            huber_delta: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+            huber_delta: float, target: str = "weighted"
+            ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Importance-weighted Huber TD loss on the corrected value; (loss, td error, Q(s, a))."""
     n = batch["obs"].shape[0]
     if double_q:
         # one pass of the online network over s and s' (s' only to choose a*)
         both = corrected_q(q_net, torch.cat([batch["obs"], batch["next_obs"]]),
-                           torch.cat([batch["q_lo"], batch["next_q_lo"]]), w_c)
+                           torch.cat([batch["q_lo"], batch["next_q_lo"]]), w_c, target)
         q_all, chooser = both[:n], both[n:].detach()
     else:
-        q_all = corrected_q(q_net, batch["obs"], batch["q_lo"], w_c)
+        q_all = corrected_q(q_net, batch["obs"], batch["q_lo"], w_c, target)
     q_sa = q_all.gather(1, batch["action"][:, None]).squeeze(1)
     with torch.no_grad():
-        next_target = corrected_q(target_net, batch["next_obs"], batch["next_q_lo"], w_c)
+        next_target = corrected_q(target_net, batch["next_obs"], batch["next_q_lo"], w_c,
+                                  target)
         if not double_q:
             chooser = next_target
         best = chooser.argmax(dim=1, keepdim=True)
@@ -104,9 +97,11 @@ def td_loss(batch: dict, q_net, target_net, w_c: float, gamma: float, double_q: 
 
 
 def gradient_step(batch, q_net, target_net, optimizer, w_c: float, gamma: float,
-                  double_q: bool, huber_delta: float, grad_clip: float):
+                  double_q: bool, huber_delta: float, grad_clip: float,
+                  target: str = "weighted"):
     """One optimiser step on a batch; returns (loss, mean Q(s, a), td errors as numpy)."""
-    loss, td, q_sa = td_loss(batch, q_net, target_net, w_c, gamma, double_q, huber_delta)
+    loss, td, q_sa = td_loss(batch, q_net, target_net, w_c, gamma, double_q, huber_delta,
+                             target)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     torch.nn.utils.clip_grad_norm_(q_net.parameters(), grad_clip, foreach=True)
@@ -192,28 +187,33 @@ class TrainLog:
 
 
 def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None = None,
-          checkpoint_path: str | os.PathLike | None = None,
+          checkpoint_path: str | os.PathLike | None = None, checkpoint_key: dict | None = None,
           on_step: Callable[[int], None] | None = None) -> TrainResult:
     """Train the correction network of `cfg.correction` against the Q table `table`.
 
     With `checkpoint_path`, the whole training state (networks, optimiser, replay buffer,
     environments mid-episode, epsilon schedule position, step and every RNG) is written there
     every `correction.dqn.checkpoint_every` environment steps, and a run that finds a
-    checkpoint of the same configuration resumes from it: the resumed run is step-for-step
+    checkpoint written with the same `checkpoint_key` (the network key,
+    `dac.correction.policy.network_key`) resumes from it: the resumed run is step-for-step
     the uninterrupted one. `on_step(step)` is called after every iteration (tests interrupt
     a run from it).
     """
+    check_values(cfg)  # the rule table: every range of the correction, mdp and sim keys
     corr, dqn = cfg.correction, cfg.correction.dqn
-    validate(dqn)
     w_c = float(corr.w_c)
-    require(0.0 <= w_c <= 1.0, "correction.w_c", "must lie in [0, 1]", w_c)
+    target = str(corr.get("target", "weighted"))
+    require(target in TARGETS, "correction.target", f"must be one of {', '.join(TARGETS)}",
+            target)
     device = torch.device(str(cfg.device))
     torch.set_num_threads(int(dqn.threads))
     gamma, double_q, huber = float(dqn.discount), bool(dqn.double_q), float(dqn.huber_delta)
     n_envs = int(corr.env.n_envs)
     total_steps = int(dqn.total_steps)
     n_iters = math.ceil(total_steps / n_envs)
+    eps_start, eps_end = float(dqn.eps_start), float(dqn.eps_end)
     eps_steps = float(dqn.eps_fraction) * total_steps
+    grad_clip = float(dqn.grad_clip)
     learning_starts, train_freq = int(dqn.learning_starts), int(dqn.train_freq)
     batch_size, target_update = int(dqn.batch_size), int(dqn.target_update)
     log_every = max(int(dqn.log_every), n_envs)
@@ -229,17 +229,15 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     buffer = make_buffer(dqn, buf_rng, str(device))
     it0, updates, update_credit = 0, 0, 0.0
     envs.reset()
-    resume = _load_checkpoint(checkpoint_path, _run_key(cfg)) if ckpt_every else None
+    if ckpt_every and checkpoint_key is None:
+        raise ValueError("train: a checkpoint_path needs its checkpoint_key")
+    state = TrainState(q_net, target_net, optimizer, buffer, envs, act_rng)
+    resume = _load_checkpoint(checkpoint_path, checkpoint_key) if ckpt_every else None
     if resume is not None:
-        q_net.load_state_dict(resume["q_net"])
-        target_net.load_state_dict(resume["target_net"])
-        optimizer.load_state_dict(resume["optimizer"])
-        buffer.load_state_dict(resume["buffer"])
-        envs = resume["envs"]
+        state.load_state_dict(resume)
+        envs = state.envs
         envs.table = table
-        act_rng.bit_generator.state = resume["act_rng"]
-        torch.set_rng_state(resume["torch_rng"])
-        it0, updates, update_credit = resume["iteration"], resume["updates"], resume["credit"]
+        it0, updates, update_credit = state.iteration, state.updates, state.credit
     resumed_from = it0 * n_envs
     log = TrainLog(log_path, resumed_from)
 
@@ -252,12 +250,12 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
             step = it * n_envs                 # environment steps before this iteration
             next_step = step + n_envs
             # 1. act: epsilon-greedy on the corrected value
-            epsilon = linear_schedule(float(dqn.eps_start), float(dqn.eps_end), eps_steps, step)
+            epsilon = linear_schedule(eps_start, eps_end, eps_steps, step)
             obs, q_lo = envs.obs, envs.q_lo
             with torch.no_grad():
                 greedy = corrected_q(q_net, torch.as_tensor(obs, device=device),
                                      torch.as_tensor(q_lo, dtype=torch.float32, device=device),
-                                     w_c).argmax(dim=1).cpu().numpy()
+                                     w_c, target).argmax(dim=1).cpu().numpy()
             explore = act_rng.random(n_envs) < epsilon
             actions = np.where(explore, act_rng.integers(0, N_ACTIONS, n_envs), greedy)
 
@@ -275,8 +273,8 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                 while update_credit >= 1.0:
                     batch = buffer.sample(batch_size)
                     loss, q_mean, td = gradient_step(batch, q_net, target_net, optimizer, w_c,
-                                                     gamma, double_q, huber,
-                                                     float(dqn.grad_clip))
+                                                     gamma, double_q, huber, grad_clip,
+                                                     target)
                     buffer.update_priorities(batch["index"], td)
                     log.update(loss, q_mean)
                     updates += 1
@@ -297,12 +295,9 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                                 refresh=False)
                 t_log, step_log, upd_log = now, next_step, updates
             if ckpt_every and next_step // ckpt_every > step // ckpt_every and it < n_iters - 1:
-                _save_checkpoint(checkpoint_path, {
-                    "key": _run_key(cfg), "iteration": it + 1, "updates": updates,
-                    "credit": update_credit, "q_net": q_net.state_dict(),
-                    "target_net": target_net.state_dict(), "optimizer": optimizer.state_dict(),
-                    "buffer": buffer.state_dict(), "envs": envs,
-                    "act_rng": act_rng.bit_generator.state, "torch_rng": torch.get_rng_state()})
+                state.envs, state.iteration, state.updates, state.credit = \
+                    envs, it + 1, updates, update_credit
+                _save_checkpoint(checkpoint_path, checkpoint_key, state)
             if on_step is not None:
                 on_step(next_step)
     finally:
@@ -314,24 +309,46 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                        resumed_from)
 
 
-def _run_key(cfg) -> dict:
-    """What a checkpoint must match to be resumed: the correction and mdp configs, seed."""
-    from omegaconf import OmegaConf
+@dataclass
+class TrainState:
+    """Everything a resumed training needs to continue step for step: networks, optimiser,
+    replay buffer, the environments mid-episode, the exploration RNG (and torch's), the
+    iteration to run next, gradient updates so far and the update credit."""
 
-    corr = OmegaConf.to_container(cfg.correction, resolve=True)
-    corr["dqn"] = {k: v for k, v in corr["dqn"].items()
-                   if k not in ("threads", "log_every", "checkpoint_every")}
-    return {"correction": corr, "mdp": OmegaConf.to_container(cfg.mdp, resolve=True),
-            "seed": int(cfg.seed)}
+    q_net: CorrectionNet
+    target_net: CorrectionNet
+    optimizer: torch.optim.Optimizer
+    buffer: object
+    envs: TrafficBatch
+    act_rng: np.random.Generator
+    iteration: int = 0
+    updates: int = 0
+    credit: float = 0.0
+
+    def state_dict(self) -> dict:
+        return {"iteration": self.iteration, "updates": self.updates, "credit": self.credit,
+                "q_net": self.q_net.state_dict(), "target_net": self.target_net.state_dict(),
+                "optimizer": self.optimizer.state_dict(), "buffer": self.buffer.state_dict(),
+                "envs": self.envs, "act_rng": self.act_rng.bit_generator.state,
+                "torch_rng": torch.get_rng_state()}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore from `state_dict()`'s output (the environments without their table)."""
+        self.q_net.load_state_dict(state["q_net"])
+        self.target_net.load_state_dict(state["target_net"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.buffer.load_state_dict(state["buffer"])
+        self.envs = state["envs"]
+        self.act_rng.bit_generator.state = state["act_rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.iteration, self.updates = int(state["iteration"]), int(state["updates"])
+        self.credit = float(state["credit"])
 
 
-def _save_checkpoint(path, state: dict) -> None:
-    """Atomic write of the training state (temp file + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+def _save_checkpoint(path, key: dict, state: TrainState) -> None:
+    """The training state and the key it resumes under, written atomically."""
+    with atomic_write(path) as tmp:
+        torch.save({"key": key, **state.state_dict()}, tmp)
 
 
 def _load_checkpoint(path, key: dict) -> dict | None:
@@ -340,6 +357,16 @@ def _load_checkpoint(path, key: dict) -> dict | None:
         return None
     try:
         state = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception:
+    except Exception as err:
+        _restart_note(path, f"damaged checkpoint ({type(err).__name__})")
         return None
-    return state if state.get("key") == key else None
+    if not isinstance(state, dict) or state.get("key") != key:
+        _restart_note(path, "checkpoint of another configuration")
+        return None
+    return state
+
+
+def _restart_note(path, why: str) -> None:
+    import sys
+
+    print(f"[note] {path}: {why}; training restarts from step 0", file=sys.stderr, flush=True)

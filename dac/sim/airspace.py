@@ -16,6 +16,9 @@ under `sim.casim`:
   order (take-offs appended, arrivals removed in place), so that aircraft is the last row.
 - `unwrapped_heading_error`: CASIM `go_to_dest` snaps onto the destination bearing by the
   unwrapped |bearing - heading| (see `Kinematics`).
+- `dest_scale: route`: CASIM `normalize_obs!` (src/get_observation.jl) divides the corrected
+  CAS's distance and previous distance to the destination by the flight's own nominal route
+  length, so both start at 1.0 (`fixed`: by correction.scale.dest, as in training).
 
 Common random numbers: the whole traffic (take-off counts, origins, destinations, initial
 headings) is drawn up front from a generator seeded by `seed` alone, so every CAS flies the
@@ -24,6 +27,7 @@ same traffic for the same seed.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -34,7 +38,9 @@ from tqdm.auto import tqdm
 
 from dac import metrics
 from dac.config import require
+from dac.encoding import DEST_SCALES
 from dac.mdp import COC
+from dac.sim import record
 from dac.sim.traffic import Kinematics, decide, observe, sense_pairs
 from dac.vi import check_backend
 
@@ -61,6 +67,20 @@ def takeoff_mean(rate: float, square_m: float, dt: float) -> float:
     return rate * (square_m / 1000.0) ** 2 * dt / 3600.0
 
 
+# mean distance between two points drawn uniformly in a unit square (closed form)
+_MEAN_SQUARE_DISTANCE = (2 + math.sqrt(2) + 5 * math.log(1 + math.sqrt(2))) / 15
+
+
+def expected_airborne(cfg) -> float:
+    """Expected number of aircraft in the air in an airspace run (Little's law): the initial
+    ones plus take-offs per second times the mean straight flight time (or the run's
+    duration, if shorter). A CAS lengthens routes a little; this is the guard's scale."""
+    sim = cfg.sim
+    per_s = takeoff_mean(float(cfg.rate), float(sim.square_m), 1.0)
+    flight_s = _MEAN_SQUARE_DISTANCE * float(sim.square_m) / float(sim.speed)
+    return float(sim.n_initial) + per_s * min(flight_s, float(sim.duration_s))
+
+
 def draw_traffic(sim, rate: float, seed: int, n_steps: int) -> Traffic:
     """The traffic of one run: n_initial flights at step 0, then Poisson take-offs per step."""
     rng = np.random.default_rng([TRAFFIC_STREAM, int(seed)])
@@ -78,15 +98,8 @@ def draw_traffic(sim, rate: float, seed: int, n_steps: int) -> Traffic:
 
 def validate(cfg) -> None:
     sim = cfg.sim
-    require(cfg.rate > 0, "rate", "take-off rate (flights / km^2 / h) must be > 0", cfg.rate)
-    require(sim.square_m > 0, "sim.square_m", "must be > 0", sim.square_m)
     require(sim.duration_s >= sim.dt, "sim.duration_s", f"must be >= sim.dt ({sim.dt})",
             sim.duration_s)
-    require(sim.n_initial >= 0, "sim.n_initial", "must be >= 0", sim.n_initial)
-    require(sim.speed > 0, "sim.speed", "must be > 0", sim.speed)
-    require(sim.arrival_radius > 0, "sim.arrival_radius", "must be > 0", sim.arrival_radius)
-    require(sim.sensing_range > 0, "sim.sensing_range", "must be > 0", sim.sensing_range)
-    require(sim.nmac_radius > 0, "sim.nmac_radius", "must be > 0", sim.nmac_radius)
     require(sim.nmac_radius <= sim.sensing_range, "sim.nmac_radius",
             f"must be <= sim.sensing_range ({sim.sensing_range})", sim.nmac_radius)
     require(sim.initial_heading in ("uniform", "destination"), "sim.initial_heading",
@@ -94,6 +107,27 @@ def validate(cfg) -> None:
     for key in ("shared_sensor", "unwrapped_heading_error"):
         value = sim.casim[key]
         require(isinstance(value, bool), f"sim.casim.{key}", "must be true or false", value)
+    record.validate(sim)
+    require(sim.casim.dest_scale in DEST_SCALES, "sim.casim.dest_scale",
+            f"must be one of {', '.join(DEST_SCALES)}", sim.casim.dest_scale)
+
+
+class StageTimer:
+    """Seconds spent in each stage of `Airspace.step` (benchmarks/profile_multi.py): set
+    `airspace.timer = StageTimer()`; `mark(stage)` charges the time since the previous mark
+    (or `start()`) to `stage`, so a CAS may mark its own stages within "decide"."""
+
+    def __init__(self):
+        self.seconds: dict[str, float] = {}
+        self._last = time.perf_counter()
+
+    def start(self) -> None:
+        self._last = time.perf_counter()
+
+    def mark(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.seconds[stage] = self.seconds.get(stage, 0.0) + now - self._last
+        self._last = now
 
 
 @dataclass
@@ -111,7 +145,7 @@ class StepInfo:
 class Airspace:
     """The state of one airspace run (structure of arrays) and its running tallies."""
 
-    def __init__(self, cfg, cas, traffic: Traffic | None = None):
+    def __init__(self, cfg, cas, traffic: Traffic | None = None, recorder=None):
         sim = cfg.sim
         self.sim = sim
         self.cas = cas
@@ -121,12 +155,16 @@ class Airspace:
         self.nmac_radius = float(sim.nmac_radius)
         self.arrival_radius = float(sim.arrival_radius)
         self.shared_sensor = bool(sim.casim.shared_sensor)
+        # stage timing of `step` (a StageTimer; None: off, the default)
+        self.timer: StageTimer | None = None
         # how `observe` sorts the pairs and forms their states (same arrays either way)
         self.backend = check_backend(str(cfg.get("backend", "numba")))
         self.kin = Kinematics.from_config(
             cfg, unwrapped_error=bool(sim.casim.unwrapped_heading_error))
         self.n_steps = int(round(sim.duration_s / sim.dt))
         self.traffic = traffic or draw_traffic(sim, cfg.rate, cfg.seed, self.n_steps)
+        # each flight's nominal route length, m (CASIM nominal_route_len)
+        self.route_len = np.hypot(*(self.traffic.dest - self.traffic.origin).T)
         self.t = 0
         self._next = 0                            # next flight of the traffic to take off
         # the airborne aircraft
@@ -143,6 +181,8 @@ class Airspace:
         self.nmac = metrics.NmacEventCounter()
         self.arrived_flown: list[np.ndarray] = []
         self.arrived_ids: list[np.ndarray] = []
+        # locked pairs and the time series (dac.sim.record), fed once per step
+        self.recorder = recorder if recorder is not None else record.Recorder(sim)
 
     @property
     def n(self) -> int:
@@ -167,26 +207,51 @@ class Airspace:
                 [self.prev_dist, np.hypot(*(self.traffic.dest[new] - origin).T)])
 
     def step(self) -> StepInfo:
+        """One step: take-offs, pairs, observations, metrics, advisories, moves, arrivals
+        (each timed by `self.timer`, a `StageTimer`, when set; None: no timing)."""
         kin = self.kin
+        timer = self.timer
+        if timer is not None:
+            timer.start()
         self._take_off()
         n = self.n
         dest = self.dest
         speed = np.full(n, self.speed)
-        pairs = sense_pairs(self.xy, self.sensing_range)
-        obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
-                      ids=self.ids, backend=self.backend)
+        if timer is not None:
+            timer.mark("take-off")
+        # a table CAS on the compiled backend does sense + observe + decide in one kernel
+        whole = getattr(self.cas, "airspace_step", None) if self.backend == "numba" else None
+        fused = whole(self.xy, self.heading, speed, self.sensing_range, self.nmac_radius) \
+            if whole is not None else None
+        if fused is None:
+            pairs = sense_pairs(self.xy, self.sensing_range)
+            if timer is not None:
+                timer.mark("pair search")
+            obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
+                          ids=self.ids, backend=self.backend,
+                          route_len=self.route_len[self.ids])
+            if timer is not None:
+                timer.mark("relative states")
+            counts, nearest = obs.counts, None
+            d = self.xy[pairs[:, 1]] - self.xy[pairs[:, 0]]
+            close = pairs[np.hypot(d[:, 0], d[:, 1]) < self.nmac_radius]
+        else:
+            obs = None
+            counts, close, nearest = fused.counts, fused.close, fused.nearest
+            if timer is not None:
+                timer.mark("one-kernel step")
         # metrics of this step's geometry
         self.aircraft_steps += n
-        self.enc_counts += metrics.encounter_counts(obs.counts)
-        d = self.xy[pairs[:, 1]] - self.xy[pairs[:, 0]]
-        close = pairs[np.hypot(d[:, 0], d[:, 1]) < self.nmac_radius]
+        self.enc_counts += metrics.encounter_counts(counts)
         new_nmac = self.nmac.update(metrics.pair_keys(self.ids[close[:, 0]],
                                                       self.ids[close[:, 1]]))
+        if timer is not None:
+            timer.mark("metrics")
         # decide, then everyone moves
-        advisory, turn_rate = decide(self.cas, obs)
+        advisory, turn_rate = decide(self.cas, obs) if fused is None else (fused.advisory, None)
         issued = int(np.count_nonzero(advisory != COC))
         dropped = 0
-        if self.shared_sensor and issued and obs.counts[-1] == 0:
+        if self.shared_sensor and issued and counts[-1] == 0:
             # CASIM's shared sensor holds the newest flight's (empty) observations: all fly
             # COC (which overrides any continuous turn command)
             advisory = np.full_like(advisory, COC)
@@ -194,12 +259,18 @@ class Airspace:
         alerts = issued - dropped
         self.issued_steps += issued
         self.alert_steps += alerts
-        dist_now = obs.dest_dist
+        if timer is not None:
+            timer.mark("decide")
+        dist_now = np.hypot(*(dest - self.xy).T)   # Observations.dest_dist
         self.heading = kin.new_headings(self.xy, self.heading, dest, advisory, turn_rate)
         self.xy = kin.move(self.xy, self.heading, speed)
         self.flown = self.flown + speed * kin.dt
         self.prev_dist = dist_now
-        arrived = np.hypot(*(dest - self.xy).T) < self.arrival_radius
+        dist_after = np.hypot(*(dest - self.xy).T)
+        if nearest is None:
+            nearest = record.nearest_intruder(obs)
+        self.recorder.step(self, advisory, nearest, dist_now, dist_after, self.arrival_radius)
+        arrived = dist_after < self.arrival_radius
         if arrived.any():
             self.arrived_flown.append(self.flown[arrived])
             self.arrived_ids.append(self.ids[arrived])
@@ -208,6 +279,8 @@ class Airspace:
             self.flown, self.prev_dist = self.flown[keep], self.prev_dist[keep]
         info = StepInfo(self.t, n, int(close.shape[0]), new_nmac, alerts, dropped)
         self.t += 1
+        if timer is not None:
+            timer.mark("steering + arrivals")
         return info
 
     def run(self, progress: bool = False) -> Airspace:
@@ -247,6 +320,7 @@ class Airspace:
             "nmac_events": int(self.nmac.events),
         }
         row.update({name: float(v) for name, v in zip(metrics.ENCOUNTER_BINS, enc, strict=True)})
+        row.update(self.recorder.summary())
         return row
 
 
@@ -255,11 +329,19 @@ def show_progress(cfg) -> bool:
 
 
 def run(cfg, cas) -> pd.DataFrame:
-    """One airspace run: one row of the airspace columns."""
+    """One airspace run: one row of the airspace columns; with `sim.timeseries.every_s` > 0
+    its time series (`dac.sim.record`) is in `df.attrs["timeseries"]`."""
     t0 = time.perf_counter()
     sim = Airspace(cfg, cas).run(progress=show_progress(cfg))
     row = {"cas": cas.name, "rate": float(cfg.rate), "seed": int(cfg.seed)}
-    row.update({f"casim_{k}": bool(v) for k, v in cfg.sim.casim.items()})
+    row.update({f"casim_{k}": v if isinstance(v, str) else bool(v)
+                for k, v in cfg.sim.casim.items()})
     row.update(sim.summary())
     row["wall_s"] = time.perf_counter() - t0
-    return pd.DataFrame([row])
+    df = pd.DataFrame([row])
+    series = sim.recorder.series()
+    if series is not None:
+        series = series.assign(cas=cas.name, rate=float(cfg.rate), seed=int(cfg.seed))
+        df.attrs["timeseries"] = series.assign(**{k: row[k] for k in row if
+                                                  k.startswith("casim_")})
+    return df
