@@ -11,8 +11,8 @@ compiled kernel `dac.kernels.fused_advice` instead (lookup, fusion and argmax in
 the numpy path stays as the reference (`backend=numpy`).
 
 The registry is the config group: each `conf/cas/<name>.yaml` names its factory in
-`cas._target_`, and `make_cas(cfg)` calls it with the whole composed config
-(`hydra.utils.instantiate`). Adding a CAS: write a factory `f(cfg) -> object with .name and
+`cas._target_`, and `make_cas(cfg)` calls it with the whole composed config (located by
+`hydra.utils.get_method`). Adding a CAS: write a factory `f(cfg) -> object with .name and
 .advise(obs)` and a `conf/cas/<name>.yaml` with `name: <name>` and `_target_: module.f` (the
 module is imported only when that CAS is built, so heavy imports such as torch stay out of the
 table-based runs).
@@ -24,7 +24,7 @@ from typing import Protocol
 
 import numpy as np
 from hydra.errors import InstantiationException
-from hydra.utils import get_method, instantiate
+from hydra.utils import get_method
 
 from dac.config import ConfigError, group_options
 from dac.mdp import COC, N_ACTIONS
@@ -149,6 +149,9 @@ def check_cas(cfg) -> None:
 
 
 def make_cas(cfg) -> CAS:
-    """Build the CAS of `cfg.cas` by its factory `cas._target_`, called with `cfg`."""
+    """Build the CAS of `cfg.cas` by its factory `cas._target_`, called with `cfg`. (The
+    factory is located as `hydra.utils.instantiate` locates a target, and called directly:
+    instantiate would wrap the factory's own errors, a ConfigError naming the key, in an
+    InstantiationException.)"""
     check_cas(cfg)
-    return instantiate({"_target_": str(cfg.cas._target_)}, cfg)
+    return cas_factory(cfg)(cfg)
