@@ -29,7 +29,6 @@ from dac.artifacts import atomic_write
 from dac.config import CONF_DIR, ConfigError, compose, require
 from dac.mdp import COC
 from dac.sim.record import Recorder
-from dac.sim.traffic import sense_pairs
 
 REPLAY_CONF = Path(CONF_DIR) / "replay.yaml"
 PREFIX = "replay."
@@ -64,15 +63,13 @@ class CaptureRecorder(Recorder):
         if not self.start <= sim.t < self.end:
             return
         c = self.capture
-        # the aircraft as they are after this step's move; the pairs closer than the NMAC
-        # radius among them (found here, inside the window only)
-        close = sense_pairs(sim.xy, self.nmac_radius)
-        close = close[close[:, 0] < close[:, 1]]
-        mid = 0.5 * (sim.xy[close[:, 0]] + sim.xy[close[:, 1]])
+        # the aircraft as this step observed them (before its move) and its NMAC pairs
+        xy, close = sim.seen_xy, sim.seen_close
+        mid = 0.5 * (xy[close[:, 0]] + xy[close[:, 1]])
         c.t.append(sim.t)
         c.ids.append(sim.ids.copy())
-        c.xy.append(sim.xy.copy())
-        c.heading.append(sim.heading.copy())
+        c.xy.append(xy.copy())
+        c.heading.append(sim.seen_heading.copy())
         c.advisory.append(np.asarray(advisory).copy())
         c.nmac_xy.append(mid)
         c.nmac_total.append(int(sim.nmac.pair_steps))

@@ -245,6 +245,8 @@ class Airspace:
         self.enc_counts += metrics.encounter_counts(counts)
         new_nmac = self.nmac.update(metrics.pair_keys(self.ids[close[:, 0]],
                                                       self.ids[close[:, 1]]))
+        # this step as it was observed, before the move (for a recorder: replays)
+        self.seen_xy, self.seen_heading, self.seen_close = self.xy, self.heading, close
         if timer is not None:
             timer.mark("metrics")
         # decide, then everyone moves
