@@ -218,7 +218,7 @@ def main(argv: list[str]) -> dict:
         for stage, cmds in rate_commands(cfg, argv, rate).items():
             timings[f"{stage}_rate{rate:g}_s"] = round(run_stage(f"{stage} rate {rate:g}",
                                                                  cmds, 1), 1)
-        if rate == fr["tuned_table_rate"] and not tuned_table_done:
+        if fr["tuned_table_cas"] and rate == fr["tuned_table_rate"] and not tuned_table_done:
             weights = tuned_weights(pareto.choose(root), rate)
             print(f"=== tuned table: {weights} (VICASMulti's choice at rate {rate:g})", flush=True)
             timings["tuned_table_s"] = round(run_stage(
