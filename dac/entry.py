@@ -92,14 +92,23 @@ def guard(argv: list[str], doc: str = "", prog: str = "") -> list[str]:
 
 
 def writable_problem(folder) -> str | None:
-    """Why `folder` cannot be written (created if missing, then a probe file), else None."""
+    """Why `folder` cannot be written, else None: a probe file in it, or (missing) a probe
+    folder in its nearest existing parent; nothing is left behind."""
     import tempfile
     from pathlib import Path
 
+    folder = Path(folder)
+    base = folder
+    while not base.exists() and base != base.parent:
+        base = base.parent
     try:
-        Path(folder).mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".dac-probe-"):
-            pass
+        if not base.is_dir():
+            return f"{base} is not a folder"
+        if base == folder:
+            with tempfile.NamedTemporaryFile(dir=folder, prefix=".dac-probe-"):
+                pass
+        else:
+            tempfile.TemporaryDirectory(dir=base, prefix=".dac-probe-").cleanup()
     except OSError as err:
         return err.strerror or str(err)
     return None

@@ -222,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: cannot write the figures folder {figures}: {problem} (name a writable "
               "one with --figures / DAC_FIGURES)", file=sys.stderr, flush=True)
         return 2
+    figures.mkdir(parents=True, exist_ok=True)
     print(f"results: {results}\nfigures: {figures}", flush=True)
     summary = []
     for p in paths:
