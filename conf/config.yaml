@@ -106,4 +106,4 @@ hydra:
                        study.mode_overrides.default, study.mode_overrides.casim,
                        mdp.solver.chunk_states, correction.dqn.log_every,
                        correction.dqn.checkpoint_every, cas.train_if_missing, sim.timeseries.every_s,
-                       cas._target_]
+                       cas._target_, study.timeseries_every_s]

@@ -159,12 +159,10 @@ def study_config(cfg, searched: list[str]) -> dict:
     under the same one (else `study_mismatch` refuses it)."""
     import json
 
-    from dac.results import _drop, cell_config
+    from dac.config import without
+    from dac.results import cell_config
 
-    data = cell_config(cfg)
-    for key in searched:
-        _drop(data, key)
-    return json.loads(json.dumps(data))        # JSON-safe (Optuna's user attributes)
+    return json.loads(json.dumps(without(cell_config(cfg), searched)))        # JSON-safe (Optuna's user attributes)
 
 
 def _leaves(tree, prefix=""):

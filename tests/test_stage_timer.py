@@ -25,7 +25,10 @@ def test_stage_timer_covers_every_stage_and_changes_nothing():
     off, _ = _run()
     timer = StageTimer()
     on, wall = _run(timer)
-    assert on == off                      # timing changes no number
+    # timing changes no number (NaN, e.g. locked_mean_s with no lock, equals NaN here)
+    assert on.keys() == off.keys()
+    for key in on:
+        assert on[key] == off[key] or (on[key] != on[key] and off[key] != off[key]), key
     assert set(timer.seconds) == STAGES
     assert all(s >= 0 for s in timer.seconds.values())
     assert sum(timer.seconds.values()) <= wall
