@@ -162,7 +162,8 @@ def study_config(cfg, searched: list[str]) -> dict:
     from dac.config import without
     from dac.results import cell_config
 
-    return json.loads(json.dumps(without(cell_config(cfg), searched)))        # JSON-safe (Optuna's user attributes)
+    # JSON-safe (Optuna keeps it as a user attribute)
+    return json.loads(json.dumps(without(cell_config(cfg), searched)))
 
 
 def _leaves(tree, prefix=""):
