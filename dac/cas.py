@@ -113,10 +113,12 @@ class TableCAS:
         ufunc = np.minimum if self.fusion == "min" else np.add
         return segment_reduce(obs, q, ufunc)
 
-    def airspace_step(self, xy, heading, speed, sensing_range: float, nmac_radius: float):
+    def airspace_step(self, xy, heading, speed, sensing_range: float, nmac_radius: float,
+                      ids=None, dest=None):
         """`OneStep` (counts, close pairs, advisory, nearest intruder) of a whole airspace step
         from positions alone, in one compiled kernel (`dac.kernels_airspace`, no pair arrays);
-        None on the numpy backend (then the simulator senses, observes and calls `advise`)."""
+        None on the numpy backend (then the simulator senses, observes and calls `advise`).
+        `ids` and `dest` (what the `mvp` CAS's step also takes) are not needed here."""
         if getattr(self.table, "backend", "numpy") != "numba":
             return None
         counts, close, _, adv, nearest = self.table.airspace_advice(

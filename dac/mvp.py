@@ -38,10 +38,12 @@ table CAS is about the decision logic alone. Both report an advisory index per a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from dac.config import require
+from dac.geometry import wrap_pi
 from dac.mdp import COC
 
 VARIANTS = ("continuous", "quantised")
@@ -125,6 +127,18 @@ def mvp_displacement(cpa: Cpa, radius: float, factor: float, headon_dcpa: float,
     return -(push / (t * dabs))[:, None] * dcpa_vec
 
 
+class MvpStep(NamedTuple):
+    """A whole airspace step of the `mvp` CAS from one kernel (`MVP.airspace_step`)."""
+
+    counts: np.ndarray     # (n,) intruders each aircraft senses
+    close: np.ndarray      # (k, 2) pairs i < j closer than the NMAC radius
+    advisory: np.ndarray   # (n,) advisory index (COC: none)
+    nearest: np.ndarray    # (n,) nearest sensed intruder, -1 for none
+    turn_rate: np.ndarray  # (n,) rad/s flown, NaN where COC
+    conflicts: np.ndarray  # (c, 2) directed pairs (own, intruder) in conflict
+    los: np.ndarray        # (l, 2) pairs i < j closer than the protected-zone radius
+
+
 @dataclass
 class MVP:
     """The `mvp` CAS: state-based detection + MVP resolution (see the module docstring)."""
@@ -141,6 +155,9 @@ class MVP:
     turn_rates: np.ndarray  # (5,) rad/s of the advisories SR..SL
     bounce: float          # rad, past_cpa: a pair with headings this close "bounces"
     continuity: float      # past_cpa: a remembered pair moved at most this many steps' flight
+    # numba: `airspace_step` runs the airspace's whole step in `dac.kernels_mvp`; numpy: the
+    # simulator senses and observes and calls `command` (the reference, always used elsewhere)
+    backend: str = "numpy"
 
     def __post_init__(self):
         self.reset()
@@ -170,24 +187,63 @@ class MVP:
         dvx = np.bincount(own, dv[conf, 0], minlength=n)
         dvy = np.bincount(own, dv[conf, 1], minlength=n)
         active = np.bincount(own, minlength=n) > 0
-        # heading only, speed kept: the body-frame angle of the new velocity
-        turn = np.arctan2(dvy, obs.speed + dvx)
-        rate = np.clip(turn / self.dt, -self.max_turn, self.max_turn)
         hold = np.zeros(n, dtype=bool)
         if self.resume == "past_cpa":
-            hold = ~active & self._resolving(obs, cpa, conf)
-            rate = np.where(hold, 0.0, rate)
+            hold = self._resolving(obs, cpa, conf)
         elif self.resume == "route_clear" and obs.own.size:
             # resume only when the heading straight at the destination is conflict free
             _, conf_dest = self.detect(obs, heading_offset=obs.dest_heading_error)
-            hold = ~active & (np.bincount(obs.own[conf_dest], minlength=n) > 0)
-            rate = np.where(hold, 0.0, rate)
+            hold = np.bincount(obs.own[conf_dest], minlength=n) > 0
+        return self._advisories(obs.speed, dvx, dvy, active, hold)
+
+    def _advisories(self, speed, dvx, dvy, active, hold) -> tuple[np.ndarray, np.ndarray]:
+        """(advisory, turn rate) from the summed MVP displacements (n,) m/s, `active` (in a
+        conflict) and `hold` (the resume rule keeps the heading; ignored where active)."""
+        # heading only, speed kept: the body-frame angle of the new velocity
+        turn = np.arctan2(dvy, speed + dvx)
+        rate = np.clip(turn / self.dt, -self.max_turn, self.max_turn)
+        hold = ~active & hold
+        rate = np.where(hold, 0.0, rate)
         nearest = np.argmin(np.abs(rate[:, None] - self.turn_rates[None, :]), axis=1)
         if self.variant == "quantised":
             rate = self.turn_rates[nearest]
         alert = active | hold
         advisory = np.where(alert, nearest, COC).astype(np.int64)
         return advisory, np.where(alert, rate, np.nan)
+
+    def airspace_step(self, xy, heading, speed, sensing_range: float, nmac_radius: float,
+                      ids=None, dest=None, resume: str | None = None) -> MvpStep | None:
+        """`MvpStep` of a whole airspace step from positions (m), headings (rad), speeds
+        (m/s), persistent ids and destinations (n, 2), in one compiled kernel
+        (`dac.kernels_mvp`, no pair arrays); updates the past_cpa memory as `command` does.
+        `resume` overrides the CAS's rule (`no_conflict` for detection alone: no memory).
+        None on the numpy backend (then the simulator senses, observes and calls `command`)."""
+        if self.backend != "numba":
+            return None
+        from dac.kernels_mvp import mvp_step
+
+        rule = self.resume if resume is None else resume
+        n = xy.shape[0]
+        xy = np.ascontiguousarray(xy, dtype=np.float64)
+        heading = np.ascontiguousarray(heading, dtype=np.float64)
+        speed = np.ascontiguousarray(speed, dtype=np.float64)
+        ids = np.arange(n, dtype=np.int64) if ids is None else np.asarray(ids, dtype=np.int64)
+        if rule == "route_clear":
+            d = np.asarray(dest, dtype=np.float64) - xy
+            off = wrap_pi(np.arctan2(d[:, 1], d[:, 0]) - heading)  # Observations'
+        else:
+            off = np.zeros(n)
+        order = np.argsort(self._keys, kind="stable")      # the kernel bisects the keys
+        step = float(np.max(speed)) * self.dt * self.continuity if n else 0.0
+        (counts, close, nearest, dv, active, hold, keys, kxy, conflicts,
+         los) = mvp_step(xy, heading, speed, ids, off, float(sensing_range),
+                         float(nmac_radius), self.radius, self.lookahead_s, self.factor,
+                         self.headon_dcpa, self.tcpa_floor, RESUMES.index(rule), self.bounce,
+                         step, self._keys[order], np.ascontiguousarray(self._xy[order]))
+        if rule == "past_cpa":
+            self._keys, self._xy = keys, kxy
+        advisory, rate = self._advisories(speed, dv[:, 0], dv[:, 1], active, hold)
+        return MvpStep(counts, close, advisory, nearest, rate, conflicts, los)
 
     def advise(self, obs) -> np.ndarray:
         return self.command(obs)[0]
@@ -226,6 +282,8 @@ class MVP:
 
 def mvp_cas(cfg) -> MVP:
     """The `mvp` CAS from `cfg.cas` (conf/cas/mvp.yaml) and the advisories of `cfg.mdp`."""
+    from dac.vi import check_backend
+
     c = cfg.cas
     require(c.variant in VARIANTS, "cas.variant", f"must be one of {', '.join(VARIANTS)}",
             c.variant)
@@ -234,4 +292,5 @@ def mvp_cas(cfg) -> MVP:
                float(c.lookahead_s), float(c.resolution_factor), float(c.headon_dcpa_m),
                float(c.tcpa_floor_s), str(c.resume), float(cfg.sim.dt),
                np.deg2rad(np.asarray(cfg.mdp.turn_rates_deg_s, dtype=float)),
-               float(np.deg2rad(c.bounce_deg)), float(c.continuity))
+               float(np.deg2rad(c.bounce_deg)), float(c.continuity),
+               check_backend(str(cfg.get("backend", "numba"))))

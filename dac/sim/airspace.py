@@ -221,8 +221,8 @@ class Airspace:
             timer.mark("take-off")
         # a table CAS on the compiled backend does sense + observe + decide in one kernel
         whole = getattr(self.cas, "airspace_step", None) if self.backend == "numba" else None
-        fused = whole(self.xy, self.heading, speed, self.sensing_range, self.nmac_radius) \
-            if whole is not None else None
+        fused = whole(self.xy, self.heading, speed, self.sensing_range, self.nmac_radius,
+                      ids=self.ids, dest=dest) if whole is not None else None
         if fused is None:
             pairs = sense_pairs(self.xy, self.sensing_range)
             if timer is not None:
@@ -248,7 +248,8 @@ class Airspace:
         if timer is not None:
             timer.mark("metrics")
         # decide, then everyone moves
-        advisory, turn_rate = decide(self.cas, obs) if fused is None else (fused.advisory, None)
+        advisory, turn_rate = decide(self.cas, obs) if fused is None else \
+            (fused.advisory, getattr(fused, "turn_rate", None))
         issued = int(np.count_nonzero(advisory != COC))
         dropped = 0
         if self.shared_sensor and issued and counts[-1] == 0:

@@ -1,0 +1,220 @@
+"""One compiled kernel for the `mvp` CAS's whole airspace step (sense, detect, resolve, memory).
+
+`mvp_step` does, per ownship and without materialising any pair array, what
+`traffic.sense_pairs` (k-d tree) + `traffic.observe` + `MVP.detect` + `mvp_displacement` +
+the per-ownship sums + the `past_cpa` memory update (`MVP._resolving`) do together, on the
+uniform cell grid of `dac.kernels_airspace` (cells at least one sensing range wide, each
+ownship visits the 3 x 3 cells around its own).
+
+Against the numpy reference (tests/test_kernels_mvp.py): the sensed pairs, counts, NMAC pairs
+and conflict flags are the same; each intruder's relative position and velocity are rotated
+into the ownship's body frame with the ownship's cos/sin heading (one cos/sin per aircraft)
+where the reference goes through [rho, theta, psi] with numpy's arctan2 and SIMD cos/sin per
+pair, so they agree to ~1e-12 relative, not bit for bit; the summed MVP displacements agree
+to 1e-7 m/s and the turn rates to 1e-9 rad/s (away from a conflict flag within rounding of
+its threshold, which has not happened in the tests' airspaces).
+
+The `past_cpa` memory is a set of directed (own id << 31 | intruder id) keys with both
+positions when last seen, sorted by key (a binary search per sensed pair finds a pair's
+entry); the kernel returns the kept entries in visiting order, the caller sorts them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from dac.geometry import TWO_PI
+from dac.kernels import _wrap_2pi_diff
+from dac.kernels_airspace import _close_pairs, cell_grid
+
+# resume rules, in the order of dac.mvp.RESUMES
+PAST_CPA, ROUTE_CLEAR, NO_CONFLICT = 0, 1, 2
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _conflict(dx, dy, ux, uy, radius, lookahead):
+    """(t_cpa s, cpa x, cpa y, d_cpa m, in conflict) of one pair: `mvp.closest_approach` +
+    `mvp.in_conflict`."""
+    uu = ux * ux + uy * uy
+    moving = uu > 1e-12
+    t_cpa = -(dx * ux + dy * uy) / uu if moving else 0.0
+    cx = dx + ux * t_cpa
+    cy = dy + uy * t_cpa
+    d_cpa = math.hypot(cx, cy)
+    if not d_cpa < radius:
+        return t_cpa, cx, cy, d_cpa, False
+    half = math.sqrt(max(radius * radius - d_cpa * d_cpa, 0.0)) / math.sqrt(uu) \
+        if moving else math.inf
+    return t_cpa, cx, cy, d_cpa, (t_cpa - half <= lookahead) and (t_cpa + half > 0.0)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _push(dx, dy, rho, t_cpa, cx, cy, d_cpa, r, headon_dcpa, tcpa_floor):
+    """(dvx, dvy) m/s: the MVP change of the ownship's velocity for one pair in conflict
+    (`mvp.mvp_displacement`), r the enlarged zone radius."""
+    dabs = d_cpa
+    intrusion = r - dabs
+    if dabs <= headon_dcpa:
+        dabs = headon_dcpa
+        los = max(rho, 1e-9)
+        cx = dy / los * headon_dcpa
+        cy = -dx / los * headon_dcpa
+    t = max(abs(t_cpa), tcpa_floor)
+    if r < rho and dabs < rho:
+        erratum = math.cos(math.asin(min(max(r / rho, -1.0), 1.0))
+                           - math.asin(min(max(dabs / rho, -1.0), 1.0)))
+        push = r / erratum - dabs
+    else:
+        push = intrusion
+    k = -(push / (t * dabs))
+    return k * cx, k * cy
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _find(keys, key):
+    """Index of `key` in the sorted `keys`, -1 if absent."""
+    lo, hi = 0, keys.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if keys[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo if lo < keys.shape[0] and keys[lo] == key else -1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radius,
+             lookahead, factor, headon_dcpa, tcpa_floor, resume, bounce, step_tol,
+             mem_keys, mem_xy):
+    """One step of the `mvp` CAS over all n aircraft.
+
+    xy (n, 2) m, heading (n,) rad, speed (n,) m/s, ids (n,) persistent ids, dest_off (n,) rad
+    (route_clear: the destination's bearing minus the heading; else unused). radius: the
+    protected zone, m; lookahead s; factor: resolution factor; resume: PAST_CPA, ROUTE_CLEAR
+    or NO_CONFLICT; bounce rad; step_tol m: how far a remembered aircraft may have moved;
+    mem_keys (m,) sorted, mem_xy (m, 4): the past_cpa memory.
+
+    Returns counts (n,), close (k, 2) pairs i < j closer than nmac_radius by i then j,
+    nearest (n,) (-1: none), dv (n, 2) summed MVP displacement of the conflicts, active (n,)
+    (in a conflict), hold (n,) (resume rule says keep the heading, before `~active`),
+    new keys / positions of the memory (past_cpa), conflicts (c, 2) directed pairs in
+    conflict, los (l, 2) pairs i < j closer than `radius`.
+    """
+    n = xy.shape[0]
+    counts = np.zeros(n, dtype=np.int64)
+    n_close = np.zeros(n, dtype=np.int64)
+    n_los = np.zeros(n, dtype=np.int64)
+    nearest = np.full(n, -1, dtype=np.int64)
+    dv = np.zeros((n, 2))
+    active = np.zeros(n, dtype=np.bool_)
+    hold = np.zeros(n, dtype=np.bool_)
+    cap = 2 * mem_keys.shape[0] + 64
+    keys_out = np.empty(cap, dtype=np.int64)
+    xy_out = np.empty((cap, 4))
+    n_kept = 0
+    conf = np.empty((64, 2), dtype=np.int64)
+    n_conf = 0
+    if n == 0:
+        e = np.empty((0, 2), dtype=np.int64)
+        return (counts, e, nearest, dv, active, hold, keys_out[:0], xy_out[:0], e, e)
+    cos_h = np.cos(heading)
+    sin_h = np.sin(heading)
+    ncx, ncy, size, x0, y0, start, members = cell_grid(xy, sensing_range)
+    far = sensing_range * sensing_range * (1.0 + 1e-9)
+    r_big = radius * factor
+    for i in range(n):
+        xi, yi, hi_, vo = xy[i, 0], xy[i, 1], heading[i], speed[i]
+        ch, sh = cos_h[i], sin_h[i]
+        if resume == ROUTE_CLEAR:
+            co, so = math.cos(dest_off[i]), math.sin(dest_off[i])
+        cx = min(int((xi - x0) / size), ncx - 1)
+        cy = min(int((yi - y0) / size), ncy - 1)
+        c = 0
+        near = math.inf
+        sx = sy = 0.0
+        for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
+            for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
+                g = gx * ncy + gy
+                for t in range(start[g], start[g + 1]):
+                    j = members[t]
+                    if j == i:
+                        continue
+                    wx = xy[j, 0] - xi
+                    wy = xy[j, 1] - yi
+                    if wx * wx + wy * wy > far:   # surely out of range: skip the hypot
+                        continue
+                    rho = math.hypot(wx, wy)
+                    if rho > sensing_range:
+                        continue
+                    c += 1
+                    if rho < near:
+                        near = rho
+                        nearest[i] = j
+                    if j > i:
+                        if rho < nmac_radius:
+                            n_close[i] += 1
+                        if rho < radius:
+                            n_los[i] += 1
+                    # body frame of the ownship (x ahead): position and velocity of j
+                    dx = wx * ch + wy * sh
+                    dy = -wx * sh + wy * ch
+                    vj = speed[j]
+                    vjx = vj * (cos_h[j] * ch + sin_h[j] * sh)
+                    vjy = vj * (sin_h[j] * ch - cos_h[j] * sh)
+                    ux = vjx - vo
+                    uy = vjy
+                    t_cpa, px, py, d_cpa, hit = _conflict(dx, dy, ux, uy, radius, lookahead)
+                    if hit:
+                        active[i] = True
+                        ax, ay = _push(dx, dy, rho, t_cpa, px, py, d_cpa, r_big,
+                                       headon_dcpa, tcpa_floor)
+                        sx += ax
+                        sy += ay
+                        if n_conf == conf.shape[0]:
+                            grown = np.empty((2 * n_conf, 2), dtype=np.int64)
+                            grown[:n_conf] = conf
+                            conf = grown
+                        conf[n_conf, 0] = i
+                        conf[n_conf, 1] = j
+                        n_conf += 1
+                    if resume == ROUTE_CLEAR:
+                        if not hold[i]:
+                            hold[i] = _conflict(dx, dy, vjx - vo * co, vjy - vo * so, radius,
+                                                lookahead)[4]
+                    elif resume == PAST_CPA:
+                        key = (ids[i] << 31) | ids[j]
+                        mem = hit
+                        if not mem:
+                            k = _find(mem_keys, key)
+                            if k >= 0:
+                                mem = (math.hypot(abs(xi - mem_xy[k, 0]),
+                                                  abs(yi - mem_xy[k, 1])) <= step_tol
+                                       and math.hypot(abs(xy[j, 0] - mem_xy[k, 2]),
+                                                      abs(xy[j, 1] - mem_xy[k, 3])) <= step_tol)
+                        if not mem:
+                            continue
+                        converging = dx * ux + dy * uy < 0.0
+                        psi = _wrap_2pi_diff(heading[j] - hi_)
+                        psi = abs((psi + math.pi) % TWO_PI - math.pi)
+                        if converging or rho < radius or (psi < bounce and rho < r_big):
+                            hold[i] = True
+                            if n_kept == keys_out.shape[0]:
+                                k2 = np.empty(2 * n_kept, dtype=np.int64)
+                                x2 = np.empty((2 * n_kept, 4))
+                                k2[:n_kept] = keys_out
+                                x2[:n_kept] = xy_out
+                                keys_out, xy_out = k2, x2
+                            keys_out[n_kept] = key
+                            xy_out[n_kept, 0], xy_out[n_kept, 1] = xi, yi
+                            xy_out[n_kept, 2], xy_out[n_kept, 3] = xy[j, 0], xy[j, 1]
+                            n_kept += 1
+        counts[i] = c
+        dv[i, 0], dv[i, 1] = sx, sy
+    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
+    los = _close_pairs(xy, n_los, radius, ncx, ncy, size, x0, y0, start, members)
+    return (counts, close, nearest, dv, active, hold, keys_out[:n_kept], xy_out[:n_kept],
+            conf[:n_conf], los)

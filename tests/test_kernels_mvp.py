@@ -1,0 +1,149 @@
+"""The compiled MVP step (dac.kernels_mvp via MVP.airspace_step) against the numpy reference
+(sense_pairs -> observe -> MVP.command): the same sensed counts, NMAC pairs, nearest
+intruders, conflict pairs, past_cpa memory and advisories; turn rates within 1e-9 rad/s (the
+kernel rotates world-frame vectors by the ownship's heading where the reference goes through
+numpy's arctan2 and SIMD cos/sin per pair, ~1e-12 relative apart)."""
+
+import numpy as np
+import pytest
+
+from dac.config import compose
+from dac.mvp import RESUMES, mvp_cas
+from dac.sim.airspace import Airspace
+from dac.sim.traffic import observe, sense_pairs
+
+pytest.importorskip("numba")
+
+RATE_TOL = 1e-9   # rad/s
+RANGE, NMAC = 1000.0, 150.0
+
+
+def pair_set(pairs, ids=None):
+    p = np.asarray(pairs).reshape(-1, 2)
+    if ids is not None:
+        p = ids[p]
+    return set(map(tuple, p.tolist()))
+
+
+def cases(resume, variant="continuous"):
+    over = ["sim=airspace", "cas=mvp", f"cas.resume={resume}", f"cas.variant={variant}"]
+    return (mvp_cas(compose([*over, "backend=numpy"])), mvp_cas(compose([*over, "backend=numba"])))
+
+
+def reference_step(ref, xy, heading, speed, dest, ids):
+    """(obs, advisory, rate, conflict pairs) of the numpy path."""
+    obs = observe(xy, heading, speed, dest, sense_pairs(xy, RANGE), ids=ids, backend="numpy")
+    _, conf = ref.detect(obs)
+    adv, rate = ref.command(obs)
+    return obs, adv, rate, np.column_stack([obs.own[conf], obs.intruder[conf]])
+
+
+def assert_same(one, obs, adv, rate, conf, xy):
+    np.testing.assert_array_equal(one.counts, obs.counts)
+    d = xy[obs.own] - xy[obs.intruder]
+    close = np.hypot(d[:, 0], d[:, 1]) < NMAC
+    assert pair_set(one.close) == pair_set(np.column_stack([obs.own, obs.intruder])[close
+                                                          & (obs.own < obs.intruder)])
+    assert pair_set(one.conflicts) == pair_set(conf)
+    np.testing.assert_array_equal(one.advisory, adv)
+    np.testing.assert_array_equal(np.isnan(one.turn_rate), np.isnan(rate))
+    ok = ~np.isnan(rate)
+    assert np.abs(one.turn_rate[ok] - rate[ok]).max(initial=0.0) <= RATE_TOL
+
+
+@pytest.mark.parametrize("resume", RESUMES)
+@pytest.mark.parametrize("variant", ["continuous", "quantised"])
+def test_compiled_mvp_matches_numpy_on_random_airspaces(resume, variant):
+    """Several steps of the same random airspace (flown on by the reference's rates), so the
+    past_cpa memory is exercised: its key set stays the reference's."""
+    rng = np.random.default_rng(7)
+    ref, fast = cases(resume, variant)
+    n = 500
+    xy = rng.uniform(0, 5000.0, (n, 2))
+    xy[:40] = xy[40:80] + rng.normal(0, 80.0, (40, 2))   # close pairs, losses of separation
+    xy[80:84] = xy[84:88] + [[300.0, 0.0]]               # head-on pairs (d_cpa ~ 0)
+    heading = rng.uniform(0, 2 * np.pi, n)
+    heading[80:84] = 0.0
+    heading[84:88] = np.pi
+    speed = np.full(n, 50.0)
+    dest = rng.uniform(0, 5000.0, (n, 2))
+    ids = np.arange(n) * 3 + 5
+    n_conf = n_hold = 0
+    for _ in range(6):
+        obs, adv, rate, conf = reference_step(ref, xy, heading, speed, dest, ids)
+        one = fast.airspace_step(xy, heading, speed, RANGE, NMAC, ids=ids, dest=dest)
+        assert_same(one, obs, adv, rate, conf, xy)
+        assert set(fast._keys.tolist()) == set(ref._keys.tolist())
+        n_conf += len(conf)
+        n_hold += int(np.sum(rate == 0.0))
+        rate = np.where(np.isnan(rate), 0.0, rate)
+        heading = np.mod(heading + rate * 1.0, 2 * np.pi)
+        xy = xy + 50.0 * np.column_stack([np.cos(heading), np.sin(heading)])
+    assert n_conf > 100
+    if resume != "no_conflict" and variant == "continuous":
+        assert n_hold > 10          # the resume rule held some headings
+
+
+AIRSPACE = ["sim=airspace", "cas=mvp", "rate=60", "sim.duration_s=150", "sim.n_initial=300",
+            "sim.square_m=6000"]
+
+
+def test_airspace_run_compiled_mvp_lock_step():
+    """Lock-step: the reference run's state fed to the compiled step at every step: same
+    advisories, turn rates within RATE_TOL, same past_cpa memory. (Two free continuous runs
+    drift apart from those ~1e-12 differences in this dense airspace: see the quantised run.)"""
+    over = AIRSPACE
+    cfg = compose([*over, "backend=numpy"])
+    ref_cas = mvp_cas(cfg)
+    seen = {}
+
+    class Spy:
+        name = "mvp"
+
+        def command(self, obs):
+            seen["out"] = ref_cas.command(obs)
+            return seen["out"]
+
+    ref = Airspace(cfg, Spy())
+    fast = mvp_cas(compose([*over, "backend=numba"]))
+    rng_, nmac = float(cfg.sim.sensing_range), float(cfg.sim.nmac_radius)
+    alerts = held = 0
+    while ref.t < ref.n_steps:
+        ref._take_off()
+        speed = np.full(ref.n, ref.speed)
+        one = fast.airspace_step(ref.xy, ref.heading, speed, rng_, nmac, ids=ref.ids,
+                                 dest=ref.dest)
+        ref.step()
+        adv, rate = seen["out"]
+        np.testing.assert_array_equal(one.advisory, adv)
+        ok = ~np.isnan(rate)
+        np.testing.assert_array_equal(np.isnan(one.turn_rate), ~ok)
+        assert np.abs(one.turn_rate[ok] - rate[ok]).max(initial=0.0) <= RATE_TOL
+        assert set(fast._keys.tolist()) == set(ref_cas._keys.tolist())
+        alerts += int(ok.sum())
+        held += int(np.sum(rate == 0.0))
+    assert alerts > 1000 and held > 50
+
+
+def test_airspace_run_compiled_quantised_mvp_equals_the_reference_run():
+    """The quantised variant flies the advisories' own rates, so equal advisories give equal
+    headings bit for bit: the whole compiled run's metrics equal the reference run's."""
+    over = [*AIRSPACE, "cas.variant=quantised"]
+    ref = Airspace(compose([*over, "backend=numpy"]), mvp_cas(compose([*over, "backend=numpy"])))
+    run = Airspace(compose([*over, "backend=numba"]), mvp_cas(compose([*over, "backend=numba"])))
+    assert run.backend == "numba" and run.cas.backend == "numba"
+    assert ref.cas.backend == "numpy"
+    got, want = run.run().summary(), ref.run().summary()
+    assert want["alert_frac"] > 0.05
+    assert got == want
+
+
+def test_numpy_backend_keeps_the_reference_path():
+    ref, fast = cases("past_cpa")
+    xy = np.array([[0.0, 0.0], [900.0, 0.0]])
+    assert ref.airspace_step(xy, np.array([0.0, np.pi]), np.full(2, 50.0), RANGE, NMAC) is None
+    one = fast.airspace_step(xy, np.array([0.0, np.pi]), np.full(2, 50.0), RANGE, NMAC)
+    # head-on at 900 m, 100 m/s closing: in conflict within the 10 s look-ahead, both turn
+    # to their own left (MVP's perpendicular rule for d_cpa ~ 0): positive rate both
+    assert pair_set(one.conflicts) == {(0, 1), (1, 0)}
+    assert (one.turn_rate > 0).all()
