@@ -38,6 +38,7 @@ import numpy as np
 from dac import metrics
 from dac.cas import NoCAS
 from dac.config import compose
+from dac.mdp import COC
 from dac.mvp import mvp_cas
 from dac.sim.airspace import Airspace, draw_traffic
 
@@ -98,6 +99,23 @@ class Watcher:
     def advise(self, obs):
         return self.command(obs)[0]
 
+    def airspace_step(self, xy, heading, speed, sensing_range, nmac_radius, ids=None,
+                      dest=None):
+        """The compiled path (backend=numba): the detector's one-kernel step gives the
+        conflict and LoS pairs (and, in MVP mode, the advisories); None on backend=numpy."""
+        mvp = self.cas is self.detector
+        step = self.detector.airspace_step(xy, heading, speed, sensing_range, nmac_radius,
+                                           ids=ids, dest=dest,
+                                           resume=None if mvp else "no_conflict")
+        if step is None:
+            return None
+        conf, los = step.conflicts, step.los
+        self.conf.update(ids, conf[:, 0], conf[:, 1], np.ones(len(conf), dtype=bool))
+        self.los.update(ids, los[:, 0], los[:, 1], np.ones(len(los), dtype=bool))
+        if mvp:
+            return step
+        return step._replace(advisory=np.full(len(xy), COC, dtype=np.int64), turn_rate=None)
+
 
 @dataclass
 class Result:
@@ -124,7 +142,7 @@ def run_ours(cfg, traffic, mode: str) -> Result:
     sim = Airspace(cfg, cas, traffic=traffic).run()
     wall = time.perf_counter() - t0
     s = sim.summary()
-    return Result("ours", mode, cas.conf.events, cas.los.events, s["flight_hours"],
+    return Result("ours" if cas.detector.backend == "numba" else "ours[numpy]", mode, cas.conf.events, cas.los.events, s["flight_hours"],
                   s["route_len_norm"], s["flights_arrived"], wall)
 
 
@@ -235,6 +253,10 @@ def crosscheck(args) -> dict:
     cfg = config(args)
     traffic = draw_traffic(cfg.sim, cfg.rate, cfg.seed, int(round(cfg.sim.duration_s /
                                                                   cfg.sim.dt)))
+    # load (or compile) our kernels outside the timings, as BlueSky's init is
+    warm = Airspace(cfg, mvp_cas(cfg), traffic=traffic)
+    for _ in range(5):
+        warm.step()
     rows = []
     for mode in args.modes:
         rows.append(run_ours(cfg, traffic, mode).per_fh())

@@ -147,3 +147,26 @@ def test_numpy_backend_keeps_the_reference_path():
     # to their own left (MVP's perpendicular rule for d_cpa ~ 0): positive rate both
     assert pair_set(one.conflicts) == {(0, 1), (1, 0)}
     assert (one.turn_rate > 0).all()
+
+
+def test_airspace_flies_the_compiled_turn_rate():
+    """The continuous variant's rates reach the headings: 20 steps of the compiled run keep
+    the reference run's headings within 1e-9 rad per step flown (no time to drift)."""
+    over = [*AIRSPACE, "sim.duration_s=20"]
+    ref = Airspace(compose([*over, "backend=numpy"]), mvp_cas(compose([*over, "backend=numpy"])))
+    run = Airspace(compose([*over, "backend=numba"]), mvp_cas(compose([*over, "backend=numba"])))
+    turned = 0
+    for t in range(20):
+        h0 = ref.heading.copy()
+        a, b = ref.step(), run.step()
+        assert a == b
+        np.testing.assert_array_equal(run.ids, ref.ids)
+        d = np.abs(np.mod(run.heading - ref.heading + np.pi, 2 * np.pi) - np.pi)
+        assert d.max(initial=0.0) <= 1e-9 * (t + 1)
+        if ref.n != a.airborne:     # arrivals: the indices moved, skip the count
+            continue
+        k = h0.size                 # take-offs are appended after the aircraft already up
+        # headings that changed by something other than a whole advisory step
+        step = np.abs(np.mod(ref.heading[:k] - h0 + np.pi, 2 * np.pi) - np.pi)
+        turned += int(np.sum((step > 1e-6) & (np.abs(step - np.deg2rad(10.0)) > 1e-6)))
+    assert turned > 50

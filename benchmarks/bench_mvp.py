@@ -1,0 +1,66 @@
+"""MVP in a dense airspace, timed back to back in one process: No CAS, MVP on the compiled
+whole step (`dac.kernels_mvp`, backend=numba, the default) and, with --reference, MVP on the
+numpy path (k-d tree + `observe` + `MVP.command`, backend=numpy), same traffic.
+
+    python benchmarks/bench_mvp.py [--rate 60] [--seed 1] [--duration 5000] [--reference]
+        [hydra overrides ...]
+
+Prints per run: wall s, CPU s, aircraft-steps, mean airborne, alert fraction, ratios to No
+CAS (wall and CPU), peak RSS and the load average (the machine may be shared).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import time
+
+from dac.cas import make_cas
+from dac.config import compose
+from dac.sim.airspace import Airspace
+
+
+def timed(cfg, cas):
+    t0, c0 = time.perf_counter(), time.process_time()
+    sim = Airspace(cfg, cas).run()
+    return sim, time.perf_counter() - t0, time.process_time() - c0
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rate", type=float, default=60.0)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--duration", type=float, default=5000.0)
+    ap.add_argument("--reference", action="store_true", help="also time the numpy path")
+    ap.add_argument("overrides", nargs="*")
+    args = ap.parse_args()
+    common = [f"rate={args.rate:g}", f"seed={args.seed}", f"sim.duration_s={args.duration:g}",
+              *args.overrides]
+    cfg = compose(common)
+    mvp = compose([*common, "cas=mvp"])
+    # compile / load the kernels outside the timings
+    small = compose([*common, "cas=mvp", "sim.duration_s=20"])
+    Airspace(small, make_cas(small)).run()
+    runs = {"nocas": (cfg, make_cas(compose(["cas=nocas"]))), "mvp (compiled)": (mvp, None)}
+    if args.reference:
+        runs["mvp (numpy path)"] = (compose([*common, "cas=mvp", "backend=numpy"]), None)
+    print(f"rate={args.rate:g} seed={args.seed} duration={args.duration:g}s "
+          f"load before={os.getloadavg()}")
+    out = {}
+    for name, (c, cas) in runs.items():
+        out[name] = timed(c, cas if cas is not None else make_cas(c))
+    base_w, base_c = out["nocas"][1], out["nocas"][2]
+    print("| run | wall s | CPU s | aircraft-steps | mean airborne | alert frac | wall / No CAS "
+          "| CPU / No CAS |\n|---|---|---|---|---|---|---|---|")
+    for name, (sim, wall, cpu) in out.items():
+        s = sim.summary()
+        print(f"| {name} | {wall:.1f} | {cpu:.1f} | {sim.aircraft_steps} | "
+              f"{s['mean_airborne']:.0f} | {s['alert_frac']:.3f} | {wall / base_w:.1f} | "
+              f"{cpu / base_c:.1f} |")
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak RSS {rss:.0f} MiB; load after {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
