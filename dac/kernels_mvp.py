@@ -37,12 +37,14 @@ PAST_CPA, ROUTE_CLEAR, NO_CONFLICT = 0, 1, 2
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _conflict(dx, dy, ux, uy, radius, lookahead):
     """(t_cpa s, cpa x, cpa y, d_cpa m, in conflict) of one pair: `mvp.closest_approach` +
-    `mvp.in_conflict`."""
+    `mvp.in_conflict` (d_cpa is 0.0 for a miss surely outside the zone: no hypot taken)."""
     uu = ux * ux + uy * uy
     moving = uu > 1e-12
     t_cpa = -(dx * ux + dy * uy) / uu if moving else 0.0
     cx = dx + ux * t_cpa
     cy = dy + uy * t_cpa
+    if cx * cx + cy * cy > radius * radius * (1.0 + 1e-9):
+        return t_cpa, cx, cy, 0.0, False
     d_cpa = math.hypot(cx, cy)
     if not d_cpa < radius:
         return t_cpa, cx, cy, d_cpa, False
@@ -124,6 +126,12 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
     cos_h = np.cos(heading)
     sin_h = np.sin(heading)
     ncx, ncy, size, x0, y0, start, members = cell_grid(xy, sensing_range)
+    # positions in cell order: the candidate scan reads them contiguously
+    cell_x = np.empty(n)
+    cell_y = np.empty(n)
+    for m in range(n):
+        cell_x[m] = xy[members[m], 0]
+        cell_y[m] = xy[members[m], 1]
     far = sensing_range * sensing_range * (1.0 + 1e-9)
     r_big = radius * factor
     for i in range(n):
@@ -140,12 +148,12 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
             for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
                 g = gx * ncy + gy
                 for t in range(start[g], start[g + 1]):
+                    wx = cell_x[t] - xi
+                    wy = cell_y[t] - yi
+                    if wx * wx + wy * wy > far:   # surely out of range: skip the hypot
+                        continue
                     j = members[t]
                     if j == i:
-                        continue
-                    wx = xy[j, 0] - xi
-                    wy = xy[j, 1] - yi
-                    if wx * wx + wy * wy > far:   # surely out of range: skip the hypot
                         continue
                     rho = math.hypot(wx, wy)
                     if rho > sensing_range:
@@ -186,32 +194,34 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
                             hold[i] = _conflict(dx, dy, vjx - vo * co, vjy - vo * so, radius,
                                                 lookahead)[4]
                     elif resume == PAST_CPA:
-                        key = (ids[i] << 31) | ids[j]
-                        mem = hit
-                        if not mem:
-                            k = _find(mem_keys, key)
-                            if k >= 0:
-                                mem = (math.hypot(abs(xi - mem_xy[k, 0]),
-                                                  abs(yi - mem_xy[k, 1])) <= step_tol
-                                       and math.hypot(abs(xy[j, 0] - mem_xy[k, 2]),
-                                                      abs(xy[j, 1] - mem_xy[k, 3])) <= step_tol)
-                        if not mem:
+                        # BlueSky keeps a pair while not past CPA, in a loss of separation,
+                        # or bouncing; tested first: a pair that fails it needs no look-up
+                        keep = dx * ux + dy * uy < 0.0 or rho < radius
+                        if not keep and rho < r_big:
+                            psi = _wrap_2pi_diff(heading[j] - hi_)
+                            keep = abs((psi + math.pi) % TWO_PI - math.pi) < bounce
+                        if not keep:
                             continue
-                        converging = dx * ux + dy * uy < 0.0
-                        psi = _wrap_2pi_diff(heading[j] - hi_)
-                        psi = abs((psi + math.pi) % TWO_PI - math.pi)
-                        if converging or rho < radius or (psi < bounce and rho < r_big):
-                            hold[i] = True
-                            if n_kept == keys_out.shape[0]:
-                                k2 = np.empty(2 * n_kept, dtype=np.int64)
-                                x2 = np.empty((2 * n_kept, 4))
-                                k2[:n_kept] = keys_out
-                                x2[:n_kept] = xy_out
-                                keys_out, xy_out = k2, x2
-                            keys_out[n_kept] = key
-                            xy_out[n_kept, 0], xy_out[n_kept, 1] = xi, yi
-                            xy_out[n_kept, 2], xy_out[n_kept, 3] = xy[j, 0], xy[j, 1]
-                            n_kept += 1
+                        key = (ids[i] << 31) | ids[j]
+                        if not hit:   # a remembered pair, flown by the same aircraft
+                            k = _find(mem_keys, key)
+                            if k < 0 or not (
+                                    math.hypot(abs(xi - mem_xy[k, 0]),
+                                               abs(yi - mem_xy[k, 1])) <= step_tol
+                                    and math.hypot(abs(xy[j, 0] - mem_xy[k, 2]),
+                                                   abs(xy[j, 1] - mem_xy[k, 3])) <= step_tol):
+                                continue
+                        hold[i] = True
+                        if n_kept == keys_out.shape[0]:
+                            k2 = np.empty(2 * n_kept, dtype=np.int64)
+                            x2 = np.empty((2 * n_kept, 4))
+                            k2[:n_kept] = keys_out
+                            x2[:n_kept] = xy_out
+                            keys_out, xy_out = k2, x2
+                        keys_out[n_kept] = key
+                        xy_out[n_kept, 0], xy_out[n_kept, 1] = xi, yi
+                        xy_out[n_kept, 2], xy_out[n_kept, 3] = xy[j, 0], xy[j, 1]
+                        n_kept += 1
         counts[i] = c
         dv[i, 0], dv[i, 1] = sx, sy
     close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
