@@ -142,7 +142,8 @@ def run_ours(cfg, traffic, mode: str) -> Result:
     sim = Airspace(cfg, cas, traffic=traffic).run()
     wall = time.perf_counter() - t0
     s = sim.summary()
-    return Result("ours" if cas.detector.backend == "numba" else "ours[numpy]", mode, cas.conf.events, cas.los.events, s["flight_hours"],
+    name = "ours" if detector.backend == "numba" else "ours[numpy]"   # the path flown
+    return Result(name, mode, cas.conf.events, cas.los.events, s["flight_hours"],
                   s["route_len_norm"], s["flights_arrived"], wall)
 
 

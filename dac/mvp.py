@@ -48,6 +48,8 @@ from dac.mdp import COC
 
 VARIANTS = ("continuous", "quantised")
 RESUMES = ("past_cpa", "route_clear", "no_conflict")
+# `cas.step_version`: the version of the compiled airspace step (dac.kernels_mvp) this code flies
+STEP_VERSION = 1
 
 
 @dataclass
@@ -288,6 +290,8 @@ def mvp_cas(cfg) -> MVP:
     require(c.variant in VARIANTS, "cas.variant", f"must be one of {', '.join(VARIANTS)}",
             c.variant)
     require(c.resume in RESUMES, "cas.resume", f"must be one of {', '.join(RESUMES)}", c.resume)
+    require(c.get("step_version") == STEP_VERSION, "cas.step_version",
+            f"must be {STEP_VERSION} (the compiled MVP step of this code)", c.get("step_version"))
     return MVP(str(c.name), str(c.variant), float(c.nmac_radius_m) * float(c.pz_margin),
                float(c.lookahead_s), float(c.resolution_factor), float(c.headon_dcpa_m),
                float(c.tcpa_floor_s), str(c.resume), float(cfg.sim.dt),

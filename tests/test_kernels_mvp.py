@@ -170,3 +170,15 @@ def test_airspace_flies_the_compiled_turn_rate():
         step = np.abs(np.mod(ref.heading[:k] - h0 + np.pi, 2 * np.pi) - np.pi)
         turned += int(np.sum((step > 1e-6) & (np.abs(step - np.deg2rad(10.0)) > 1e-6)))
     assert turned > 50
+
+
+def test_step_version_is_checked_and_keys_the_result():
+    from dac.config import ConfigError
+    from dac.results import result_keys
+
+    with pytest.raises(ConfigError, match="cas.step_version"):
+        mvp_cas(compose(["cas=mvp", "cas.step_version=0"]))
+    # results made before the compiled step (no step_version) are keyed apart
+    new = compose(["sim=airspace", "cas=mvp"])
+    old = compose(["sim=airspace", "cas=mvp", "~cas.step_version"])
+    assert result_keys(new)["result_key"] != result_keys(old)["result_key"]

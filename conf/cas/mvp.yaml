@@ -29,3 +29,7 @@ bounce_deg: 30.0
 # past_cpa: a remembered pair is the same encounter only if both aircraft moved at most this
 # many steps' flight since it was last seen (else a new encounter: forgotten)
 continuity: 1.5
+# version of MVP's compiled airspace step (dac/kernels_mvp.py, what backend=numba flies):
+# part of the result key, so results made before it (by the numpy path, whose continuous
+# runs drift from the kernel's by rounding amplified in dense traffic) are not taken as done
+step_version: 1
