@@ -10,9 +10,9 @@ Against the numpy reference (tests/test_kernels_mvp.py): the sensed pairs, count
 and conflict flags are the same; each intruder's relative position and velocity are rotated
 into the ownship's body frame with the ownship's cos/sin heading (one cos/sin per aircraft)
 where the reference goes through [rho, theta, psi] with numpy's arctan2 and SIMD cos/sin per
-pair, so they agree to ~1e-12 relative, not bit for bit; the summed MVP displacements agree
-to 1e-7 m/s and the turn rates to 1e-9 rad/s (away from a conflict flag within rounding of
-its threshold, which has not happened in the tests' airspaces).
+pair, so they agree to ~1e-12 relative, not bit for bit; the turn rates agree to 1e-9 rad/s
+and the advisories exactly (a conflict flag within rounding of its threshold could differ;
+none has in the tests' airspaces).
 
 The `past_cpa` memory is a set of directed (own id << 31 | intruder id) keys with both
 positions when last seen, sorted by key (a binary search per sensed pair finds a pair's

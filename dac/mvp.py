@@ -27,7 +27,10 @@ Hoekstra & Ellerbroek 2016; the default resolver of the BlueSky ATM simulator):
 
 Everything is computed in each ownship's body frame from the pairwise states
 [rho, theta, psi, v_own, v_int] (`dac.sim.traffic.observe`), so the CAS works wherever the
-others do; it is one vectorised pass over all pairs and a segmented sum per ownship.
+others do; it is one vectorised pass over all pairs and a segmented sum per ownship (the
+reference, `command`). On the numba backend the airspace's whole step runs in one compiled
+kernel instead (`airspace_step`, `dac.kernels_mvp`: same advisories, turn rates within
+1e-9 rad/s, tests/test_kernels_mvp.py).
 
 Variants: `continuous` flies the MVP turn rate itself (`command` returns it per aircraft),
 `quantised` flies the nearest of the five advisories' rates, so that the comparison with the
