@@ -99,10 +99,12 @@ def frontier(summary: pd.DataFrame) -> pd.DataFrame:
 
 
 def _z(better: float, worse: float, se_a: float, se_b: float) -> float:
-    """z-score of `worse - better` with independent standard errors (inf when both are 0
-    and the gap is positive)."""
+    """z-score of `worse - better` with independent standard errors: NaN where an s.e. is
+    unknown (a single run), inf when both are 0 and the gap is positive."""
+    if pd.isna(se_a) or pd.isna(se_b):
+        return math.nan
     gap = worse - better
-    se = math.hypot(0.0 if pd.isna(se_a) else se_a, 0.0 if pd.isna(se_b) else se_b)
+    se = math.hypot(se_a, se_b)
     if se == 0.0:
         return math.inf if gap > 0 else 0.0
     return gap / se
@@ -115,28 +117,30 @@ def dominance(fronts: pd.DataFrame, a: str, b: str, mode: str = "default") -> pd
     a point of `a`'s (route_a <= route_b and nmac_a <= nmac_b). For each point of `b` the
     dominating point with the strongest evidence is taken; its evidence is the larger of the
     two z-scores (NMAC and route gaps over their pooled s.e.). `z` is the weakest of these over
-    `b`'s points (the frontier-level evidence; NaN when some point is not dominated), and
-    `covered` the number of `b`'s points dominated, of `n_b`.
+    `b`'s points (the frontier-level evidence; NaN when some point is not dominated or an s.e.
+    is unknown, as with a single seed), and `covered` the number of `b`'s points dominated,
+    of `n_b`.
     """
     rows = []
     fa = fronts[(fronts["cas"] == a) & (fronts["mode"] == mode)]
     fb = fronts[(fronts["cas"] == b) & (fronts["mode"] == mode)]
     for rate in sorted(set(fa["rate"]) & set(fb["rate"])):
         pa, pb = fa[fa["rate"] == rate], fb[fb["rate"] == rate]
-        best = []
+        covered, evidence = 0, []
         for _, q in pb.iterrows():
             dom = pa[(pa[X] <= q[X]) & (pa[Y] <= q[Y])]
             if dom.empty:
-                best.append(math.nan)
                 continue
-            best.append(max(max(_z(p[Y], q[Y], p[f"{Y}_se"], q[f"{Y}_se"]),
-                                _z(p[X], q[X], p[f"{X}_se"], q[f"{X}_se"]))
-                            for _, p in dom.iterrows()))
-        covered = int(np.sum(~np.isnan(best)))
-        rows.append({"mode": mode, "rate": rate, "a": a, "b": b,
-                     "dominates": covered == len(best) and len(best) > 0,
-                     "covered": covered, "n_b": len(best),
-                     "z": float(np.min(best)) if covered == len(best) else math.nan})
+            covered += 1
+            # per dominating point the larger of its two z-scores; NaN where an s.e. is unknown
+            zs = np.array([max(_z(p[Y], q[Y], p[f"{Y}_se"], q[f"{Y}_se"]),
+                               _z(p[X], q[X], p[f"{X}_se"], q[f"{X}_se"]))
+                           for _, p in dom.iterrows()])
+            evidence.append(math.nan if np.isnan(zs).any() else float(zs.max()))
+        full = covered == len(pb) and len(pb) > 0
+        weakest = math.nan if not full or np.isnan(evidence).any() else float(min(evidence))
+        rows.append({"mode": mode, "rate": rate, "a": a, "b": b, "dominates": full,
+                     "covered": covered, "n_b": len(pb), "z": weakest})
     return pd.DataFrame(rows)
 
 

@@ -46,6 +46,23 @@ def test_dominance_needs_every_point_covered():
     assert not r["dominates"] and r["covered"] == 2 and r["n_b"] == 3 and math.isnan(r["z"])
 
 
+def test_dominance_takes_the_strongest_dominating_point():
+    # both of a's points dominate b's (1.1, 5): (1.0, 4.5) by z = 0.1 / hypot(0.01, 0.01) = 7.07
+    # (route), (1.09, 2.0) by z = 3 / hypot(0.5, 0.5) = 4.24 (NMAC); the stronger counts
+    a = _summary("a", 40, [(1.0, 4.5), (1.09, 2.0)])
+    b = _summary("b", 40, [(1.1, 5.0)])
+    r = pareto.dominance(pareto.frontier(pd.concat([a, b])), "a", "b").iloc[0]
+    assert r["z"] == pytest.approx(0.1 / math.hypot(0.01, 0.01))
+
+
+def test_dominance_with_one_seed_has_no_z():
+    # single runs: the means dominate, but without an s.e. there is no evidence to score
+    a = _summary("a", 40, [(1.0, 4.0)], se_nmac=float("nan"), se_route=float("nan"))
+    b = _summary("b", 40, [(1.1, 5.0)], se_nmac=float("nan"), se_route=float("nan"))
+    r = pareto.dominance(pareto.frontier(pd.concat([a, b])), "a", "b").iloc[0]
+    assert r["dominates"] and r["covered"] == 1 and math.isnan(r["z"])
+
+
 def test_dominance_z_uses_the_stronger_gap():
     # same route, NMAC lower by 2 with s.e. 0.5 each: z = 2 / hypot(0.5, 0.5) = 2.83
     a = _summary("a", 20, [(1.2, 3.0)])
