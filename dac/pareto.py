@@ -29,6 +29,8 @@ from dac.metrics import mean_se
 
 X, Y = "route_len_norm", "nmac_paper"     # the frontier's axes: route length, NMAC rate
 GROUP = ("mode", "cas", "rate")          # one frontier per group
+# ticks of the figure's log NMAC axis
+NMAC_TICKS = (0.1, 0.2, 0.5, 1, 2, 3, 5, 10, 20, 30, 50, 100, 200, 500)
 
 
 def knob_name(key: str) -> str:
@@ -268,7 +270,7 @@ def plot_frontiers(summary, fronts, defaults: dict, tuned, figures) -> None:
     """One panel per rate: each CAS's frontier (mean +/- s.e.), its default setting (open
     circle), its tuned setting (star) and the paper's point (cross); log axes."""
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter, ScalarFormatter
 
     from dac import paper, plotting
 
@@ -296,7 +298,10 @@ def plot_frontiers(summary, fronts, defaults: dict, tuned, figures) -> None:
         ax.xaxis.set_major_locator(FixedLocator(plotting.route_ticks(lo, hi) or [lo, hi]))
         ax.xaxis.set_major_formatter(ScalarFormatter())
         ax.xaxis.set_minor_formatter(NullFormatter())
-        ax.yaxis.set_major_formatter(ScalarFormatter())
+        ylo, yhi = ax.get_ylim()
+        ax.yaxis.set_major_locator(FixedLocator([v for v in NMAC_TICKS if ylo <= v <= yhi]))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_title(f"rate {rate:g} flights / km²-h")
         ax.set_xlabel("Normalized route length")
     axes[0][0].set_ylabel("NMAC / flight hour (×10⁻³)")
