@@ -45,40 +45,49 @@ def axis_arrays(grid) -> tuple:
             np.asarray(grid.strides, dtype=np.int64))
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def bracket(xi, lo, hi, sp, n, per):
+    """(lower node, upper node, fraction) of the coordinate xi on one axis of n nodes.
+
+    `dac.grid.Axis.bracket` operation for operation: clamp (or wrap a periodic axis), snap
+    onto a node within SNAP, lower node, fraction. An axis of one node gives (0, 0, 0.0).
+    """
+    if n == 1:
+        return 0, 0, 0.0
+    if per:
+        # np.mod(x, 2pi) is x itself on [0, 2pi), where observed angles already lie
+        u = (xi if 0.0 <= xi < TWO_PI else xi % TWO_PI) / sp
+    else:
+        u = (min(max(xi, lo), hi) - lo) / sp
+    # nearest node (np.rint differs only at half-integers, which are never within SNAP)
+    nearest = math.floor(u + 0.5)
+    if abs(u - nearest) < SNAP:
+        u = nearest
+    if per:
+        base = math.floor(u)
+        frac = u - base
+        lower = int(base)
+        if lower < 0 or lower >= n:   # u lies in [0, n]: this is np.mod(lower, n)
+            lower %= n
+        upper = lower + 1
+        if upper == n:
+            upper = 0
+    else:
+        lower = min(max(int(math.floor(u)), 0), n - 2)
+        frac = min(max(u - lower, 0.0), 1.0)
+        upper = lower + 1
+    return lower, upper, frac
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def _corners(x, lo, hi, sp, nn, per, strides, idx, w):
+def corners(x, lo, hi, sp, nn, per, strides, idx, w):
     """Vertices (idx) and weights (w) of the point x (d,); returns how many."""
     k = 1
     idx[0] = 0
     w[0] = 1.0
     for i in range(lo.shape[0]):
-        n = nn[i]
+        lower, upper, frac = bracket(x[i], lo[i], hi[i], sp[i], nn[i], per[i])
         stride = strides[i]
-        if n == 1:
-            continue
-        xi = x[i]
-        if per[i]:
-            # np.mod(x, 2pi) is x itself on [0, 2pi), where observed angles already lie
-            u = (xi if 0.0 <= xi < TWO_PI else xi % TWO_PI) / sp[i]
-        else:
-            u = (min(max(xi, lo[i]), hi[i]) - lo[i]) / sp[i]
-        # nearest node (np.rint differs only at half-integers, which are never within SNAP)
-        nearest = math.floor(u + 0.5)
-        if abs(u - nearest) < SNAP:
-            u = nearest
-        if per[i]:
-            base = math.floor(u)
-            frac = u - base
-            lower = int(base)
-            if lower < 0 or lower >= n:   # u lies in [0, n]: this is np.mod(lower, n)
-                lower %= n
-            upper = lower + 1
-            if upper == n:
-                upper = 0
-        else:
-            lower = min(max(int(math.floor(u)), 0), n - 2)
-            frac = min(max(u - lower, 0.0), 1.0)
-            upper = lower + 1
         if frac == 0.0:
             for j in range(k):
                 idx[j] += lower * stride
@@ -96,8 +105,48 @@ def _corners(x, lo, hi, sp, nn, per, strides, idx, w):
     return k
 
 
-# The interpolation body (corners, then six scalar accumulators) is written out inside each
-# kernel: a helper returning the row (or writing it into an array) measured twice as slow.
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def add_row(acc, wj, q, r):
+    """acc (six scalars) + wj * q[r]: one corner's share of an interpolated Q row."""
+    return (acc[0] + wj * q[r, 0], acc[1] + wj * q[r, 1], acc[2] + wj * q[r, 2],
+            acc[3] + wj * q[r, 3], acc[4] + wj * q[r, 4], acc[5] + wj * q[r, 5])
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def corner_row(q, idx, w, k):
+    """The interpolated Q row sum_j w[j] q[idx[j]] over k corners, as six scalars."""
+    acc = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for j in range(k):
+        acc = add_row(acc, w[j], q, idx[j])
+    return acc
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def fuse_row(fusion, first, f0, f1, f2, f3, f4, f5, a0, a1, a2, a3, a4, a5):
+    """The fused row so far (f) with one more intruder's row (a): the first row is taken as
+    it is; then fusion 0 = elementwise min, 1 = sum (2, closest, replaces: pass first)."""
+    if first:
+        return a0, a1, a2, a3, a4, a5
+    if fusion == 0:
+        return min(f0, a0), min(f1, a1), min(f2, a2), min(f3, a3), min(f4, a4), min(f5, a5)
+    return f0 + a0, f1 + a1, f2 + a2, f3 + a3, f4 + a4, f5 + a5
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def argmax6(f0, f1, f2, f3, f4, f5):
+    """The index of the largest of six values, the first on ties (np.argmax's rule)."""
+    best_a, best_v = 0, f0
+    if f1 > best_v:
+        best_a, best_v = 1, f1
+    if f2 > best_v:
+        best_a, best_v = 2, f2
+    if f3 > best_v:
+        best_a, best_v = 3, f3
+    if f4 > best_v:
+        best_a, best_v = 4, f4
+    if f5 > best_v:
+        best_a = 5
+    return best_a
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -112,17 +161,8 @@ def q_rows(states, q, lo, hi, sp, nn, per, strides, rho_max, q_term):
             for a in range(N_ACTIONS):
                 out[p, a] = q_term[a]
             continue
-        k = _corners(states[p], lo, hi, sp, nn, per, strides, idx, w)
-        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-        for j in range(k):
-            wj = w[j]
-            r = idx[j]
-            a0 += wj * q[r, 0]
-            a1 += wj * q[r, 1]
-            a2 += wj * q[r, 2]
-            a3 += wj * q[r, 3]
-            a4 += wj * q[r, 4]
-            a5 += wj * q[r, 5]
+        k = corners(states[p], lo, hi, sp, nn, per, strides, idx, w)
+        a0, a1, a2, a3, a4, a5 = corner_row(q, idx, w, k)
         out[p, 0], out[p, 1], out[p, 2] = a0, a1, a2
         out[p, 3], out[p, 4], out[p, 5] = a3, a4, a5
     return out
@@ -160,39 +200,13 @@ def fused_advice(states, starts, counts, q, lo, hi, sp, nn, per, strides, rho_ma
                 a0, a1, a2 = q_term[0], q_term[1], q_term[2]
                 a3, a4, a5 = q_term[3], q_term[4], q_term[5]
             else:
-                k = _corners(states[p], lo, hi, sp, nn, per, strides, idx, w)
-                a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-                for j in range(k):
-                    wj = w[j]
-                    r = idx[j]
-                    a0 += wj * q[r, 0]
-                    a1 += wj * q[r, 1]
-                    a2 += wj * q[r, 2]
-                    a3 += wj * q[r, 3]
-                    a4 += wj * q[r, 4]
-                    a5 += wj * q[r, 5]
-            if p == s0:
-                f0, f1, f2, f3, f4, f5 = a0, a1, a2, a3, a4, a5
-            elif fusion == 0:
-                f0, f1, f2 = min(f0, a0), min(f1, a1), min(f2, a2)
-                f3, f4, f5 = min(f3, a3), min(f4, a4), min(f5, a5)
-            else:
-                f0, f1, f2, f3, f4, f5 = f0 + a0, f1 + a1, f2 + a2, f3 + a3, f4 + a4, f5 + a5
+                k = corners(states[p], lo, hi, sp, nn, per, strides, idx, w)
+                a0, a1, a2, a3, a4, a5 = corner_row(q, idx, w, k)
+            f0, f1, f2, f3, f4, f5 = fuse_row(fusion, p == s0, f0, f1, f2, f3, f4, f5,
+                                              a0, a1, a2, a3, a4, a5)
         fused[i, 0], fused[i, 1], fused[i, 2] = f0, f1, f2
         fused[i, 3], fused[i, 4], fused[i, 5] = f3, f4, f5
-        # argmax, first on ties
-        best_a, best_v = 0, f0
-        if f1 > best_v:
-            best_a, best_v = 1, f1
-        if f2 > best_v:
-            best_a, best_v = 2, f2
-        if f3 > best_v:
-            best_a, best_v = 3, f3
-        if f4 > best_v:
-            best_a, best_v = 4, f4
-        if f5 > best_v:
-            best_a = 5
-        adv[i] = best_a
+        adv[i] = argmax6(f0, f1, f2, f3, f4, f5)
     return fused, adv
 
 
@@ -246,7 +260,7 @@ def transition_rows(states, turn, offsets, sigma_w, dt, rho_max, lo, hi, sp, nn,
             x[2] = _wrap_2pi(psi - ta)
             x[3] = v_own
             x[4] = v_int
-            nc = _corners(x, lo, hi, sp, nn, per, strides, idx, w)
+            nc = corners(x, lo, hi, sp, nn, per, strides, idx, w)
             for j in range(nc):
                 wj = w[j] * sigma_w[k]
                 if wj == 0.0:
@@ -303,23 +317,9 @@ def pair_states(xy, heading, speed, pairs, both_directions):
         nxt[i + 1] += nxt[i]
     own = np.empty(m, dtype=np.int64)
     intr = np.empty(m, dtype=np.int64)
-    fwd = np.empty(k, dtype=np.int64)       # row of "pairs[p, 0] senses pairs[p, 1]"
-    rev = np.empty(k if both_directions else 0, dtype=np.int64)
-    for p in range(k):
-        o = pairs[p, 0]
-        r = nxt[o]
-        nxt[o] = r + 1
-        own[r] = o
-        intr[r] = pairs[p, 1]
-        fwd[p] = r
-    if both_directions:
-        for p in range(k):
-            o = pairs[p, 1]
-            r = nxt[o]
-            nxt[o] = r + 1
-            own[r] = o
-            intr[r] = pairs[p, 0]
-            rev[p] = r
+    # row of "pairs[p, 0] senses pairs[p, 1]", then of the reverse direction
+    fwd = _place_pairs(pairs, 0, nxt, own, intr)
+    rev = _place_pairs(pairs, 1, nxt, own, intr) if both_directions else fwd
     states = np.empty((m, 5))
     dx = np.empty(m)
     dy = np.empty(m)
@@ -334,7 +334,7 @@ def pair_states(xy, heading, speed, pairs, both_directions):
         dy[r] = ey
         states[r, 0] = rho
         states[r, 1] = 0.0
-        states[r, 2] = _wrap_2pi_diff(heading[j] - heading[i])
+        states[r, 2] = wrap_2pi_diff(heading[j] - heading[i])
         states[r, 3] = speed[i]
         states[r, 4] = speed[j]
         if both_directions:
@@ -344,14 +344,29 @@ def pair_states(xy, heading, speed, pairs, both_directions):
             dy[r] = xy[i, 1] - xy[j, 1]
             states[r, 0] = rho
             states[r, 1] = 0.0
-            states[r, 2] = _wrap_2pi_diff(heading[i] - heading[j])
+            states[r, 2] = wrap_2pi_diff(heading[i] - heading[j])
             states[r, 3] = speed[j]
             states[r, 4] = speed[i]
     return own, intr, states, dx, dy
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _wrap_2pi_diff(a):
+def _place_pairs(pairs, col, nxt, own, intr):
+    """Rows of the directed pairs "pairs[p, col] senses the other" in the counting sort:
+    each takes its ownship's next free row (nxt, advanced); returns the row of each pair."""
+    rows = np.empty(pairs.shape[0], dtype=np.int64)
+    for p in range(pairs.shape[0]):
+        o = pairs[p, col]
+        r = nxt[o]
+        nxt[o] = r + 1
+        own[r] = o
+        intr[r] = pairs[p, 1 - col]
+        rows[p] = r
+    return rows
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def wrap_2pi_diff(a):
     """`_wrap_2pi` bit for bit, without fmod where a lies in (-2pi, 2pi) but is not 0.
 
     There fmod(a, 2pi) is a itself, so Python's (and np.mod's) a % 2pi is a for a > 0 and
@@ -369,4 +384,4 @@ def _wrap_2pi_diff(a):
 def pair_theta(states, bearing, heading, own):
     """Column 1 of `states`: theta = wrap_2pi(bearing - own heading), bearing = np.arctan2."""
     for r in range(own.shape[0]):
-        states[r, 1] = _wrap_2pi_diff(bearing[r] - heading[own[r]])
+        states[r, 1] = wrap_2pi_diff(bearing[r] - heading[own[r]])

@@ -4,7 +4,7 @@
 `traffic.sense_pairs` (k-d tree) + `traffic.observe` + `kernels.fused_advice` + the step's
 NMAC pair test do together: a uniform grid of cells at least one sensing range wide holds the
 aircraft; each ownship visits the 3 x 3 cells around its own, forms the relative state of
-every intruder within the sensing range, interpolates the Q table there (`kernels._corners`,
+every intruder within the sensing range, interpolates the Q table there (`kernels.corners`,
 the same arithmetic as `fused_advice`) and fuses the rows (min, sum or nearest). One thread: numba's
 prange across ownships measured 5x slower on this shared 2-core machine (threads waiting on
 each other at every step), and a sweep runs one single-threaded job per core anyway.
@@ -23,9 +23,16 @@ import math
 import numpy as np
 from numba import njit
 
-from dac.geometry import TWO_PI
-from dac.grid import SNAP
-from dac.kernels import MAX_CORNERS, _corners, _wrap_2pi_diff
+from dac.kernels import (
+    MAX_CORNERS,
+    add_row,
+    argmax6,
+    bracket,
+    corner_row,
+    corners,
+    fuse_row,
+    wrap_2pi_diff,
+)
 from dac.mdp import N_ACTIONS
 
 # ownships per block (each block allocates its scratch arrays once)
@@ -65,54 +72,36 @@ def cell_grid(xy, cell):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _bracket(xi, lo, hi, sp, n, per):
-    """(lower node, upper node, fraction) of xi on one axis: `kernels._corners`' arithmetic."""
-    if n == 1:
-        return 0, 0, 0.0
-    if per:
-        u = (xi if 0.0 <= xi < TWO_PI else xi % TWO_PI) / sp
-    else:
-        u = (min(max(xi, lo), hi) - lo) / sp
-    nearest = math.floor(u + 0.5)
-    if abs(u - nearest) < SNAP:
-        u = nearest
-    if per:
-        base = math.floor(u)
-        frac = u - base
-        lower = int(base)
-        if lower < 0 or lower >= n:
-            lower %= n
-        upper = lower + 1
-        if upper == n:
-            upper = 0
-    else:
-        lower = min(max(int(math.floor(u)), 0), n - 2)
-        frac = min(max(u - lower, 0.0), 1.0)
-        upper = lower + 1
-    return lower, upper, frac
+def _axis_nodes(xi, lo, hi, sp, n, per):
+    """(node, upper node, fraction, one node only) of xi on one axis (`kernels.bracket`).
+
+    An axis whose fraction is exactly 0 or 1 has one node, returned as the first."""
+    lower, upper, frac = bracket(xi, lo, hi, sp, n, per)
+    if frac == 1.0:
+        return upper, upper, frac, True
+    return lower, upper, frac, frac == 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _dot8(q, a, r, w):
+    """Action a's value at eight corners (rows r, weights w: 8-tuples in `corners`' order)."""
+    return (0.0 + w[0] * q[r[0], a] + w[1] * q[r[1], a] + w[2] * q[r[2], a]
+            + w[3] * q[r[3], a] + w[4] * q[r[4], a] + w[5] * q[r[5], a]
+            + w[6] * q[r[6], a] + w[7] * q[r[7], a])
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _interp3(q, r0, r1, r2, lo, hi, sp, nn, per, strides):
     """The Q row at (rho, theta, psi) on a 3-axis grid, bit for bit `kernels.q_rows`.
 
-    `_corners` visits the corners in the order of a 3-bit counter (bit a: the upper node of
+    `corners` visits the corners in the order of a 3-bit counter (bit a: the upper node of
     axis a) and multiplies their weights axis by axis from 1.0; an axis whose fraction is
     exactly 0 or 1 has one node (its other corners are skipped). So does this, unrolled."""
-    l0, u0, f0 = _bracket(r0, lo[0], hi[0], sp[0], nn[0], per[0])
-    l1, u1, f1 = _bracket(r1, lo[1], hi[1], sp[1], nn[1], per[1])
-    l2, u2, f2 = _bracket(r2, lo[2], hi[2], sp[2], nn[2], per[2])
-    s0, s1, s2 = strides[0], strides[1], strides[2]
     # an axis with one node: its "lower" is that node, and it has no upper corner
-    one0 = f0 == 0.0 or f0 == 1.0
-    one1 = f1 == 0.0 or f1 == 1.0
-    one2 = f2 == 0.0 or f2 == 1.0
-    if f0 == 1.0:
-        l0 = u0
-    if f1 == 1.0:
-        l1 = u1
-    if f2 == 1.0:
-        l2 = u2
+    l0, u0, f0, one0 = _axis_nodes(r0, lo[0], hi[0], sp[0], nn[0], per[0])
+    l1, u1, f1, one1 = _axis_nodes(r1, lo[1], hi[1], sp[1], nn[1], per[1])
+    l2, u2, f2, one2 = _axis_nodes(r2, lo[2], hi[2], sp[2], nn[2], per[2])
+    s0, s1, s2 = strides[0], strides[1], strides[2]
     if not (one0 or one1 or one2):
         # the usual case, all eight corners: straight-line code (1.0 * g0 is g0 exactly)
         g0, h0 = 1.0 - f0, f0
@@ -125,24 +114,12 @@ def _interp3(q, r0, r1, r2, lo, hi, sp, nn, per, strides):
         w4, w5, w6, w7 = g0 * g1 * h2, h0 * g1 * h2, g0 * h1 * h2, h0 * h1 * h2
         r0, r1, r2, r3 = p0 + q0 + t0, p1 + q0 + t0, p0 + q1 + t0, p1 + q1 + t0
         r4, r5, r6, r7 = p0 + q0 + t1, p1 + q0 + t1, p0 + q1 + t1, p1 + q1 + t1
-        out0 = out1 = out2 = out3 = out4 = out5 = 0.0
-        for a in range(N_ACTIONS):
-            v = (0.0 + w0 * q[r0, a] + w1 * q[r1, a] + w2 * q[r2, a] + w3 * q[r3, a]
-                 + w4 * q[r4, a] + w5 * q[r5, a] + w6 * q[r6, a] + w7 * q[r7, a])
-            if a == 0:
-                out0 = v
-            elif a == 1:
-                out1 = v
-            elif a == 2:
-                out2 = v
-            elif a == 3:
-                out3 = v
-            elif a == 4:
-                out4 = v
-            else:
-                out5 = v
-        return out0, out1, out2, out3, out4, out5
-    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        rows = (r0, r1, r2, r3, r4, r5, r6, r7)
+        weights = (w0, w1, w2, w3, w4, w5, w6, w7)
+        return (_dot8(q, 0, rows, weights), _dot8(q, 1, rows, weights),
+                _dot8(q, 2, rows, weights), _dot8(q, 3, rows, weights),
+                _dot8(q, 4, rows, weights), _dot8(q, 5, rows, weights))
+    acc = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for c in range(8):
         b0, b1, b2 = c & 1, (c >> 1) & 1, (c >> 2) & 1
         if (b0 and one0) or (b1 and one1) or (b2 and one2):
@@ -158,13 +135,8 @@ def _interp3(q, r0, r1, r2, lo, hi, sp, nn, per, strides):
         if not one2:
             w = w * (f2 if b2 else 1.0 - f2)
         r += (u2 if b2 else l2) * s2
-        a0 += w * q[r, 0]
-        a1 += w * q[r, 1]
-        a2 += w * q[r, 2]
-        a3 += w * q[r, 3]
-        a4 += w * q[r, 4]
-        a5 += w * q[r, 5]
-    return a0, a1, a2, a3, a4, a5
+        acc = add_row(acc, w, q, r)
+    return acc
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -232,34 +204,21 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
                             a3, a4, a5 = q_term[3], q_term[4], q_term[5]
                         elif three:
                             a0, a1, a2, a3, a4, a5 = _interp3(
-                                q, rho, _wrap_2pi_diff(math.atan2(dy, dx) - hi_),
-                                _wrap_2pi_diff(heading[j] - hi_), lo, hi, sp, nn, per, strides)
+                                q, rho, wrap_2pi_diff(math.atan2(dy, dx) - hi_),
+                                wrap_2pi_diff(heading[j] - hi_), lo, hi, sp, nn, per, strides)
                         else:
                             x[0] = rho
-                            x[1] = _wrap_2pi_diff(math.atan2(dy, dx) - hi_)
-                            x[2] = _wrap_2pi_diff(heading[j] - hi_)
+                            x[1] = wrap_2pi_diff(math.atan2(dy, dx) - hi_)
+                            x[2] = wrap_2pi_diff(heading[j] - hi_)
                             x[3] = speed[i]
                             x[4] = speed[j]
-                            k = _corners(x, lo, hi, sp, nn, per, strides, idx, w)
-                            a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-                            for m in range(k):
-                                wm = w[m]
-                                r = idx[m]
-                                a0 += wm * q[r, 0]
-                                a1 += wm * q[r, 1]
-                                a2 += wm * q[r, 2]
-                                a3 += wm * q[r, 3]
-                                a4 += wm * q[r, 4]
-                                a5 += wm * q[r, 5]
-                        if c == 0 or fusion == 2:
-                            f0, f1, f2, f3, f4, f5 = a0, a1, a2, a3, a4, a5
+                            k = corners(x, lo, hi, sp, nn, per, strides, idx, w)
+                            a0, a1, a2, a3, a4, a5 = corner_row(q, idx, w, k)
+                        first = c == 0 or fusion == 2
+                        if first:
                             best = rho
-                        elif fusion == 0:
-                            f0, f1, f2 = min(f0, a0), min(f1, a1), min(f2, a2)
-                            f3, f4, f5 = min(f3, a3), min(f4, a4), min(f5, a5)
-                        else:
-                            f0, f1, f2 = f0 + a0, f1 + a1, f2 + a2
-                            f3, f4, f5 = f3 + a3, f4 + a4, f5 + a5
+                        f0, f1, f2, f3, f4, f5 = fuse_row(fusion, first, f0, f1, f2, f3, f4,
+                                                          f5, a0, a1, a2, a3, a4, a5)
                         c += 1
             counts[i] = c
             n_close[i] = nc
@@ -267,18 +226,7 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
                 continue
             fused[i, 0], fused[i, 1], fused[i, 2] = f0, f1, f2
             fused[i, 3], fused[i, 4], fused[i, 5] = f3, f4, f5
-            best_a, best_v = 0, f0
-            if f1 > best_v:
-                best_a, best_v = 1, f1
-            if f2 > best_v:
-                best_a, best_v = 2, f2
-            if f3 > best_v:
-                best_a, best_v = 3, f3
-            if f4 > best_v:
-                best_a, best_v = 4, f4
-            if f5 > best_v:
-                best_a = 5
-            adv[i] = best_a
+            adv[i] = argmax6(f0, f1, f2, f3, f4, f5)
     close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
     return counts, close, fused, adv, nearest
 

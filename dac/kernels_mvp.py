@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from dac.geometry import TWO_PI
-from dac.kernels import _wrap_2pi_diff
+from dac.kernels import wrap_2pi_diff
 from dac.kernels_airspace import _close_pairs, cell_grid
 
 # resume rules, in the order of dac.mvp.RESUMES
@@ -198,7 +198,7 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
                         # or bouncing; tested first: a pair that fails it needs no look-up
                         keep = dx * ux + dy * uy < 0.0 or rho < radius
                         if not keep and rho < r_big:
-                            psi = _wrap_2pi_diff(heading[j] - hi_)
+                            psi = wrap_2pi_diff(heading[j] - hi_)
                             keep = abs((psi + math.pi) % TWO_PI - math.pi) < bounce
                         if not keep:
                             continue
