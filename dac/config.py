@@ -204,6 +204,7 @@ RULES: dict[str, Rule] = {
     "seed": Rule("int", 0, 2**32 - 1),
     "rate": POS,
     "study.jobs": POS_INT,
+    "study.train_seeds": POS_INT,
     # the pairwise MDP and its solver
     "mdp.dt": POS,
     "mdp.grid.*.n": POS_INT,
@@ -273,6 +274,8 @@ RULES: dict[str, Rule] = {
     "correction.env.n_intruders.*": POS_INT,
     "correction.env.*radius*": POS,
     "correction.env.*speed*": POS,
+    "correction.env.softmax_temperature": POS,
+    "correction.reward.rho_nmac": POS,
     "correction.reward.*": NONNEG,
 }
 
@@ -351,6 +354,16 @@ def check_values(cfg, reference=None) -> None:
                 pass
             elif not rule.ok(value):
                 raise ConfigError(f"{key}={value!r}: out of range; expected {allowed}")
+
+
+def check_tree(node, prefix: str) -> None:
+    """The rule table's ranges on one config subtree (`node`, found at the dotted `prefix`
+    of the root config): what a library entry point (`vi.solve`, a `from_config`) runs, so a
+    caller that skipped `dac.checks` still gets the one-line error naming the key."""
+    data = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node
+    for part in reversed(prefix.split(".")):
+        data = {part: data}
+    check_values(data, reference=data)
 
 
 def compose_many(jobs: list[list[str]]):

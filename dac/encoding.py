@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dac.config import require
+from dac.config import check_tree, require
 from dac.geometry import TWO_PI, wrap_pi
 
 ENCODINGS = ("sector", "closest")
@@ -48,14 +48,11 @@ class Encoder:
 
     @classmethod
     def from_config(cls, corr_cfg) -> Encoder:
+        check_tree(corr_cfg, "correction")
         scheme = str(corr_cfg.encoding)
         require(scheme in ENCODINGS, "correction.encoding",
                 f"must be one of {', '.join(ENCODINGS)}", scheme)
-        sc = corr_cfg.scale
-        for key in ("rho", "speed", "dest"):
-            require(float(sc[key]) > 0, f"correction.scale.{key}", "must be > 0", sc[key])
-        require(float(corr_cfg.sensing_range) > 0, "correction.sensing_range", "must be > 0",
-                corr_cfg.sensing_range)
+        sc = corr_cfg.scale   # the scales' and range's bounds: dac.config.RULES
         return cls(scheme=scheme, sensing_range=float(corr_cfg.sensing_range),
                    rho_scale=float(sc.rho), angle_scale=TWO_PI, speed_scale=float(sc.speed),
                    dest_scale=float(sc.dest))

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dac.config import require
+from dac.config import check_tree, require
 from dac.geometry import TWO_PI
 
 # snap a coordinate onto a node when this close (in units of the spacing), so that points
@@ -82,13 +82,12 @@ class Grid:
     @classmethod
     def from_config(cls, grid_cfg) -> Grid:
         """Build from the `mdp.grid` config, checking every size and range."""
+        check_tree(grid_cfg, "mdp.grid")
         axes = []
         for name in cls.AXES:
             require(name in grid_cfg, f"mdp.grid.{name}", "missing axis", None)
             spec = grid_cfg[name]
-            n = spec["n"]
-            require(isinstance(n, int) and n > 0, f"mdp.grid.{name}.n",
-                    "must be a positive integer", n)
+            n = spec["n"]   # a positive integer: dac.config.RULES
             if name in cls.PERIODIC:
                 axes.append(Axis(name, 0.0, TWO_PI, n, periodic=True))
                 continue

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dac.config import require
+from dac.config import check_tree, require
 from dac.geometry import wrap_2pi
 
 ACTION_NAMES = ("SR", "WR", "MAINTAIN", "WL", "SL", "COC")
@@ -37,13 +37,11 @@ class PairwiseModel:
 
     @classmethod
     def from_config(cls, mdp_cfg, rho_max: float) -> PairwiseModel:
+        check_tree(mdp_cfg, "mdp")
         rates = np.deg2rad(np.asarray(mdp_cfg.turn_rates_deg_s, dtype=float))
         require(rates.shape == (N_ACTIONS - 1,), "mdp.turn_rates_deg_s",
                 f"needs {N_ACTIONS - 1} rates (SR, WR, MAINTAIN, WL, SL)", list(rates))
-        noise = mdp_cfg.noise
-        for key in ("turn_deg_s", "coc_turn_deg_s", "psi_deg", "theta_deg", "v_own", "v_int",
-                    "w_nominal", "w_other"):
-            require(noise[key] >= 0, f"mdp.noise.{key}", "must be >= 0", noise[key])
+        noise = mdp_cfg.noise   # each weight's range: dac.config.RULES; their sum here
         require(abs(noise.w_nominal + 10 * noise.w_other - 1.0) < 1e-9, "mdp.noise.w_other",
                 "w_nominal + 10 * w_other must be 1", noise.w_other)
         spread = np.array([np.deg2rad(noise.turn_deg_s), np.deg2rad(noise.theta_deg),
@@ -55,12 +53,7 @@ class PairwiseModel:
         weights = np.full(11, float(noise.w_other))
         weights[0] = noise.w_nominal
         reward = mdp_cfg.reward
-        for key in ("w_conflict", "w_a", "w_nmac", "w_rho"):
-            require(reward[key] >= 0, f"mdp.reward.{key}", "must be >= 0", reward[key])
-        require(reward.rho_nmac > 0, "mdp.reward.rho_nmac", "must be > 0", reward.rho_nmac)
         gamma = mdp_cfg.solver.discount
-        require(0 < gamma < 1, "mdp.solver.discount", "must lie in (0, 1)", gamma)
-        require(mdp_cfg.dt > 0, "mdp.dt", "must be > 0", mdp_cfg.dt)
         return cls(
             dt=float(mdp_cfg.dt), turn_rates=rates, sigma_offsets=offsets,
             sigma_weights=weights, coc_turn=np.deg2rad(noise.coc_turn_deg_s), rho_max=rho_max,

@@ -114,9 +114,10 @@ def check_study_keys(study) -> None:
         require(enc in ENCODINGS, "study.encodings", f"each one of {', '.join(ENCODINGS)}", enc)
     if not selecting:
         return
+    w_rule = rule_for("cas.w_c")
     for w in _nonempty_list(study, "wc_selection.values"):
-        require(isinstance(w, int | float) and 0.0 <= w <= 1.0, "study.wc_selection.values",
-                "each w_c must lie in [0, 1]", w)
+        require(isinstance(w, int | float) and w_rule.ok(w), "study.wc_selection.values",
+                f"each w_c {w_rule.describe()}", w)
     _nonempty_list(study, "wc_selection.seeds")
     metrics = [c for c in AIRSPACE_COLUMNS if c not in ("cas", "rate", "seed", "wall_s")]
     require(str(sel.metric) in metrics, "study.wc_selection.metric",
@@ -126,7 +127,7 @@ def check_study_keys(study) -> None:
 def train_seeds(study) -> list[int]:
     """The training seeds of the study's correction networks: 0 .. study.train_seeds - 1."""
     n = study.get("train_seeds", 1)
-    require(isinstance(n, int) and n >= 1, "study.train_seeds",
+    require(rule_for("study.train_seeds").ok(n), "study.train_seeds",
             "must be a positive integer (networks per encoding)", n)
     return list(range(n))
 
@@ -167,7 +168,6 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
 
     cfg = compose(overrides)
     study = cfg.study
-    require(study.jobs >= 1, "study.jobs", "must be >= 1", study.jobs)
     child = child_overrides(overrides)
     py = [sys.executable, "-m"]
     cas = _cas_list(study)

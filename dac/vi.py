@@ -341,18 +341,12 @@ def solve(mdp_cfg, progress: bool = True, backend: str = "numba") -> tuple[QTabl
     `backend` ("numba" or "numpy") picks the transition build and the table's lookups."""
     grid = Grid.from_config(mdp_cfg.grid)
     model = PairwiseModel.from_config(mdp_cfg, grid.rho_max)
-    solver = mdp_cfg.solver
-    require(solver.tolerance > 0, "mdp.solver.tolerance", "must be > 0", solver.tolerance)
-    require(isinstance(solver.max_sweeps, int) and solver.max_sweeps > 0, "mdp.solver.max_sweeps",
-            "must be a positive integer", solver.max_sweeps)
-    require(solver.chunk_states > 0, "mdp.solver.chunk_states", "must be > 0", solver.chunk_states)
+    solver = mdp_cfg.solver   # its ranges: dac.config.RULES, checked before any job starts
     t0 = time.perf_counter()
-    require(solver.threads >= 1, "mdp.solver.threads", "must be >= 1", solver.threads)
     T = build_transition(grid, model, int(solver.chunk_states), progress, backend,
                          int(solver.threads))
     build_s = time.perf_counter() - t0
     R = model.reward(grid.states()).T.copy()
-    require(solver.threads >= 1, "mdp.solver.threads", "must be >= 1", solver.threads)
     Q, stats = value_iteration(T, R, model.discount, float(solver.tolerance),
                                int(solver.max_sweeps), progress, int(solver.threads))
     info = {

@@ -200,3 +200,57 @@ def test_search_refuses_another_experiment_and_fails_interrupted_trials(tmp_path
     trials = pd.read_parquet(sweep / "trials.parquet")
     assert trials.set_index("trial").loc[running, "state"] == "FAIL"
     assert (trials["duration_s"] == 20).all()
+
+
+def _immutable(folder: Path) -> bool:
+    """Make `folder` immutable (chattr +i: what stops even root from writing); False where
+    the file system or the container does not allow it."""
+    return subprocess.run(["chattr", "+i", str(folder)], capture_output=True).returncode == 0
+
+
+def test_read_only_outputs_are_one_line_naming_the_folder(tmp_path):
+    outputs = tmp_path / "outputs"
+    outputs.mkdir()
+    if not _immutable(outputs):
+        pytest.skip("chattr +i is not allowed here (needs root on ext4 or similar)")
+    try:
+        for module, args in [("dac.run", ["sim=airspace", "cas=nocas", "sim.duration_s=5"]),
+                             ("dac.solve", ["mdp=small"])]:
+            out = cli(module, args, outputs, timeout=120)
+            assert out.returncode == 2, (module, out.stderr[-2000:])
+            lines = out.stderr.strip().splitlines()
+            assert len(lines) == 1, lines
+            assert lines[0].startswith(f"error: cannot write paths.outputs = {outputs}")
+        assert list(outputs.iterdir()) == []
+    finally:
+        subprocess.run(["chattr", "-i", str(outputs)], check=True)
+
+
+FULL_DISK = """
+import errno, sys
+import pyarrow.parquet as pq
+
+def full(table, where, **kwargs):   # the disk fills up halfway through the result file
+    with open(where, "wb") as f:
+        f.write(b"PAR1 half a file")
+    raise OSError(errno.ENOSPC, "No space left on device", str(where))
+
+pq.write_table = full
+from dac.run import cli
+cli()
+"""
+
+
+def test_full_disk_mid_run_is_one_line_and_leaves_no_partial_file(tmp_path):
+    outputs = tmp_path / "outputs"
+    env = dict(os.environ, DAC_OUTPUTS=str(outputs))
+    out = subprocess.run([sys.executable, "-c", FULL_DISK, "sim=airspace", "cas=nocas",
+                          "sim.duration_s=5"], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 2, out.stderr[-2000:]
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: could not write "), lines
+    assert "No space left on device" in lines[0] and "rerun to resume" in lines[0]
+    written = [p.name for p in outputs.rglob("*") if p.is_file() and ".hydra" not in p.parts]
+    # the cell lock (a filelock, empty) stays; no result file or temp file of one
+    assert not [n for n in written if "parquet" in n and not n.endswith(".lock")], written

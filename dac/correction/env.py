@@ -86,10 +86,6 @@ class EnvParams:
     def from_config(cls, cfg) -> EnvParams:
         c, e, r = cfg.correction, cfg.correction.env, cfg.correction.reward
         mdp_model = PairwiseModel.from_config(cfg.mdp, float(cfg.mdp.grid.rho.max))
-        for key in ("w_conflict", "w_a", "w_nmac", "w_rho"):
-            require(float(r[key]) >= 0, f"correction.reward.{key}", "must be >= 0", r[key])
-        require(float(r.rho_nmac) > 0, "correction.reward.rho_nmac", "must be > 0",
-                r.rho_nmac)
         reward_model = replace(mdp_model, w_conflict=float(r.w_conflict), w_a=float(r.w_a),
                                w_nmac=float(r.w_nmac), w_rho=float(r.w_rho),
                                rho_nmac=float(r.rho_nmac))
@@ -106,14 +102,11 @@ class EnvParams:
         n_min, n_max = int(e.n_intruders.min), int(e.n_intruders.max)
         require(0 <= n_min <= n_max, "correction.env.n_intruders",
                 "needs 0 <= min <= max", dict(e.n_intruders))
-        require(int(e.max_steps) > 0, "correction.env.max_steps", "must be > 0", e.max_steps)
         require(float(e.ring_radius) > float(c.sensing_range), "correction.env.ring_radius",
                 "must exceed correction.sensing_range (intruders enter from outside)",
                 e.ring_radius)
         require(e.intruder_policy in ("softmax", "greedy"), "correction.env.intruder_policy",
                 "must be softmax or greedy", e.intruder_policy)
-        require(float(e.softmax_temperature) > 0, "correction.env.softmax_temperature",
-                "must be > 0", e.softmax_temperature)
         return cls(
             encoder=Encoder.from_config(c), kinematics=Kinematics.from_config(cfg),
             reward_model=reward_model, normaliser=mdp_model.normaliser,

@@ -27,8 +27,8 @@ def validate(cfg) -> None:
     sim = cfg.sim
     ks = [int(k) for k in sim.n_intruders]
     require(len(ks) > 0 and min(ks) >= 1, "sim.n_intruders", "every k must be >= 1", ks)
-    require(0 <= sim.rho_min < sim.sensing_range, "sim.rho_min",
-            f"must lie in [0, sim.sensing_range={sim.sensing_range})", sim.rho_min)
+    require(sim.rho_min < sim.sensing_range, "sim.rho_min",
+            f"must be < sim.sensing_range ({sim.sensing_range})", sim.rho_min)
 
 
 def encounters(sim, k: int, samples: int, rng: np.random.Generator):

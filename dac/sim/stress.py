@@ -42,8 +42,8 @@ def validate(cfg) -> None:
     ns = n_list(sim)
     require(len(ns) > 0 and all(n >= 2 for n in ns), "sim.n_aircraft",
             "every number of aircraft must be >= 2", ns)
-    require(0 < sim.radius_min <= sim.radius_max, "sim.radius_min",
-            f"must satisfy 0 < radius_min <= radius_max ({sim.radius_max})", sim.radius_min)
+    require(sim.radius_min <= sim.radius_max, "sim.radius_min",
+            f"must be <= sim.radius_max ({sim.radius_max})", sim.radius_min)
     require(sim.n_angles >= max(ns), "sim.n_angles", f"must be >= the largest N ({max(ns)})",
             sim.n_angles)
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from dac.config import require
+from dac.config import check_tree
 from dac.geometry import relative_state, wrap_2pi, wrap_pi
 from dac.mdp import COC
 
@@ -35,12 +35,8 @@ class Kinematics:
     @classmethod
     def from_config(cls, cfg, unwrapped_error: bool = False) -> Kinematics:
         sim = cfg.sim
-        require(sim.dt > 0, "sim.dt", "must be > 0", sim.dt)
+        check_tree(sim, "sim")
         rates = np.deg2rad(np.asarray(cfg.mdp.turn_rates_deg_s, dtype=float))
-        require(sim.steering.max_turn_deg_s > 0, "sim.steering.max_turn_deg_s", "must be > 0",
-                sim.steering.max_turn_deg_s)
-        require(sim.steering.snap_deg >= 0, "sim.steering.snap_deg", "must be >= 0",
-                sim.steering.snap_deg)
         return cls(float(sim.dt), rates, float(np.deg2rad(sim.steering.max_turn_deg_s)),
                    float(np.deg2rad(sim.steering.snap_deg)), bool(unwrapped_error))
 
