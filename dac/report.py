@@ -20,11 +20,18 @@ Default folders come from the config (`paths.multirun`, `paths.figures`,
 `paths.artifacts`/correction, honouring DAC_OUTPUTS), relative ones resolve against the
 project root. Before any notebook runs, every result file is read once: a missing or empty
 results folder, or an unreadable (e.g. truncated) file, is reported and the command exits 2.
+
+A notebook whose inputs have not changed since it last ran without error here is skipped
+("up to date"): its fingerprint covers its source, dac's code and configs, and the path,
+size and modification time of every result, training log and artifact it can read (the
+results folder, the training-log folders, `paths.artifacts`), and the query; `--force`
+renders every notebook again. The fingerprints are kept in `<figures>/report-inputs.json`.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import re
@@ -33,11 +40,17 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from dac.artifacts import atomic_write
 from dac.config import PROJECT_ROOT as ROOT
 from dac.config import project_path
 from dac.results import ResultsError, read_results
 
 NOTEBOOKS = ROOT / "notebooks"
+FINGERPRINTS = "report-inputs.json"
+# what every notebook's output may depend on besides its own source: the package and configs
+CODE_INPUTS = (("dac", "*.py"), ("dac", "*.yaml"), ("conf", "*.yaml"))
+# files in those folders that no notebook reads (the study writes its timings after the report)
+NOT_INPUTS = {"timings.json"}
 
 
 def default_folders() -> dict[str, Path]:
@@ -154,6 +167,55 @@ def execute_inprocess(path: Path, results: Path, figures: Path,
             "error": error, "output": "\n".join(text)}
 
 
+def _stat_lines(folder: Path, patterns: Iterable[str]) -> list[str]:
+    """"relative path:size:mtime_ns" of every file under `folder` matching a pattern."""
+    if not folder.is_dir():
+        return []
+    out = []
+    for pattern in patterns:
+        for f in sorted(folder.rglob(pattern)):
+            if f.is_file() and f.name not in NOT_INPUTS:
+                st = f.stat()
+                out.append(f"{folder}/{f.relative_to(folder)}:{st.st_size}:{st.st_mtime_ns}")
+    return out
+
+
+def shared_fingerprint(results: Path, training_logs: Path | None, query: str | None) -> str:
+    """The inputs every notebook shares: dac's code and configs (contents), the DAC_* variables,
+    the result files, training logs, artifacts and frontier runs a notebook can read (path,
+    size, mtime), the query."""
+    from dac.config import paths
+
+    h = hashlib.sha256()
+    for folder, pattern in CODE_INPUTS:
+        for f in sorted((ROOT / folder).rglob(pattern)):
+            h.update(str(f.relative_to(ROOT)).encode() + b"\0" + f.read_bytes())
+    artifacts = Path(paths()["artifacts"])
+    folders = [results, results.parent.parent / "artifacts", artifacts]
+    if training_logs is not None:
+        folders.append(training_logs)
+    # the notebooks' other inputs: DAC_* variables (the frontier run, the artifacts they read)
+    env = {k: v for k, v in sorted(os.environ.items()) if k.startswith("DAC_")}
+    h.update(json.dumps(env).encode())
+    folders += [Path(env[k]) for k in ("DAC_ARTIFACTS", "DAC_FRONTIER") if k in env]
+    for folder in folders:
+        for line in _stat_lines(folder, ("*.parquet", "*.json", "*.log.csv", "*.npz", "*.pt")):
+            h.update(line.encode() + b"\n")
+    h.update(repr(query).encode())
+    return h.hexdigest()
+
+
+def notebook_fingerprint(path: Path, shared: str) -> str:
+    return hashlib.sha256(shared.encode() + path.read_bytes()).hexdigest()
+
+
+def up_to_date(record: dict | None, fingerprint: str) -> bool:
+    """Whether a notebook's last run (its `record` in the fingerprints file) still stands:
+    same fingerprint, no error, and every file it wrote still there."""
+    return (record is not None and record.get("fingerprint") == fingerprint
+            and record.get("ok") is True and all(Path(w).exists() for w in record["wrote"]))
+
+
 def _short_error(err: Exception) -> str:
     text = re.sub(r"\x1b\[[0-9;]*m", "", str(err))
     lines = [ln for ln in text.splitlines() if ln.strip()]
@@ -181,6 +243,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--inprocess", action="store_true",
                     help="run the notebooks' code in this process instead of a kernel "
                          "(quicker; no executed .ipynb is saved)")
+    ap.add_argument("--force", action="store_true",
+                    help="render every notebook, also those whose inputs have not changed")
     ap.add_argument("--list", action="store_true", help="list the notebooks and exit")
     args = ap.parse_args(argv)
 
@@ -212,14 +276,30 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     figures.mkdir(parents=True, exist_ok=True)
     print(f"results: {results}\nfigures: {figures}", flush=True)
+    known_file = figures / FINGERPRINTS
+    try:
+        known = json.loads(known_file.read_text()) if known_file.exists() else {}
+    except (OSError, ValueError):
+        known = {}   # unreadable: render everything again
+    shared = shared_fingerprint(results, logs, args.query)
     summary = []
     for p in paths:
+        fingerprint = notebook_fingerprint(p, shared)
+        if not args.force and up_to_date(known.get(p.stem), fingerprint):
+            print(f"--- {p.stem}: up to date (inputs unchanged since its last run; --force "
+                  "renders it again)", flush=True)
+            summary.append({**known[p.stem], "up_to_date": True})
+            continue
         print(f"--- {p.stem} ...", flush=True)
         if args.inprocess:
             r = execute_inprocess(p, results, figures, logs, args.query)
         else:
             r = execute_notebook(p, results, figures, logs, args.query, timeout=args.timeout)
         summary.append(r)
+        known[p.stem] = {k: v for k, v in r.items() if k != "output"} | {
+            "fingerprint": fingerprint}
+        with atomic_write(known_file) as tmp:
+            tmp.write_text(json.dumps(known, indent=2))
         files = [w for w in r["wrote"] if not w.endswith(".pdf")]
         state = "ok" if r["ok"] else f"FAILED: {r['error']}"
         print(f"--- {p.stem}: {state} ({r['seconds']:.1f} s, {len(r['wrote'])} files)", flush=True)
@@ -227,8 +307,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"    wrote {Path(w).relative_to(figures) if w.startswith(str(figures)) else w}")
         for s in r["skipped"]:
             print(f"    skip  {s}")
-    (figures / "report.json").write_text(
-        json.dumps([{k: v for k, v in r.items() if k != "output"} for r in summary], indent=2))
+    with atomic_write(figures / "report.json") as tmp:
+        tmp.write_text(json.dumps([{k: v for k, v in r.items()
+                                    if k not in ("output", "fingerprint")} for r in summary],
+                                  indent=2))
     failed = [r["name"] for r in summary if not r["ok"]]
     n_files = sum(len(r["wrote"]) for r in summary)
     print(f"{len(summary) - len(failed)}/{len(summary)} notebooks ran, {n_files} files in "
