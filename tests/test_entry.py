@@ -278,3 +278,15 @@ def test_no_progress_bars_in_piped_output(tmp_path):
     assert '"states"' in out.stdout.splitlines()[-1]
     for text in (out.stdout, out.stderr):
         assert "value iteration" not in text and "build T" not in text and "\r" not in text
+
+
+def test_hydra_plugin_scan_imports_neither_optuna_nor_torch():
+    """Every job's Hydra scans the plugins (ours included); optuna's import alone costs about
+    a second, so the Optuna sweeper imports it only when a search sweeps."""
+    code = ("import sys; from hydra.core.plugins import Plugins; Plugins.instance(); "
+            "import hydra_plugins.dac_optuna_sweeper.sweeper as s; "
+            "print(s.OptunaSweeper is not None, 'optuna' in sys.modules, 'torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, cwd=Path(__file__).resolve().parent.parent)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["True", "False", "False"]

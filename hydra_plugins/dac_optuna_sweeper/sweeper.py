@@ -60,14 +60,16 @@ def _fail_interrupted(study) -> None:
 
 
 if OptunaSweeper is not None:
-    import optuna
-    from hydra.utils import instantiate
-    from hydra_plugins.hydra_optuna_sweeper._impl import create_params_from_overrides
-
     class TrialTableOptunaSweeper(OptunaSweeper):
         """Hydra's Optuna sweeper; writes `trials.parquet` beside the sweep."""
 
         def sweep(self, arguments: list[str]) -> None:
+            # optuna is imported here, not at module level: Hydra's plugin scan imports this
+            # module in every job, and optuna's import alone takes about a second
+            import optuna
+            from hydra.utils import instantiate
+            from hydra_plugins.hydra_optuna_sweeper._impl import create_params_from_overrides
+
             from dac import search
 
             impl = self.sweeper
