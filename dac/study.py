@@ -236,11 +236,33 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
     return commands
 
 
+def all_done(cmd: list[str]) -> int:
+    """The number of cells of a `dac.run --multirun` stage command if all of them are done
+    (the command would only skip them: it is not started), else 0. Any doubt (another
+    sweeper, a config it cannot compose here) is 0: the command runs and says for itself."""
+    if cmd[2:4] != ["dac.run", "--multirun"]:
+        return 0
+    from hydra_plugins.dac_sweeper.sweeper import all_cells_done
+
+    try:
+        return all_cells_done(entry.expand_all(cmd[4:]))
+    except Exception:  # noqa: BLE001 - the command itself reports what is wrong
+        return 0
+
+
 def run_stage(name: str, commands: list[list[str]], parallel: int) -> float:
-    """Run a stage's commands (up to `parallel` at once); returns its wall time in s."""
+    """Run a stage's commands (up to `parallel` at once), except a sweep whose cells are all
+    done; returns its wall time in s."""
     t0 = time.perf_counter()
     print(f"\n=== {name}: {len(commands)} command(s)", flush=True)
-    pending = list(commands)
+    pending = []
+    for cmd in commands:
+        done = all_done(cmd)
+        if done:
+            print(f"$ {shlex.join(cmd[1:])}\n  all {done} cells complete: not started",
+                  flush=True)
+        else:
+            pending.append(cmd)
     running: list[tuple[subprocess.Popen, list[str]]] = []
     while pending or running:
         while pending and len(running) < parallel:
@@ -269,10 +291,13 @@ def main(argv: list[str]) -> dict:
             # the held-out selection decides each corrected CAS's w_c; record it
             choice = choose_wc(wc_selection_root(cfg), str(cfg.study.wc_selection.metric))
             out = wc_selection_root(cfg).parent / "wc_selection.json"
-            with atomic_write(out) as tmp:
-                tmp.write_text(json.dumps({"chosen_w_c": choice,
-                                           "selection": OmegaConf.to_container(
-                                               cfg.study.wc_selection)}, indent=2))
+            text = json.dumps({"chosen_w_c": choice,
+                               "selection": OmegaConf.to_container(cfg.study.wc_selection)},
+                              indent=2)
+            # rewritten only when it changes: the report's up-to-date check reads its mtime
+            if not out.exists() or out.read_text() != text:
+                with atomic_write(out) as tmp:
+                    tmp.write_text(text)
             print(f"=== select_wc: chose {choice} (written to {out})", flush=True)
             commands["sweep"] = stage_commands(argv, choice)["sweep"]
         # training runs one process per network, each single-threaded: run them side by side

@@ -156,3 +156,32 @@ def test_glob_sweeps_every_cas(tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     df = load_results(tmp_path / "multirun" / "g")
     assert sorted(df.choice_cas) == group_options("cas")
+
+
+def test_study_starts_no_sweep_command_whose_cells_are_all_done(tmp_path, capsys):
+    """`dac.study.all_done` counts a sweep command's cells as its own launching process
+    would (same expansion, same done check): all done -> the command is not started."""
+    from dac.study import all_done, run_stage
+
+    out = tmp_path / "outputs"
+    sweep = ["sim=airspace", "cas=nocas", "seed=0,1", *TINY, f"paths.outputs={out}",
+             "sweep_id=s"]
+    cmd = [sys.executable, "-m", "dac.run", "--multirun", *sweep]
+    assert all_done(cmd) == 0                     # nothing run yet
+    res = run_cli(cmd[2:])
+    assert res.returncode == 0, res.stderr[-2000:]
+    files = sorted((out / "multirun" / "s").rglob("airspace.parquet"))
+    assert len(files) == 2
+    assert all_done(cmd) == 2
+    more = [sys.executable, "-m", "dac.run", "--multirun",
+            *[("seed=0,1,2" if o == "seed=0,1" else o) for o in sweep]]
+    assert all_done(more) == 0                    # a new seed: one cell to run
+    assert all_done([*cmd, "sim.dt=0.5"]) == 0    # another result (another folder)
+    stamps = [p.stat().st_mtime_ns for p in files]
+    run_stage("sweep", [cmd], 1)
+    assert "all 2 cells complete: not started" in capsys.readouterr().out
+    assert [p.stat().st_mtime_ns for p in files] == stamps
+    files[0].unlink()
+    assert all_done(cmd) == 0                     # a lost cell: the command runs again
+    run_stage("sweep", [cmd], 1)
+    assert files[0].exists() and files[1].stat().st_mtime_ns == stamps[1]

@@ -24,7 +24,7 @@ ConfigStore.instance().store(group="hydra/sweeper", name="skip_done",
                              node=SkipDoneSweeperConf, provider="dac")
 
 
-def cell_done(sweep_config) -> bool:
+def cell_done(sweep_config, quiet: bool = False) -> bool:
     """Whether the cell of `sweep_config` (a composed job config, `hydra` node included) has
     a complete parquet of its result key in its job folder; prints the skip line if so."""
     from dac.results import cell_state, result_keys
@@ -37,8 +37,61 @@ def cell_done(sweep_config) -> bool:
     path = Path(str(hydra.sweep.dir)) / str(hydra.sweep.subdir) / f"{task.sim.name}.parquet"
     if not path.exists() or cell_state(task, path, result_keys(task)) != "complete":
         return False
-    print(f"{cell_name(task)}: complete, skipped -> {path}", flush=True)
+    if not quiet:
+        print(f"{cell_name(task)}: complete, skipped -> {path}", flush=True)
     return True
+
+
+def _pending(loader, config, cells, initial_job_idx: int = 0, quiet: bool = False,
+             first_only: bool = False) -> list:
+    """The cells (override lists) of a batch whose job folder holds no complete result,
+    each composed as the job would be (`cell_done`); with `first_only`, up to the first."""
+    from hydra.core.hydra_config import HydraConfig
+
+    saved = HydraConfig.instance().cfg
+    pending = []
+    try:
+        for idx, overrides in enumerate(cells):
+            cfg = loader.load_sweep_config(config, list(overrides))
+            with open_dict(cfg):
+                cfg.hydra.job.id = f"check_{initial_job_idx + idx}"
+                cfg.hydra.job.num = initial_job_idx + idx
+            HydraConfig.instance().set_config(cfg)
+            if not cell_done(cfg, quiet):
+                pending.append(overrides)
+                if first_only:
+                    break
+    finally:
+        HydraConfig.instance().cfg = saved
+    return pending
+
+
+def all_cells_done(argv: list[str]) -> int:
+    """How many cells the `dac.run --multirun` command line `argv` (its overrides) has if
+    every one is done, found as that command's launching process would find them (the same
+    sweep expansion, the same `cell_done`), else 0 (it stops at the first cell not done):
+    `dac.study` does not start a command whose cells are all done. 0 as well where the
+    command would not use Hydra's basic sweeper (as `with_skip_done` decides)."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.utils import create_config_search_path
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.types import RunMode
+
+    from dac.config import CONF_DIR
+
+    if GlobalHydra.instance().is_initialized():
+        GlobalHydra.instance().clear()
+    loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(CONF_DIR)))
+    config = loader.load_configuration("config", overrides=list(argv),
+                                       run_mode=RunMode.MULTIRUN)
+    if config.hydra.runtime.choices.get("hydra/sweeper") not in ("basic", "skip_done"):
+        return 0
+    task = [o for o in argv if not o.lstrip("+~").startswith("hydra")]
+    params = [f"{k}={v}" for k, v in (config.hydra.sweeper.get("params") or {}).items()]
+    parsed = OverridesParser.create().parse_overrides(params + task)
+    cells = [c for batch in BasicSweeper.split_arguments(parsed, None) for c in batch]
+    return 0 if _pending(loader, config, cells, quiet=True, first_only=True) else len(cells)
 
 
 class SkipDoneSweeper(BasicSweeper):
@@ -53,19 +106,7 @@ class SkipDoneSweeper(BasicSweeper):
             """The configured launcher, handed only the batch's cells not done yet."""
 
             def launch(self, job_overrides, initial_job_idx):
-                from hydra.core.hydra_config import HydraConfig
-
-                saved = HydraConfig.instance().cfg
-                pending = []
-                for idx, overrides in enumerate(job_overrides):
-                    cfg = loader.load_sweep_config(config, list(overrides))
-                    with open_dict(cfg):
-                        cfg.hydra.job.id = f"check_{initial_job_idx + idx}"
-                        cfg.hydra.job.num = initial_job_idx + idx
-                    HydraConfig.instance().set_config(cfg)
-                    if not cell_done(cfg):
-                        pending.append(overrides)
-                HydraConfig.instance().cfg = saved
+                pending = _pending(loader, config, job_overrides, initial_job_idx)
                 return inner.launch(pending, initial_job_idx) if pending else []
 
         self.launcher = _Pending()
