@@ -106,3 +106,42 @@ def test_corrected_q_weights_are_not_swapped(w_c):
     q_lo = torch.tensor([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
     got = corrected_q(KnownDelta([0.0, 1.0, 0.0, 0.0, 0.0, 0.0]), torch.zeros(1, 23), q_lo, w_c)
     np.testing.assert_allclose(got.numpy()[0], [1 - w_c, w_c, 0, 0, 0, 0], atol=1e-7)
+
+
+class StateTable:
+    """Q row depending on rho, theta and psi, so each pair's row is its own."""
+
+    q_terminal = np.array([7.0, 6.0, 5.0, 4.0, 3.0, 2.0])
+
+    def q_values(self, states):
+        s = np.asarray(states, dtype=float).reshape(-1, 5)
+        a = np.arange(6.0)
+        return (-(s[:, :1] / 1000.0) * (a + 1.0) + np.sin(s[:, 1:2] + a)
+                + np.cos(s[:, 2:3] * (a + 1.0)))
+
+
+def test_all_q_lo_is_the_min_over_sensed_intruders_brute_force():
+    """`all_q_lo` against a loop over ownships: the elementwise min of the rows of the
+    intruders with rho <= the sensing range (the boundary included), the table's terminal
+    row for an ownship that senses none; owners come unsorted."""
+    from dac.correction.policy import all_q_lo
+
+    rng = np.random.default_rng(7)
+    sensing = 1000.0
+    n_own, m = 6, 40
+    states = np.column_stack([rng.uniform(100.0, 1600.0, m), rng.uniform(0, 2 * np.pi, m),
+                              rng.uniform(0, 2 * np.pi, m), np.full(m, 50.0),
+                              np.full(m, 50.0)])
+    states[3, 0] = sensing                     # exactly at the range: sensed
+    owner = rng.integers(0, n_own - 1, m)      # the last ownship has no pair at all
+    owner[states[:, 0] > sensing] = rng.integers(0, n_own - 1, (states[:, 0] > sensing).sum())
+    owner[owner == 2] = 1                      # ownship 2 has no pair either
+    owner[3] = 4
+    got = all_q_lo(StateTable(), states, owner, n_own, sensing)
+    table = StateTable()
+    for i in range(n_own):
+        rows = [table.q_values(states[p])[0] for p in range(m)
+                if owner[p] == i and states[p, 0] <= sensing]
+        want = np.min(rows, axis=0) if rows else table.q_terminal
+        np.testing.assert_array_equal(got[i], want)
+    assert (owner == 4).any() and (states[owner == 1, 0] > sensing).any()
