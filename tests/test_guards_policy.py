@@ -145,3 +145,19 @@ def test_all_q_lo_is_the_min_over_sensed_intruders_brute_force():
         want = np.min(rows, axis=0) if rows else table.q_terminal
         np.testing.assert_array_equal(got[i], want)
     assert (owner == 4).any() and (states[owner == 1, 0] > sensing).any()
+
+
+@pytest.mark.parametrize("extra", [{}, {"key": {"correction": {}}}, {"key": None}])
+def test_a_network_without_its_training_weight_is_refused_naming_the_key(tmp_path, extra):
+    from dac.config import ConfigError
+    from dac.correction.network import CorrectionNet, save_network
+    from dac.correction.policy import stored_training_weight
+
+    path = tmp_path / "net.pt"
+    save_network(CorrectionNet(4, 6, (8,), False), path, extra)
+    with pytest.raises(ConfigError) as err:
+        stored_training_weight(path)
+    assert str(err.value) == (f"cas.w_c=training: the network at {path} records no training "
+                              "weight (key.correction.w_c); give cas.w_c as a number in [0, 1]")
+    save_network(CorrectionNet(4, 6, (8,), False), path, {"key": {"correction": {"w_c": 0.3}}})
+    assert stored_training_weight(path) == 0.3
