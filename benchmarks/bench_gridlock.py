@@ -14,9 +14,9 @@ from __future__ import annotations
 import argparse
 import os
 import resource
-import time
 
 import numba
+from _timing import timed  # benchmarks/_timing.py: the script's folder is on sys.path
 
 from dac.cas import TableCAS, make_cas
 from dac.config import compose
@@ -28,12 +28,6 @@ class PreviousPath(TableCAS):
     """VICASMulti without the one-kernel step: sense, observe, then `advise`."""
 
     airspace_step = None
-
-
-def timed(cfg, cas):
-    t0, c0 = time.perf_counter(), time.process_time()
-    sim = Airspace(cfg, cas).run()
-    return sim, time.perf_counter() - t0, time.process_time() - c0
 
 
 def main():

@@ -14,17 +14,12 @@ from __future__ import annotations
 import argparse
 import os
 import resource
-import time
+
+from _timing import timed  # benchmarks/_timing.py: the script's folder is on sys.path
 
 from dac.cas import make_cas
 from dac.config import compose
 from dac.sim.airspace import Airspace
-
-
-def timed(cfg, cas):
-    t0, c0 = time.perf_counter(), time.process_time()
-    sim = Airspace(cfg, cas).run()
-    return sim, time.perf_counter() - t0, time.process_time() - c0
 
 
 def main():
