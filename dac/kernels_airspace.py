@@ -5,9 +5,9 @@
 NMAC pair test do together: a uniform grid of cells at least one sensing range wide holds the
 aircraft; each ownship visits the 3 x 3 cells around its own, forms the relative state of
 every intruder within the sensing range, interpolates the Q table there (`kernels.corners`,
-the same arithmetic as `fused_advice`) and fuses the rows (min, sum or nearest). One thread: numba's
-prange across ownships measured 5x slower on this shared 2-core machine (threads waiting on
-each other at every step), and a sweep runs one single-threaded job per core anyway.
+the same arithmetic as `fused_advice`) and fuses the rows (min, sum or nearest). One
+thread: a sweep runs one single-threaded job per core, and threads across ownships did not
+pay where they were measured (docs/benchmarks-speed.md).
 
 Against the reference path (tests/test_kernels_airspace.py): the sensed pairs and counts are
 the same; theta takes libm's atan2 where the reference takes numpy's (which differs from it
