@@ -10,6 +10,9 @@ Stages, each the command a user would type (`dac.run -m`, `dac.study`), run rate
          (sweep <study.name>/tune);
   grid   every CAS's knob grid on the reported seeds, the corrected CAS with their first
          network, plus the reference setting with every network (sweep <study.name>/grid);
+  casim  (`study.frontier.casim_comparison`) the comparison rows of the rate flown again in
+         the CASIM mode on the reported seeds: VICASMulti and MVP at their default and tuned
+         settings, the reference setting with every network (sweep <study.name>/casim);
   tuned_table  once the tuned_table_rate has been tuned: `dac.study` for the corrected CAS
          on the VICASMulti table at the weights chosen there (networks trained on it, w_c
          chosen on held-out seeds), flown at every rate (<study.name>/tuned_table);
@@ -108,6 +111,45 @@ def rate_commands(cfg, overrides: list[str], rate) -> dict[str, list[list[str]]]
     return {"tune": tune, "grid": grid}
 
 
+def casim_overrides(cfg) -> list[str]:
+    """The CASIM mode's simulator behaviours (`study.mode_overrides.casim`) without its
+    `cas.*` overrides: the comparison keeps each setting's own knobs (its w_c included)."""
+    return [str(o) for o in cfg.study.mode_overrides.casim
+            if not str(o).lstrip("+~").startswith("cas.")]
+
+
+def comparison_points(fr: dict, rate, choice: dict | None) -> list[tuple[str, dict]]:
+    """(cas, setting) of the comparison rows at `rate`: VICASMulti and MVP at their default
+    setting and (where `choice` has one) their tuned one, and the reference setting; each
+    distinct pair once."""
+    points = [(c, fr["defaults"][c]) for c in fr["tuned"]]
+    for cas, rows in (choice or {}).items():
+        row = rows[rows["rate"] == rate]
+        if len(row):
+            points.append((cas, {k: float(row[pareto.knob_name(k)].iloc[0])
+                                 for k in fr["grids"][cas]}))
+    points.append((fr["reference"]["cas"], fr["reference"]["setting"]))
+    out = []
+    for p in points:
+        if p not in out:
+            out.append(p)
+    return out
+
+
+def casim_commands(cfg, overrides: list[str], rate, choice: dict | None) -> list[list[str]]:
+    """The comparison rows of one rate in the CASIM mode, on the reported seeds (the
+    corrected CAS with every network); [] unless `study.frontier.casim_comparison`."""
+    fr = settings(cfg)
+    if not fr.get("casim_comparison", False):
+        return []
+    fr = {**fr, "defaults": default_settings(fr["grids"])}
+    launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={cfg.study.jobs}"]
+    child = child_overrides(overrides) + casim_overrides(cfg)
+    return [_run(cas, [f"{k}={_fmt(v)}" for k, v in setting.items()], fr["seeds"], rate,
+                 f"{cfg.study.name}/casim", train_seeds(cfg.study), launcher, child)
+            for cas, setting in comparison_points(fr, rate, choice)]
+
+
 def tuned_table_command(cfg, overrides: list[str], weights: dict) -> list[str]:
     """`dac.study` of the corrected CAS on the table at `weights` ({dotted key: value})."""
     fr = settings(cfg)
@@ -126,12 +168,16 @@ def plan(cfg, overrides: list[str]) -> dict:
     nets = train_seeds(cfg.study)
     tables = {v for c, g in fr["grids"].items() if c.startswith("vicas_")
               for v in g.get("mdp.reward.w_conflict", [])}
-    runs = {"tune": 0, "grid": 0}
+    runs = {"tune": 0, "grid": 0, "casim": 0}
     for rate in fr["rates"]:
         cmds = rate_commands(cfg, overrides, rate)
         for stage, lst in cmds.items():
             for cmd in lst:
                 runs[stage] += _cells(cmd)
+        # the tuned settings are not known yet: counted as each tuned CAS's second point
+        for cmd in casim_commands(cfg, overrides, rate, None):
+            tuned_too = 2 if {f"cas={c}" for c in fr["tuned"]} & set(cmd) else 1
+            runs["casim"] += tuned_too * _cells(cmd)
     sel = cfg.study.wc_selection
     n_tuned = len(fr["tuned_table_cas"])
     runs["tuned_table"] = n_tuned * len(nets) * (
@@ -157,7 +203,9 @@ def check(cfg, overrides: list[str]) -> None:
     """Validate one cell of every command of every rate before anything runs."""
     jobs = []
     for rate in settings(cfg)["rates"]:
-        for cmds in rate_commands(cfg, overrides, rate).values():
+        stages = [*rate_commands(cfg, overrides, rate).values(),
+                  casim_commands(cfg, overrides, rate, None)]
+        for cmds in stages:
             for cmd in cmds:
                 cell = []
                 for arg in cmd[3:]:
@@ -218,6 +266,11 @@ def main(argv: list[str]) -> dict:
         for stage, cmds in rate_commands(cfg, argv, rate).items():
             timings[f"{stage}_rate{rate:g}_s"] = round(run_stage(f"{stage} rate {rate:g}",
                                                                  cmds, 1), 1)
+        casim = casim_commands(cfg, argv, rate, pareto.choose(root)) \
+            if fr.get("casim_comparison", False) else []
+        if casim:
+            timings[f"casim_rate{rate:g}_s"] = round(run_stage(f"casim rate {rate:g}",
+                                                               casim, 1), 1)
         if fr["tuned_table_cas"] and rate == fr["tuned_table_rate"] and not tuned_table_done:
             weights = tuned_weights(pareto.choose(root), rate)
             print(f"=== tuned table: {weights} (VICASMulti's choice at rate {rate:g})", flush=True)

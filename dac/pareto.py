@@ -235,17 +235,25 @@ def report(root, figures=None) -> dict[str, pd.DataFrame]:
         tuned = pd.concat([reported(summary, c) for c in choice.values()], ignore_index=True)
         out["tuned"] = tuned
     lines = [("VICASMulti, the paper's weights", "vicas_multi",
-              setting_label({"mdp.reward.w_conflict": 50.0})),
+              setting_label(fr["defaults"].get("vicas_multi", {}))),
              (f"{plotting.cas_label(fr['reference']['cas'])}, the paper's table",
               fr["reference"]["cas"], setting_label(fr["reference"]["setting"])),
              ("MVP, default", "mvp", setting_label(fr["defaults"].get("mvp", {})))]
+    # our mode from the grid; the CASIM mode from the casim sweep (the same settings flown
+    # with the authors' simulator behaviours), where it was run
+    summaries = [summary]
+    if (root / "casim").is_dir():
+        summaries.append(knob_summary(knob_rows(analysis.load_kind(
+            root / "casim", "airspace", verbose=False), fr["grids"]), fr["grids"]))
     comp = []
-    for title, cas, knob in lines:
-        g = summary[(summary["cas"] == cas) & (summary["knob"] == knob)]
-        comp += [{"row": title, **r} for r in g.to_dict("records")]
-    if tuned is not None:
-        comp += [{"row": f"{plotting.cas_label(r['cas'])}, tuned", **r}
-                 for r in tuned.to_dict("records")]
+    for s in summaries:
+        for title, cas, knob in lines:
+            g = s[(s["cas"] == cas) & (s["knob"] == knob)]
+            comp += [{"row": title, **r} for r in g.to_dict("records")]
+        if tuned is not None:
+            picked = tuned[["cas", "rate", "knob", "rule"]]
+            comp += [{"row": f"{plotting.cas_label(r['cas'])}, tuned", **r}
+                     for r in s.merge(picked, on=["cas", "rate", "knob"]).to_dict("records")]
     tt_root = root / "tuned_table" / "airspace"
     if tt_root.is_dir():
         tt_grids = {c: {"cas.w_c": []} for c in fr["tuned_table_cas"]}
@@ -254,8 +262,10 @@ def report(root, figures=None) -> dict[str, pd.DataFrame]:
         comp += [{"row": f"{plotting.cas_label(r['cas'])}, the tuned table", **r}
                  for r in tt.to_dict("records")]
     comparison = pd.DataFrame(comp)
-    if not comparison.empty:
-        comparison = comparison.sort_values(["mode", "rate"], kind="stable")
+    if not comparison.empty:   # our mode first, then the CASIM mode; by rate within each
+        comparison = comparison.sort_values(["mode", "rate"], kind="stable",
+                                            key=lambda c: c != "default" if c.name == "mode"
+                                            else c)
     out["comparison"] = comparison
     if figures is not None:
         for name in ("frontier", "dominance", "tuned", "comparison"):

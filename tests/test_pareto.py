@@ -167,3 +167,57 @@ def test_tuned_table_study_skips_its_figures_and_study_report_is_checked():
     assert len(study.stage_commands([])["figures"]) == 1
     with pytest.raises(ConfigError, match="study.report"):
         study.check_study_keys(compose(["study.report=3"]).study)
+
+
+def test_casim_comparison_flies_the_comparison_settings_in_the_authors_mode():
+    from dac import frontier
+
+    cfg = compose(["experiment=frontier"])
+    choice = {"vicas_multi": pd.DataFrame([{"rate": 20, "w_conflict": 250.0}]),
+              "mvp": pd.DataFrame([{"rate": 20, "lookahead_s": 10.0, "pz_margin": 1.2}])}
+    cmds = frontier.casim_commands(cfg, ["experiment=frontier"], 20, choice)
+    args = [set(c) for c in cmds]
+    for a in args:
+        assert {"sim.casim.shared_sensor=true", "sim.casim.unwrapped_heading_error=true",
+                "sim.casim.dest_scale=route", "seed=0,1,2", "rate=20",
+                "sweep_id=frontier/casim"} <= a
+        assert not any(x.startswith("cas.w_c=training") for x in a)
+    # VICASMulti at the paper's weights and at the tuned ones; MVP's default (10 s x 1.2, the
+    # tuned one here) once; the reference with every network
+    multi = sorted(x for a in args if "cas=vicas_multi" in a for x in a
+                   if x.startswith("mdp.reward.w_conflict="))
+    assert multi == ["mdp.reward.w_conflict=250.0", "mdp.reward.w_conflict=50.0"]
+    assert sum("cas=mvp" in a for a in args) == 1
+    ref = [a for a in args if "cas=corrected_closest" in a]
+    assert len(ref) == 1 and {"cas.w_c=0.05", "cas.train_seed=0,1,2"} <= ref[0]
+    off = compose(["experiment=frontier", "study.frontier.casim_comparison=false"])
+    assert frontier.casim_commands(off, [], 20, choice) == []
+    # per rate: (default + tuned) x 3 seeds for VICASMulti and MVP, 3 seeds x 3 networks for
+    # the reference
+    assert frontier.plan(cfg, ["experiment=frontier"])["runs"]["casim"] == 5 * (6 + 6 + 9)
+
+
+def test_report_sets_the_casim_comparison_beside_ours(tmp_path):
+    from test_notebooks import _write, write_frontier_results
+
+    root = write_frontier_results(tmp_path / "frontier")
+    grid = sorted((root / "grid").rglob("airspace.parquet"))
+    # the comparison settings flown again with the authors' simulator behaviours, NMAC + 10
+    for path in grid:
+        df = pd.read_parquet(path)
+        knob = path.parent.name
+        keep = ("w_conflict=50.0" in knob or "w_c=0.05" in knob
+                or ("lookahead_s=10.0" in knob and "pz_margin=1.2" in knob)
+                or "lookahead_s=20.0" in knob and "pz_margin=1.2" in knob)
+        if df["cas"].iloc[0] in ("vicas_multi", "mvp", "corrected_closest") and keep:
+            df = df.assign(nmac_paper=df["nmac_paper"] + 10.0, casim_shared_sensor=True)
+            _write(df, root / "casim" / path.parent.name / "airspace.parquet")
+    comp = pareto.report(root)["comparison"]
+    assert set(comp["mode"]) == {"default", "casim"}
+    for row in ("VICASMulti, the paper's weights", "CorrectedClosest, the paper's table",
+                "VICASMulti, tuned", "MVP, tuned"):
+        both = comp[(comp["row"] == row) & (comp["rate"] == 40)].set_index("mode")
+        assert set(both.index) == {"default", "casim"}, row
+        assert both.loc["casim", "nmac_paper"] == pytest.approx(
+            both.loc["default", "nmac_paper"] + 10.0), row
+        assert both.loc["casim", "knob"] == both.loc["default", "knob"]

@@ -41,6 +41,11 @@ study:
     # as the study does (study.wc_selection), flown at every rate
     tuned_table_rate: 40
     tuned_table_cas: [corrected_closest, corrected_sector]
+    # the comparison rows (VICASMulti and MVP at their default and tuned settings, the
+    # reference setting with every network) flown again per rate in the CASIM mode, on the
+    # reported seeds: study.mode_overrides.casim's simulator behaviours, each setting's own
+    # knobs (its cas.w_c included)
+    casim_comparison: true
   train_seeds: 3
   wc_selection:
     values: [0.02, 0.05, 0.1]

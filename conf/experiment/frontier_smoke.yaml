@@ -21,6 +21,7 @@ study:
     reference: {cas: corrected_closest, setting: {cas.w_c: 0.05}}
     tuned_table_rate: 40
     tuned_table_cas: [corrected_closest]
+    casim_comparison: true
   train_seeds: 1
   encodings: [closest]
   wc_selection:
