@@ -17,7 +17,9 @@ experiment x CAS x rate of every sweep, and every seed, is validated before the 
 starts (exit code 2, one line naming the key). A rerun resumes: artifacts come from the
 cache and finished sweep cells (same result key) are skipped, so adding a seed runs only the
 new cells. SIGINT/SIGTERM end the running stage and its workers. The wall time of each stage
-is printed and written to `<paths.multirun>/<study.name>/timings.json`.
+is printed and written to `<paths.multirun>/<study.name>/timings.json` (the latest run), and
+appended, with the run's UTC start time, to `timings_history.jsonl` beside it (every run: a
+no-op rerun does not hide the stage times of the run that computed the cells).
 """
 
 from __future__ import annotations
@@ -285,6 +287,7 @@ def main(argv: list[str]) -> dict:
     commands = stage_commands(argv)
     cfg = compose(argv)
     timings = {}
+    started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     t0 = time.perf_counter()
     for stage in list(commands):
         if stage == "sweep" and commands["select_wc"]:
@@ -307,6 +310,8 @@ def main(argv: list[str]) -> dict:
     out = Path(cfg.paths.multirun) / str(cfg.study.name) / "timings.json"
     with atomic_write(out) as tmp:
         tmp.write_text(json.dumps(timings, indent=2))
+    with open(out.with_name("timings_history.jsonl"), "a") as history:
+        history.write(json.dumps({"started_utc": started, **timings}) + "\n")
     print(json.dumps(timings))
     return timings
 
