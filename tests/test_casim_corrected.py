@@ -140,15 +140,7 @@ def test_target_sum_is_keyed_apart_and_the_default_key_is_unchanged(small_output
         train(bad, None, progress=False)
 
 
-class _Lookup(torch.nn.Module):
-    """A 'network' whose output row is chosen by obs[:, 0] (a state id)."""
-
-    def __init__(self, rows):
-        super().__init__()
-        self.rows = torch.tensor(rows, dtype=torch.float32)
-
-    def forward(self, obs):
-        return self.rows[obs[:, 0].long()]
+from test_correction import _Lookup  # noqa: E402  (a 'network' of exact rows, by state id)
 
 
 @pytest.mark.parametrize("double_q", [True, False])
