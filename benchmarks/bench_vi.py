@@ -3,7 +3,10 @@
 Prints states, nnz, build time, time per sweep, sweeps to tolerance, total solve time, peak
 memory, bytes a sweep moves, this machine's measured memory bandwidth, and their ratio.
 
-    python benchmarks/bench_vi.py [hydra overrides, e.g. mdp=small, mdp=fine, backend=numpy]
+    python benchmarks/bench_vi.py [--reference] [hydra overrides, e.g. mdp=small, backend=numpy]
+
+`--reference` also runs the sweeps the scipy/numpy way (`backend=numpy`'s value iteration) on
+the same transition, back to back, and checks that the two Q are equal bit for bit.
 
 Targets (2-core machine): mid3 build + solve < 15 s within 4 GB; fine < 3 min within 12 GB.
 """
@@ -37,8 +40,9 @@ def stream_bandwidth(n_bytes: int = 1 << 30, repeats: int = 5) -> float:
     return 2 * src.nbytes / best
 
 
-def main(overrides: list[str]) -> dict:
-    cfg = compose(overrides)
+def main(argv: list[str]) -> dict:
+    reference = "--reference" in argv
+    cfg = compose([a for a in argv if a != "--reference"])
     grid = Grid.from_config(cfg.mdp.grid)
     model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
     t0 = time.perf_counter()
@@ -46,16 +50,26 @@ def main(overrides: list[str]) -> dict:
                          backend=str(cfg.backend), threads=int(cfg.mdp.solver.threads))
     build_s = time.perf_counter() - t0
     R = model.reward(grid.states()).T.copy()
-    _, stats = value_iteration(T, R, model.discount, float(cfg.mdp.solver.tolerance),
-                               int(cfg.mdp.solver.max_sweeps), progress=False,
-                               threads=int(cfg.mdp.solver.threads))
+    solver = cfg.mdp.solver
+    args = (T, R, model.discount, float(solver.tolerance), int(solver.max_sweeps), False,
+            int(solver.threads))
+    q, stats = value_iteration(*args, backend=str(cfg.backend))
+    ref = {}
+    if reference:
+        q_ref, ref_stats = value_iteration(*args, backend="numpy")
+        ref = {"reference_sweep_s": round(ref_stats.sweep_s, 4),
+               "reference_solve_s": round(ref_stats.solve_s, 2),
+               "reference_sweeps": ref_stats.sweeps,
+               "q_equal_to_reference": bool(np.array_equal(q, q_ref))}
+        del q_ref
+    del q
     peak_gb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6  # kB on Linux
     n = grid.n_states
-    # a sweep streams the matrix once, reads V (gathered, cache-resident for these sizes)
-    # and R, and writes Q
+    # a sweep streams the matrix once, gathers V (cache-resident for these sizes), reads R
+    # and the previous Q, writes Q and the new V
     nnz = int(T.nnz)
     sweep_bytes = (T.data.nbytes + T.indices.nbytes + T.indptr.nbytes
-                   + 8 * n + 2 * 8 * N_ACTIONS * n)
+                   + 2 * 8 * n + 3 * 8 * N_ACTIONS * n)
     del T
     bandwidth = stream_bandwidth()
     achieved = sweep_bytes / stats.sweep_s
@@ -67,7 +81,7 @@ def main(overrides: list[str]) -> dict:
         "solve_s": round(stats.solve_s, 2), "build_plus_solve_s": round(build_s + stats.solve_s, 2),
         "peak_mem_gb": round(peak_gb, 2), "bytes_per_sweep_mb": round(sweep_bytes / 1e6, 1),
         "achieved_gb_s": round(achieved / 1e9, 2), "stream_gb_s": round(bandwidth / 1e9, 2),
-        "sweep_vs_bandwidth_bound": round(bandwidth / achieved, 2),
+        "sweep_vs_bandwidth_bound": round(bandwidth / achieved, 2), **ref,
     }
     for k, v in out.items():
         print(f"{k:>26}: {v}")

@@ -7,11 +7,12 @@
 are shared) into `<paths.multirun>/<sweep>/<cas>_<combination>`, plus No CAS once (for D_TV)
 into `<sweep>/nocas`; every cell is the CASIM mode (shared sensor, unwrapped heading error).
 Combinations: `base` (destination inputs / 10 km, the held-out weight `--wc`), `route`
-(sim.casim.dest_scale=route), `training` (cas.w_c=training), `both`. Trailing arguments after
-`--` are Hydra overrides for every cell (e.g. `sim.duration_s=2500`). A rerun skips the
-complete cells. `table` prints `benchmarks.casim_table`'s table per combination (tag), with
-the paper's tolerance check (2 s.e. + 15 %); `--compact`: one rate x combination table per
-CAS and metric.
+(sim.casim.dest_scale=route), `training` (cas.w_c=training), `both`, `sum`
+(correction.target=sum networks, flown at `--wc`) and `all` (the three switches together).
+Trailing arguments after `--` are Hydra overrides for every cell (e.g.
+`sim.duration_s=2500`). A rerun skips the complete cells. `table` prints
+`benchmarks.casim_table`'s table per combination (tag), with the paper's tolerance check
+(2 s.e. + 15 %); `--compact`: one rate x combination table per CAS and metric.
 """
 
 from __future__ import annotations
@@ -30,6 +31,10 @@ COMBOS = {
     "route": ["sim.casim.dest_scale=route"],
     "training": ["sim.casim.dest_scale=fixed", "cas.w_c=training"],
     "both": ["sim.casim.dest_scale=route", "cas.w_c=training"],
+    # the authors' default training target (q_lo + delta); its networks are keyed apart and
+    # must be trained first: python -m dac.train correction=<enc> correction.target=sum seed=<k>
+    "sum": ["sim.casim.dest_scale=fixed", "correction.target=sum"],
+    "all": ["sim.casim.dest_scale=route", "cas.w_c=training", "correction.target=sum"],
 }
 
 

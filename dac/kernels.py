@@ -9,6 +9,7 @@ the top-level `backend: numpy` config key), one state at a time, so that no
   (`TableCAS.advise`);
 - `transition_rows`: the sigma-point successors of a chunk of grid states, their interpolation
   weights and the merged sparse rows (`vi.build_transition`);
+- `bellman_sweep`: one value-iteration sweep fused into one pass over T (`vi.value_iteration`);
 - `pair_states` + `pair_theta`: the sensed pairs sorted by ownship and their relative states
   (`dac.sim.traffic.observe`), bit for bit the numpy path's (see `pair_states`).
 
@@ -225,7 +226,9 @@ def transition_rows(states, turn, offsets, sigma_w, dt, rho_max, lo, hi, sp, nn,
     offset, or COC's law), `offsets` (11, 5) the sigma offsets, `sigma_w` (11,) their
     weights. Successors beyond rho_max (relative tolerance 1e-9) are terminal and dropped.
     Returns (indptr (m+1,), indices int32, data): per row the merged vertices in ascending
-    order, exact zeros dropped (what scipy's sum_duplicates + eliminate_zeros leave).
+    order, exact zeros dropped (what scipy's sum_duplicates + eliminate_zeros leave). The two
+    arrays are views on the scratch buffers, sized for the worst case: only their touched
+    pages are resident, and a copy here would fault every page in a second time.
     """
     m = states.shape[0]
     n_sigma = offsets.shape[0]
@@ -288,7 +291,37 @@ def transition_rows(states, turn, offsets, sigma_w, dt, rho_max, lo, hi, sp, nn,
         for a in range(row_start, ptr):
             slot[cols[a]] = -1
         indptr[r + 1] = ptr
-    return indptr, cols[:ptr].copy(), vals[:ptr].copy()
+    return indptr, cols[:ptr], vals[:ptr]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def bellman_sweep(indptr, indices, data, reward, q, v, discount, q_out, v_out, lo, hi):
+    """One synchronous Bellman sweep over the states lo:hi, fused into one pass.
+
+    For each state s and action a: `q_out[a, s] = reward[a, s] + discount * (T[a n + s] . v)`
+    (the row's products summed in stored order from 0.0, as scipy's CSR product does, so the
+    bits are those of `reward + discount * (T @ v)`), then `v_out[s] = max_a q_out[a, s]`.
+    Returns max |q_out - q| over the block (the sweep's residual there). Reading T once per
+    sweep with no (6, n) temporaries is what makes it faster than the scipy path.
+    """
+    n = v.shape[0]
+    residual = 0.0
+    for s in range(lo, hi):
+        best = -np.inf
+        for a in range(N_ACTIONS):
+            row = a * n + s
+            acc = 0.0
+            for j in range(indptr[row], indptr[row + 1]):
+                acc += data[j] * v[indices[j]]
+            value = reward[a, s] + discount * acc
+            change = abs(value - q[a, s])
+            if change > residual:
+                residual = change
+            q_out[a, s] = value
+            if value > best:
+                best = value
+        v_out[s] = best
+    return residual
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -98,11 +98,19 @@ def build_transition(grid: Grid, model: PairwiseModel, chunk_states: int = 16384
     offsets = np.concatenate([[0], np.cumsum(sizes)])
     indptr = np.concatenate([p[0][:-1] + o for p, o in zip(parts, offsets[:-1], strict=True)]
                             + [offsets[-1:]])
-    # one array at a time, freeing the pieces, so the peak is the matrix plus one array
-    indices = np.concatenate([p[1] for p in parts])
-    parts = [(None, None, p[2]) for p in parts]
-    data = np.concatenate([p[2] for p in parts])
-    del parts
+    # the pieces are copied into the matrix's arrays on the pool's threads (a copy is mostly
+    # first-touch page faults here, which threads take side by side)
+    indices = np.empty(offsets[-1], dtype=np.int32)
+    data = np.empty(offsets[-1], dtype=np.float64)
+
+    def place(k):
+        lo, hi = offsets[k], offsets[k + 1]
+        np.copyto(indices[lo:hi], parts[k][1])
+        np.copyto(data[lo:hi], parts[k][2])
+        parts[k] = None   # frees the piece's scratch as soon as it is placed
+
+    with ThreadPoolExecutor(max(1, threads)) as pool:
+        list(pool.map(place, range(len(parts))))
     return sp.csr_matrix((data, indices, indptr), shape=(N_ACTIONS * n, n), copy=False)
 
 
@@ -162,23 +170,48 @@ class SolveStats:
 
 
 def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance: float,
-                    max_sweeps: int, progress: bool = True, threads: int = 1
-                    ) -> tuple[np.ndarray, SolveStats]:
+                    max_sweeps: int, progress: bool = True, threads: int = 1,
+                    backend: str = "numba") -> tuple[np.ndarray, SolveStats]:
     """Synchronous sweeps `Q <- R + discount * T @ max_a Q` from Q = 0.
 
     `R` is (6, n); returns Q (6, n) and the sweep statistics. Stops when the largest change
     of Q in a sweep falls below `tolerance` or after `max_sweeps` sweeps. With `threads` > 1
-    the rows of T are split into blocks multiplied in parallel (scipy releases the GIL).
+    the states are split into blocks swept in parallel. backend "numba": the fused
+    `dac.kernels.bellman_sweep` (one pass over T a sweep); "numpy": the reference, scipy's
+    product and numpy's reductions. Both give the same Q bit for bit (tests/test_vi.py).
     """
+    check_backend(backend)
     n = R.shape[1]
-    bounds = np.linspace(0, T.shape[0], threads + 1).astype(int)
-    blocks = [row_block(T, lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
     pool = ThreadPoolExecutor(threads) if threads > 1 else None
+    if backend == "numba":
+        from dac.kernels import bellman_sweep
 
-    def apply(V):
-        if pool is None:
-            return T @ V
-        return np.concatenate(list(pool.map(lambda block: block @ V, blocks)))
+        R = np.ascontiguousarray(R, dtype=np.float64)
+        edges = np.linspace(0, n, max(1, threads) + 1).astype(np.int64)
+        spans = list(zip(edges[:-1], edges[1:], strict=True))
+        buffers = [np.zeros_like(R), np.zeros(n)], [np.empty_like(R), np.empty(n)]
+
+        def sweep(k):
+            (q, v), (q_out, v_out) = buffers[k % 2], buffers[(k + 1) % 2]
+            args = (T.indptr, T.indices, T.data, R, q, v, discount, q_out, v_out)
+            if pool is None:
+                return bellman_sweep(*args, 0, n), q_out
+            return max(pool.map(lambda span: bellman_sweep(*args, *span), spans)), q_out
+    else:
+        bounds = np.linspace(0, T.shape[0], threads + 1).astype(int)
+        blocks = [row_block(T, lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
+        state = {"Q": np.zeros_like(R)}
+
+        def apply(V):
+            if pool is None:
+                return T @ V
+            return np.concatenate(list(pool.map(lambda block: block @ V, blocks)))
+
+        def sweep(k):
+            Q = state["Q"]
+            Q_new = R + discount * apply(Q.max(axis=0)).reshape(N_ACTIONS, n)
+            state["Q"] = Q_new
+            return float(np.max(np.abs(Q_new - Q))), Q_new
 
     Q = np.zeros_like(R)
     residual = np.inf
@@ -188,10 +221,8 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
                leave=False)
     sweeps = 0
     while sweeps < max_sweeps:
-        V = Q.max(axis=0)
-        Q_new = R + discount * apply(V).reshape(N_ACTIONS, n)
-        residual = float(np.max(np.abs(Q_new - Q)))
-        Q = Q_new
+        residual, Q = sweep(sweeps)
+        residual = float(residual)
         sweeps += 1
         residuals.append(residual)
         bar.update(1)
@@ -348,7 +379,7 @@ def solve(mdp_cfg, progress: bool = True, backend: str = "numba") -> tuple[QTabl
     build_s = time.perf_counter() - t0
     R = model.reward(grid.states()).T.copy()
     Q, stats = value_iteration(T, R, model.discount, float(solver.tolerance),
-                               int(solver.max_sweeps), progress, int(solver.threads))
+                               int(solver.max_sweeps), progress, int(solver.threads), backend)
     info = {
         "states": grid.n_states, "nnz": int(T.nnz), "sweeps": stats.sweeps,
         "residual": stats.residual, "build_s": build_s, "solve_s": stats.solve_s,

@@ -14,7 +14,7 @@ from dac.grid import Grid
 from dac.mdp import COC, PairwiseModel
 from dac.sim.airspace import Airspace
 from dac.sim.traffic import observe, sense_pairs
-from dac.vi import QTable, build_transition, check_backend
+from dac.vi import QTable, build_transition, check_backend, value_iteration
 
 pytest.importorskip("numba")
 
@@ -136,6 +136,29 @@ def test_transition_build_matches_reference(overrides):
     np.testing.assert_allclose(fast.data, ref.data, rtol=0, atol=1e-14)
     # rows are sub-stochastic: the missing mass went to the terminal state
     assert fast.sum(axis=1).max() <= 1.0 + 1e-12
+
+
+@pytest.mark.parametrize("threads", [1, 3])
+def test_fused_sweeps_give_the_reference_q_bit_for_bit(threads):
+    """value_iteration's compiled sweep (one pass over T, states split over `threads`) against
+    scipy's product and numpy's reductions: the same Q bits, residuals and sweep count."""
+    cfg = compose(["mdp=small"])
+    grid = Grid.from_config(cfg.mdp.grid)
+    model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
+    T = build_transition(grid, model, 1000, progress=False)
+    R = model.reward(grid.states()).T.copy()
+    tol = float(cfg.mdp.solver.tolerance)
+    ref_q, ref = value_iteration(T, R, model.discount, tol, 500, False, 1, backend="numpy")
+    q, stats = value_iteration(T, R, model.discount, tol, 500, False, threads, backend="numba")
+    assert ref.sweeps > 20 and ref.residual < tol   # converged, after real work
+    assert stats.sweeps == ref.sweeps
+    assert stats.residuals == ref.residuals
+    np.testing.assert_array_equal(q, ref_q)
+    # a cap on the sweeps stops both at the same, unconverged Q
+    q5, s5 = value_iteration(T, R, model.discount, tol, 5, False, threads, backend="numba")
+    r5, _ = value_iteration(T, R, model.discount, tol, 5, False, 1, backend="numpy")
+    assert s5.sweeps == 5 and s5.residual > tol
+    np.testing.assert_array_equal(q5, r5)
 
 
 def test_bad_backend_names_the_key():
