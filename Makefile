@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test test-all solve study smoke figures lab mutate bench lint clean
+.PHONY: venv test test-all solve study smoke figures lab mutate mutate-sample bench lint clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -51,6 +51,11 @@ MUTANTS ?=
 mutate: venv
 	$(BIN)/mutmut run $(MUTANTS)
 	$(BIN)/mutmut results
+
+# a seeded sample of each module's mutants (docs/testing.md): the per-module kill rates in
+# well under an hour here, instead of the many hours of every mutant
+mutate-sample: venv
+	$(BIN)/python -m benchmarks.mutation_sample run --per-module $(or $(PER_MODULE),40)
 
 bench: venv
 	$(BIN)/python benchmarks/bench_vi.py
