@@ -98,6 +98,8 @@ def report(survivors: bool = False) -> None:
     print("| module | mutants | checked | killed | survived | no tests | timeout | kill rate "
           "(95 % interval) |\n|---|---|---|---|---|---|---|---|")
     for r in summarise(meta):
+        if not r["mutants"]:
+            continue
         rate = ("-" if math.isnan(r["kill_rate"]) else
                 f"{100 * r['kill_rate']:.0f} % ({100 * r['ci_lo']:.0f}-{100 * r['ci_hi']:.0f})")
         print(f"| `{r['module']}` | {r['mutants']} | {r['checked']} | {r['killed']} | "
@@ -113,11 +115,13 @@ def report(survivors: bool = False) -> None:
 def run(per_module: int, seed: int, max_children: int) -> None:
     if not load_meta():
         # generation and the stats pass happen before mutmut filters by name: a name that
-        # matches no mutant runs those steps and checks nothing
-        subprocess.run([mutmut(), "run", "generate-only-no-such-mutant"], check=False)
+        # matches no mutant runs those two steps, then stops on its "nothing matches" check
+        print("generating the mutants and recording which tests reach them ...", flush=True)
+        done = subprocess.run([mutmut(), "run", "generate-only-no-such-mutant"],
+                              capture_output=True, text=True)
+        if not load_meta():
+            sys.exit("mutmut generated no mutants:\n" + (done.stdout + done.stderr)[-3000:])
     meta = load_meta()
-    if not meta:
-        sys.exit("mutmut generated no mutants: see its output above")
     names = draw(meta, per_module, seed)
     print(f"checking {len(names)} sampled mutants of {len(meta)} files", flush=True)
     subprocess.run([mutmut(), "run", "--max-children", str(max_children), *names], check=False)
