@@ -40,7 +40,8 @@ class PairwiseModel:
         check_tree(mdp_cfg, "mdp")
         rates = np.deg2rad(np.asarray(mdp_cfg.turn_rates_deg_s, dtype=float))
         require(rates.shape == (N_ACTIONS - 1,), "mdp.turn_rates_deg_s",
-                f"needs {N_ACTIONS - 1} rates (SR, WR, MAINTAIN, WL, SL)", list(rates))
+                f"needs {N_ACTIONS - 1} rates (SR, WR, MAINTAIN, WL, SL)",
+                [float(r) for r in mdp_cfg.turn_rates_deg_s])
         noise = mdp_cfg.noise   # each weight's range: dac.config.RULES; their sum here
         require(abs(noise.w_nominal + 10 * noise.w_other - 1.0) < 1e-9, "mdp.noise.w_other",
                 "w_nominal + 10 * w_other must be 1", noise.w_other)

@@ -156,3 +156,71 @@ def test_replay_samples_uniformly_over_the_stored_indices(prioritized, added):
     # both halves of the stored range are drawn about equally (not only the newest/oldest)
     half = counts[: n // 2].sum() / counts.sum()
     assert abs(half - (n // 2) / n) < 0.02
+
+
+def test_logged_rates_are_counts_over_the_wall_time_between_rows(loop_run):
+    """steps_per_s and updates_per_s of a log row are the environment steps and gradient
+    updates since the previous row over the wall time since it (the wall_s difference; the
+    first row: since the start)."""
+    _, result, _ = loop_run
+    log = result.log
+    wall = np.diff(np.r_[0.0, log["wall_s"]])
+    steps = np.diff(np.r_[0, log["step"]])
+    updates = np.diff(np.r_[0, log["updates"]])
+    assert np.all(wall > 0) and (updates > 0).sum() > 10
+    np.testing.assert_allclose(log["steps_per_s"] * wall, steps, rtol=1e-6)
+    np.testing.assert_allclose(log["updates_per_s"] * wall, updates, rtol=1e-6, atol=1e-9)
+
+
+def test_log_row_before_any_finished_episode_is_nan_and_warns_nothing():
+    """A log row with no finished episode has NaN episode statistics and emits no numpy
+    warning (no 0/0); once episodes end, the row's statistics are worked out by hand
+    (alert fraction: alerts over steps of the finished episodes)."""
+    import warnings
+
+    log = dqn_mod.TrainLog(None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        row = log.write(4, 0, 0.9, 100.0, 0.0, 0.04)
+    assert row["episodes"] == 0
+    for key in ("episode_return", "episode_length", "nmac_per_episode", "arrival_rate",
+                "alert_fraction", "td_loss", "q_mean"):
+        assert np.isnan(row[key]), key
+    log.episode_ends({"episode": {"r": np.array([1.0, -2.0]), "l": np.array([10, 30]),
+                                  "nmac": np.array([0, 1]), "arrived": np.array([1, 0]),
+                                  "alerts": np.array([3, 5])}})
+    row = log.write(8, 0, 0.9, 100.0, 0.0, 0.08)
+    assert row["episodes"] == 2
+    assert (row["episode_return"], row["episode_length"]) == (-0.5, 20.0)
+    assert (row["nmac_per_episode"], row["arrival_rate"]) == (0.5, 0.5)
+    assert row["alert_fraction"] == pytest.approx(8 / 40)
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_checkpoint_every_zero_neither_resumes_nor_writes(tmp_path):
+    """correction.dqn.checkpoint_every=0 (never): a training given a checkpoint path starts
+    from step 0 even where a checkpoint of the same key lies there, and leaves that file as
+    it is; the same run with checkpointing on resumes from it (the checkpoint is valid)."""
+    over = LOOP + ["correction.dqn.total_steps=100", "correction.dqn.learning_starts=40",
+                   f"paths.outputs={tmp_path}"]
+    path, key = tmp_path / "run.partial.pt", {"network": "k"}
+
+    def stop(step):
+        if step >= 60:
+            raise _Stop
+
+    every_20 = compose(over + ["correction.dqn.checkpoint_every=20"])
+    with pytest.raises(_Stop):
+        dqn_mod.train(every_20, FlatTable(), progress=False, checkpoint_path=path,
+                      checkpoint_key=key, on_step=stop)
+    written = path.read_bytes()
+    off = dqn_mod.train(compose(over + ["correction.dqn.checkpoint_every=0"]), FlatTable(),
+                        progress=False, checkpoint_path=path, checkpoint_key=key)
+    assert off.resumed_from == 0 and off.steps == 100
+    assert path.read_bytes() == written
+    on = dqn_mod.train(every_20, FlatTable(), progress=False, checkpoint_path=path,
+                       checkpoint_key=key)
+    assert on.resumed_from == 60 and on.steps == 100

@@ -108,3 +108,69 @@ def test_env_nmac_count_sums_the_close_intruders():
     _, _, _, info = env.step(np.full(4, COC))
     assert env.ep_nmac.tolist() == [0, 2, 4, 6]
     assert pytest.approx(info["nmac"].sum()) == 6
+
+
+# -- survivors of the sampled mutmut run (docs/testing.md) -------------------------------------
+
+def test_reward_of_an_environment_ignores_the_other_environments_intruders():
+    """Environments are independent: the reward of a clear environment is the same alone
+    and batched beside one whose intruder sits inside the NMAC radius (whose own reward
+    carries that closeness)."""
+    from dac.correction.env import correction_reward
+    from dac.encoding import N_SLOTS, SLOT_DIM
+
+    p = EnvParams.from_config(compose(["experiment=correction_smoke"]))
+    slots = np.zeros((2, N_SLOTS, SLOT_DIM))
+    present = np.zeros((2, N_SLOTS), dtype=bool)
+    slots[1, 0] = [0.5 * p.rho_nmac, 0.0, np.pi, 50.0, 50.0]
+    present[1, 0] = True
+    dest = np.array([[0.2, 5000.0, 5050.0], [0.2, 5000.0, 5050.0]])
+    actions = np.array([COC, COC])
+    both, _ = correction_reward(p, actions, slots, present, dest)
+    alone, _ = correction_reward(p, actions[:1], slots[:1], present[:1], dest[:1])
+    assert both[0] == pytest.approx(alone[0])
+    close = p.reward_model.closeness(np.array([0.5 * p.rho_nmac]))[0] / N_SLOTS
+    assert close > 0
+    assert both[1] == pytest.approx(alone[0] - close / p.normaliser)
+
+
+def test_observations_stay_inside_the_observation_space():
+    """Every observation of a COC-flown episode (the ownship closing on its destination, so
+    the previous-distance input falls below 1) lies in `observation_space`."""
+    from dac.correction.env import make_env
+
+    env = make_env(compose(["experiment=correction_smoke"]), FixedRow(np.zeros(6)))
+    obs, _ = env.reset(seed=3)
+    seen = [obs]
+    for _ in range(20):
+        seen.append(env.step(COC)[0])
+    assert seen[-1][-1] < 1.0
+    assert all(env.observation_space.contains(o) for o in seen)
+
+
+def test_bad_intruder_policy_is_refused_naming_the_key():
+    from dac.config import ConfigError
+
+    cfg = compose(["experiment=correction_smoke", "correction.env.intruder_policy=random"])
+    with pytest.raises(ConfigError, match=r"^correction\.env\.intruder_policy='random'"):
+        EnvParams.from_config(cfg)
+
+
+def test_reset_headings_are_uniform_on_the_circle():
+    """Episode start: heading uniform on [0, 2 pi) (Kolmogorov-Smirnov, fixed seed) and the
+    destination dest_range ahead on it."""
+    env = batch([], FixedRow(np.zeros(6)), 2000, seed=4)
+    assert stats.kstest(env.own_h, stats.uniform(0.0, 2 * np.pi).cdf).pvalue > 1e-3
+    ahead = env.p.dest_range * np.column_stack([np.cos(env.own_h), np.sin(env.own_h)])
+    np.testing.assert_allclose(env.dest, ahead, atol=1e-6)
+
+
+def test_episode_is_truncated_after_exactly_max_steps():
+    """max_steps = 5 with the destination out of reach: steps 1-4 go on, step 5 truncates
+    (episode length 5), never terminated."""
+    env = batch(["correction.env.max_steps=5"], FixedRow(np.zeros(6)), 3)
+    for t in range(1, 6):
+        _, terminated, truncated, info = env.step(np.full(3, COC))
+        assert not terminated.any()
+        assert truncated.tolist() == [t == 5] * 3
+    assert info["episode"]["l"].tolist() == [5, 5, 5]

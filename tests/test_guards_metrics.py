@@ -55,3 +55,60 @@ def test_mean_se_edges():
     assert (m, se) == (pytest.approx(2.0), pytest.approx(1.0))
     m, se = metrics.mean_se([1.0, np.nan, 3.0, np.inf])
     assert (m, se) == (pytest.approx(2.0), pytest.approx(1.0))
+
+
+# -- survivors of the sampled mutmut run (docs/testing.md) -------------------------------------
+
+def test_pair_keys_accept_float_ids_on_either_side_and_are_order_free():
+    """Ids given as floats (as read back from a table) key the same pairs as integer ids:
+    (3, 7) -> 3 * 2**31 + 7, whichever side holds which id."""
+    want = [3 * 2**31 + 7, 2 * 2**31 + 9]
+    ints_a, floats_b = np.array([7, 2]), np.array([3.0, 9.0])
+    assert metrics.pair_keys(ints_a, floats_b).tolist() == want
+    assert metrics.pair_keys(floats_b, ints_a).tolist() == want
+    assert metrics.pair_keys(floats_b, ints_a).dtype == np.int64
+
+
+def test_nmac_counter_starts_with_no_pair_inside():
+    """The first step a pair is inside is an event, whatever memory the counter's start
+    state could reuse: a just-freed buffer holding that very key is handed to the next small
+    array numpy allocates."""
+    for i, j in [(0, 1), (3, 7), (12, 5)]:
+        key = metrics.pair_keys([i], [j])
+        stale = np.array(key, dtype=np.int64)
+        del stale
+        counter = metrics.NmacEventCounter()
+        assert counter.update(key) == 1
+        assert (counter.events, counter.pair_steps) == (1, 1)
+
+
+def test_encounter_distribution_is_float64_whatever_the_count_dtype():
+    """float32 counts (1, 2): the shares are exactly 1/3 and 2/3 in float64, not float32's
+    nearest values."""
+    got = metrics.encounter_distribution(np.array([1, 2, 0, 0, 0, 0], dtype=np.float32))
+    assert got.dtype == np.float64
+    np.testing.assert_array_equal(got, [1 / 3, 2 / 3, 0, 0, 0, 0])
+
+
+def test_mean_se_in_float64_and_missing_values_dropped():
+    """float32 values (2**24, 1, 1, 1): the mean is 4194304.75 (float32 arithmetic rounds
+    each 2**24 + 1 back to 2**24, giving 4194304); None counts as missing; the s.e. matches
+    `statistics.stdev` / sqrt(n)."""
+    import statistics
+
+    x = [2.0**24, 1.0, 1.0, 1.0]
+    m, se = metrics.mean_se(np.array(x, dtype=np.float32))
+    assert m == 4194304.75
+    assert se == pytest.approx(statistics.stdev(x) / 2.0, rel=1e-12)
+    assert metrics.mean_se([1.0, None, 3.0]) == (pytest.approx(2.0), pytest.approx(1.0))
+
+
+def test_mean_se_of_one_value_warns_nothing():
+    """One value: NaN s.e. without numpy's 'Degrees of freedom <= 0' RuntimeWarning (a
+    one-seed group must not warn, nor fail under -W error)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m, se = metrics.mean_se([4.0])
+    assert m == 4.0 and math.isnan(se)

@@ -161,3 +161,118 @@ def test_a_network_without_its_training_weight_is_refused_naming_the_key(tmp_pat
                               "weight (key.correction.w_c); give cas.w_c as a number in [0, 1]")
     save_network(CorrectionNet(4, 6, (8,), False), path, {"key": {"correction": {"w_c": 0.3}}})
     assert stored_training_weight(path) == 0.3
+
+
+# -- survivors of the sampled mutmut run (docs/testing.md) -------------------------------------
+
+class InputRecorder(nn.Module):
+    """A zero correction that keeps every input batch it sees."""
+
+    def __init__(self):
+        super().__init__()
+        self.inputs = []
+
+    def forward(self, obs):
+        self.inputs.append(obs.clone())
+        return torch.zeros(obs.shape[0], 6)
+
+
+def test_all_q_lo_with_nothing_sensed_is_the_terminal_row():
+    """No pair in range (and no pair at all): every ownship gets the table's terminal row,
+    the max-min fusion of an empty set."""
+    from dac.correction.policy import all_q_lo
+
+    far = np.array([[1500.0, 0.3, 0.2, 50.0, 50.0], [1001.0, 2.0, 1.0, 50.0, 50.0]])
+    for states, owner in [(far, [0, 2]), (np.empty((0, 5)), np.empty(0, dtype=int))]:
+        got = all_q_lo(StateTable(), states, owner, 3, 1000.0)
+        np.testing.assert_array_equal(got, np.tile(StateTable.q_terminal, (3, 1)))
+
+
+def test_all_q_lo_accepts_float_owner_ids():
+    """Owner ids given as floats (as read back from a table) index the same ownships as the
+    integer ids."""
+    from dac.correction.policy import all_q_lo
+
+    states = np.array([[500.0, 0.3, 0.2, 50.0, 50.0], [800.0, 2.0, 1.0, 50.0, 50.0],
+                       [300.0, 4.0, 5.0, 50.0, 50.0]])
+    want = all_q_lo(StateTable(), states, np.array([2, 0, 2]), 3, 1000.0)
+    got = all_q_lo(StateTable(), states, np.array([2.0, 0.0, 2.0]), 3, 1000.0)
+    np.testing.assert_array_equal(got, want)
+    rows = StateTable().q_values(states)
+    np.testing.assert_array_equal(want[2], np.minimum(rows[0], rows[2]))   # by hand
+
+
+def test_route_dest_scale_divides_by_each_route_length():
+    """dest_scale "route": the network's distance inputs are distance / the flight's route
+    length (2500 / 5000, 3000 / 5000; 1000 / 2000, 1500 / 2000), not / 10 km; without route
+    lengths it is refused naming sim.casim.dest_scale."""
+    from dac.config import ConfigError
+
+    net = InputRecorder()
+    cas = CorrectedCAS("c", RhoTable(), Encoder("closest", sensing_range=1000.0), net, 0.5,
+                       dest_scale="route")
+    dest = np.array([[0.0, 2500.0, 3000.0], [0.1, 1000.0, 1500.0]])
+    cas.corrected_values(np.empty((0, 5)), np.empty(0, int), 2, dest,
+                         np.array([5000.0, 2000.0]))
+    np.testing.assert_allclose(net.inputs[-1].numpy()[:, -2:], [[0.5, 0.6], [0.5, 0.75]],
+                               rtol=1e-6)
+    with pytest.raises(ConfigError, match="sim.casim.dest_scale=route"):
+        cas.corrected_values(np.empty((0, 5)), np.empty(0, int), 2, dest)
+
+
+def test_corrected_cas_factory_honours_threads_and_dest_scale(monkeypatch):
+    """`corrected_cas` sets torch's threads from cas.threads and flies
+    sim.casim.dest_scale (route: the network sees distance / route length); the table and
+    the network are stand-ins, nothing is built."""
+    import dac.correction.policy as policy
+    import dac.vi
+
+    net = InputRecorder()
+    monkeypatch.setattr(dac.vi, "table_from_config", lambda cfg, progress=False: RhoTable())
+    monkeypatch.setattr(policy, "load_or_train",
+                        lambda cfg, table, progress=True, allow_train=True: (net, None, True))
+    cfg = compose(["sim=airspace", "cas=corrected_closest", "cas.w_c=0.5", "cas.threads=2",
+                   "sim.casim.dest_scale=route"])
+    before = torch.get_num_threads()
+    try:
+        cas = policy.corrected_cas(cfg)
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+    cas.corrected_values(np.empty((0, 5)), np.empty(0, int), 1, [[0.0, 2500.0, 3000.0]],
+                         [5000.0])
+    np.testing.assert_allclose(net.inputs[-1].numpy()[0, -2:], [0.5, 0.6], rtol=1e-6)
+
+
+def test_flown_seed_falls_back_to_the_traffic_seed_without_train_seed():
+    """With cas.train_seed deleted (`~cas.train_seed`) the flown network is the one trained
+    at the top-level seed."""
+    cfg = compose(["experiment=correction_smoke", "cas=corrected_closest", "seed=3",
+                   "~cas.train_seed"])
+    assert int(flown_train_cfg(cfg).seed) == 3
+    assert flown_network_key(cfg) == network_key(compose(["experiment=correction_smoke",
+                                                          "seed=3"]))
+
+
+def test_bad_w_c_string_is_refused_naming_cas_w_c():
+    """A cas.w_c string other than `training` is a ConfigError whose message starts with the
+    key (what a user greps for)."""
+    from dac.config import ConfigError
+    from dac.correction.policy import flown_w_c
+
+    with pytest.raises(ConfigError, match=r"^cas\.w_c='trained': .*'training'"):
+        flown_w_c(compose(["cas=corrected_closest", "cas.w_c=trained"]))
+
+
+def test_default_networks_keep_their_artifact_names():
+    """The trained networks on disk stay found: the default closest network's key hashes
+    to 51ec3237cf1b4a4a (docs/casim-corrected.md names that artifact; a key that added the
+    default correction.target or renamed a field would orphan hours of training), and
+    correction.target=sum's to 4a2ee202cb700c1c (keyed apart)."""
+    from dac.artifacts import config_hash
+
+    def h(*over):
+        return config_hash(network_key(compose(["correction=closest", *over])))
+
+    assert h() == "51ec3237cf1b4a4a"
+    assert h("correction.target=sum") == "4a2ee202cb700c1c"
