@@ -85,7 +85,40 @@ def compact(df: pd.DataFrame) -> None:
                 print(f"| {rate:g} | {pv:.{dec}f} ± {pse:.{dec}f} | " + " | ".join(cells) + " |")
 
 
-def table(sweep: str, short: bool = False) -> None:
+def verdicts(df: pd.DataFrame) -> None:
+    """Per CAS, metric and rate: which combinations are within tolerance of the paper
+    (2 s.e. + 15 %), and the nearest combination where none is."""
+    from benchmarks.casim_table import TOL_REL
+    from dac import metrics, paper
+
+    ref = paper.performance_wide().set_index(["cas", "rate"])
+    tags = [t for t in COMBOS if t in set(df["tag"])]
+    print("| CAS | metric | " + " | ".join(f"{r:g}" for r in sorted(set(df["rate"])))
+          + " |\n|---|---|" + "---|" * df["rate"].nunique())
+    for cas, g in df[df["cas"] != "nocas"].groupby("cas"):
+        for col, dec in (("nmac_paper", 2), ("route_len_norm", 3)):
+            cells = []
+            for rate, r in g.groupby("rate"):
+                pv = ref.loc[(cas, int(rate)), col]
+                ok, gaps = [], {}
+                for t in tags:
+                    x = r.loc[r["tag"] == t, col]
+                    if x.empty:
+                        continue
+                    m, se = metrics.mean_se(x)
+                    tol = 2 * (se if np.isfinite(se) else 0.0) + TOL_REL * abs(pv)
+                    gaps[t] = (abs(m - pv) - tol, m)
+                    if abs(m - pv) <= tol:
+                        ok.append(t)
+                if ok:
+                    cells.append("ok: " + ", ".join(ok))
+                else:
+                    best = min(gaps, key=lambda t: gaps[t][0])
+                    cells.append(f"none (nearest {best} {gaps[best][1]:.{dec}f} vs {pv:.{dec}f})")
+            print(f"| {paper.CAS_LABELS.get(cas, cas)} | {col} | " + " | ".join(cells) + " |")
+
+
+def table(sweep: str, short: bool = False, verdict: bool = False) -> None:
     from benchmarks.casim_table import print_tables, with_d_tv
     from dac import analysis
 
@@ -105,7 +138,9 @@ def table(sweep: str, short: bool = False) -> None:
     order = {c: i for i, c in enumerate(COMBOS)}
     df = df.sort_values("tag", key=lambda s: s.map(order), kind="stable")
     df = df[df["tag"].isin(COMBOS)]
-    if short:
+    if verdict:
+        verdicts(df)
+    elif short:
         compact(df)
     else:
         print_tables(with_d_tv(df))
@@ -123,10 +158,12 @@ def main(argv=None) -> None:
     ap.add_argument("--combos", nargs="+", default=list(COMBOS), choices=list(COMBOS))
     ap.add_argument("--compact", action="store_true",
                     help="table: rate x combination per metric instead of casim_table's")
+    ap.add_argument("--verdicts", action="store_true",
+                    help="table: per cell, the combinations within the paper's tolerance")
     args, extra = ap.parse_known_args(argv)
     extra = [o for o in extra if o != "--"]
     if args.what == "table":
-        table(args.sweep, args.compact)
+        table(args.sweep, args.compact, args.verdicts)
         return
     for cmd in commands(args.cas, args.wc, args.sweep, args.rates, args.seeds,
                         args.train_seeds, args.combos, extra):
