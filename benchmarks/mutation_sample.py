@@ -1,7 +1,7 @@
 """Each module's mutation kill rate, estimated from a seeded random sample of its mutants.
 
     python -m benchmarks.mutation_sample run --per-module 40 --seed 0 [--max-children 2]
-    python -m benchmarks.mutation_sample report [--survivors]
+    python -m benchmarks.mutation_sample report [--seed 0] [--survivors] [--all]
 
 mutmut ([tool.mutmut] in pyproject.toml: the modules the headline rests on and the fast tests
 that cover them) makes about 6,000 mutants of those modules; running every one takes many
@@ -9,9 +9,10 @@ hours on a 2-core machine (`make mutate`). `run` generates them all (mutmut's fi
 including its one pass over the selected tests to record which tests reach which function),
 draws `--per-module` mutant names per source file with numpy's generator seeded by `--seed`
 (the names sorted first, so the same code and seed draw the same mutants), and has mutmut
-check just those. `report` reads mutmut's results (`mutants/**/*.meta`) and prints, per file,
-the mutants, the sampled and checked ones, killed, survived, not reached by any selected test
-("no tests"), timeouts, and the kill rate of the checked ones with a 95 % Wilson interval
+check just those. `report` reads mutmut's results (`mutants/**/*.meta`) of the `--seed`
+sample (`--all`: every mutant checked so far) and prints, per file, the mutants, the sampled
+and checked ones, killed, survived, not reached by any selected test ("no tests"), timeouts,
+and the kill rate of the checked ones with a 95 % Wilson interval
 (timeouts count as killed, "no tests" as not killed).
 `--survivors` lists the surviving mutant names (`mutmut show <name>` prints each diff).
 """
@@ -39,8 +40,9 @@ def mutmut() -> str:
     return str(Path(sys.executable).with_name("mutmut"))
 
 
-def load_meta(root: Path = MUTANTS) -> dict[str, dict[str, int | None]]:
+def load_meta(root: Path | None = None) -> dict[str, dict[str, int | None]]:
     """Source file (relative, e.g. dac/mvp.py) -> {mutant name: exit code or None}."""
+    root = MUTANTS if root is None else root
     out = {}
     for meta in sorted(root.rglob("*.py.meta")):
         source = meta.relative_to(root).as_posix()[: -len(".meta")]
@@ -90,14 +92,25 @@ def summarise(meta: dict[str, dict]) -> list[dict]:
     return rows
 
 
-def report(survivors: bool = False) -> None:
+def restrict(meta: dict[str, dict], names: list[str]) -> dict[str, dict]:
+    """`meta` with only the mutants in `names` (one seed's sample); every file kept."""
+    keep = set(names)
+    return {src: {k: v for k, v in codes.items() if k in keep} for src, codes in meta.items()}
+
+
+def report(survivors: bool = False, sample: tuple[int, int] | None = None) -> None:
+    """The table of `summarise`; `sample` = (per_module, seed): only that draw's mutants."""
     meta = load_meta()
     if not meta:
         sys.exit(f"no mutmut results under {MUTANTS}/: "
                  "run `python -m benchmarks.mutation_sample run` first")
+    totals = {src: len(codes) for src, codes in meta.items()}
+    if sample is not None:
+        meta = restrict(meta, draw(meta, *sample))
     print("| module | mutants | checked | killed | survived | no tests | timeout | kill rate "
           "(95 % interval) |\n|---|---|---|---|---|---|---|---|")
     for r in summarise(meta):
+        r["mutants"] = totals[r["module"]]
         if not r["mutants"]:
             continue
         rate = ("-" if math.isnan(r["kill_rate"]) else
@@ -125,7 +138,7 @@ def run(per_module: int, seed: int, max_children: int) -> None:
     names = draw(meta, per_module, seed)
     print(f"checking {len(names)} sampled mutants of {len(meta)} files", flush=True)
     subprocess.run([mutmut(), "run", "--max-children", str(max_children), *names], check=False)
-    report()
+    report(sample=(per_module, seed))
 
 
 def main(argv=None) -> None:
@@ -135,11 +148,13 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--max-children", type=int, default=2)
     ap.add_argument("--survivors", action="store_true")
+    ap.add_argument("--all", action="store_true",
+                    help="report: every checked mutant, not just the --seed sample's")
     args = ap.parse_args(argv)
     if args.what == "run":
         run(args.per_module, args.seed, args.max_children)
     else:
-        report(args.survivors)
+        report(args.survivors, None if args.all else (args.per_module, args.seed))
 
 
 if __name__ == "__main__":

@@ -50,3 +50,20 @@ def test_wilson_interval_matches_the_textbook_value():
     assert lo == pytest.approx(0.4902, abs=1e-4) and hi == pytest.approx(0.9433, abs=1e-4)
     lo, hi = wilson(40, 40)
     assert hi == pytest.approx(1.0) and lo == pytest.approx(0.9124, abs=1e-4)
+
+
+def test_report_of_one_seed_counts_only_that_draw(meta, tmp_path, monkeypatch, capsys):
+    """`report --seed`: the summary restricted to the mutants that seed draws, the mutants
+    column still the file's total."""
+    from benchmarks import mutation_sample as ms
+
+    monkeypatch.setattr(ms, "MUTANTS", tmp_path)
+    names = draw(meta, 2, seed=3)
+    kept = ms.restrict(meta, names)
+    assert sorted(n for codes in kept.values() for n in codes) == sorted(names)
+    ms.report(sample=(2, 3))
+    out = capsys.readouterr().out
+    row_b = next(line for line in out.splitlines() if "dac/sub/b.py" in line)
+    assert row_b.startswith("| `dac/sub/b.py` | 6 | ")
+    b = {r["module"]: r for r in summarise(kept)}["dac/sub/b.py"]
+    assert b["mutants"] == 2
