@@ -105,3 +105,46 @@ def test_stage_timer_counts_from_construction_without_start():
     time.sleep(0.01)
     timer.mark("a")
     assert 0.01 <= timer.seconds["a"] < 5.0
+
+
+def test_takeoff_mean_by_hand():
+    """Take-offs per step, worked by hand: 9 flights / km^2 / h over a 2 km square (4 km^2)
+    for 100 s steps is 9 * 4 * 100 / 3600 = 1 take-off per step; 1 / km^2 / h over 1 km^2
+    for an hour is 1."""
+    from dac.sim.airspace import takeoff_mean
+
+    assert takeoff_mean(9.0, 2000.0, 100.0) == pytest.approx(1.0, rel=1e-12)
+    assert takeoff_mean(1.0, 1000.0, 3600.0) == pytest.approx(1.0, rel=1e-12)
+
+
+def test_run_timeseries_carries_the_cell_columns():
+    """`run` with `sim.timeseries.every_s` > 0: every time-series row names its cell (cas,
+    rate, seed and the casim switches), as the row does, so the series of a sweep can be
+    told apart (here a 4 s run, one series row every 2 s)."""
+    from dac.sim.airspace import run
+
+    cfg = compose(["cas=nocas", "backend=numpy", "sim.duration_s=4", "sim.n_initial=3",
+                   "sim.timeseries.every_s=2", "rate=7.5", "seed=3", "sim.progress=false"])
+    df = run(cfg, NoCAS())
+    series = df.attrs["timeseries"]
+    assert len(series) == 2
+    assert (series["rate"] == 7.5).all() and (series["seed"] == 3).all()
+    assert (series["cas"] == df["cas"].iloc[0]).all()
+    assert df["rate"].iloc[0] == 7.5
+    assert not series["casim_shared_sensor"].any()
+
+
+def test_duration_shorter_than_a_step_names_the_key_and_the_bound():
+    """The ConfigError for `sim.duration_s` < `sim.dt` names the key, the value and the
+    bound (the step length)."""
+    with pytest.raises(ConfigError, match=r"^sim\.duration_s=0\.5: must be >= sim\.dt "
+                                          r"\(1\.0\)$"):
+        validate(compose(["sim.duration_s=0.5"]))
+
+
+@pytest.mark.parametrize("key", ["shared_sensor", "unwrapped_heading_error"])
+def test_non_boolean_casim_switch_names_the_key_and_the_choices(key):
+    """A casim switch given as 1 (not a bool) is a ConfigError naming `sim.casim.<key>`, the
+    value and the two choices (the whole message)."""
+    with pytest.raises(ConfigError, match=rf"^sim\.casim\.{key}=1: must be true or false$"):
+        validate(compose([f"sim.casim.{key}=1"]))

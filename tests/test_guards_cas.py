@@ -78,3 +78,31 @@ def test_duck_typed_table_flies_the_numpy_path_on_the_numba_backend(small_table)
     got, want = run.summary(), ref.run().summary()
     assert got["alert_frac"] > 0.05     # the table did steer
     np.testing.assert_equal(got, want)  # (NaN-aware: an empty recorder column is NaN)
+
+
+def test_missing_factory_error_reports_the_bad_target(cfg_of):
+    """The no-factory error quotes the configured `cas._target_` value itself, so the user
+    sees which target failed to import."""
+    cfg = cfg_of("cas=vicas_multi")
+    cfg.cas._target_ = "dac.cas.no_such_factory"
+    with pytest.raises(ConfigError, match=r"^cas\._target_='dac\.cas\.no_such_factory' "
+                                          r"\(cas\.name='vicas_multi'\)"):
+        check_cas(cfg)
+
+
+@pytest.mark.parametrize("fusion", TableCAS.FUSIONS)
+def test_numba_table_with_no_sensed_pair_advises_coc_to_every_aircraft(small_table, fusion):
+    """Three aircraft 5 km apart sense nothing: on the compiled (numba) table each of them
+    gets COC, one int advisory per aircraft, as the numpy-backend table gives."""
+    from dac.mdp import COC
+    from dac.sim.traffic import observe
+
+    assert small_table.backend == "numba"
+    xy = np.array([[0.0, 0.0], [5000.0, 0.0], [0.0, 5000.0]])
+    obs = observe(xy, np.zeros(3), np.full(3, 50.0), xy + 1e4, np.empty((0, 2), np.int64))
+    assert obs.states.shape[0] == 0
+    adv = TableCAS("vicas", small_table, fusion).advise(obs)
+    np.testing.assert_array_equal(adv, [COC, COC, COC])
+    assert adv.dtype.kind == "i"
+    ref_table = QTable(small_table.grid, small_table.model, small_table.q, backend="numpy")
+    np.testing.assert_array_equal(adv, TableCAS("vicas", ref_table, fusion).advise(obs))

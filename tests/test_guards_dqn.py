@@ -224,3 +224,36 @@ def test_checkpoint_every_zero_neither_resumes_nor_writes(tmp_path):
     on = dqn_mod.train(every_20, FlatTable(), progress=False, checkpoint_path=path,
                        checkpoint_key=key)
     assert on.resumed_from == 60 and on.steps == 100
+
+
+# -- survivors of the second sampled mutmut run (seed 1; docs/testing.md) ---------------------
+
+class BiasNet(torch.nn.Module):
+    """A correction that is one learnable row, whatever the input."""
+
+    def __init__(self, row):
+        super().__init__()
+        self.b = torch.nn.Parameter(torch.tensor(row, dtype=torch.float32))
+
+    def forward(self, obs):
+        return self.b.expand(obs.shape[0], -1)
+
+
+def test_gradient_step_trains_the_sum_target_when_asked():
+    """target "sum" (Qc = Q_lo + delta): one transition worked out by hand. Q_lo(s) = 1..6,
+    delta = 0.5, a = 2: Qc(s, a) = 3.5; y = 2.5 + 0.5 * max(Q_lo(s') + 0) = 3.0; td = -0.5,
+    Huber loss 0.125 (the weighted target at w_c = 0.5 would give Qc = 1.75, loss 0.5). One
+    SGD step at lr 1 moves delta(a) by -(Qc - y) = -0.5, to 0."""
+    q_net, target_net = BiasNet([0.5] * 6), BiasNet([0.0] * 6)
+    batch = {"obs": torch.zeros(1, OBS_DIM), "next_obs": torch.zeros(1, OBS_DIM),
+             "q_lo": torch.tensor([[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]]),
+             "next_q_lo": torch.tensor([[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]),
+             "action": torch.tensor([2]), "reward": torch.tensor([2.5]),
+             "terminated": torch.tensor([0.0]), "weight": torch.tensor([1.0])}
+    opt = torch.optim.SGD(q_net.parameters(), lr=1.0)
+    loss, q_mean, td = dqn_mod.gradient_step(batch, q_net, target_net, opt, 0.5, 0.5, False,
+                                             1.0, 100.0, "sum")
+    assert (loss, q_mean) == (pytest.approx(0.125), pytest.approx(3.5))
+    np.testing.assert_allclose(td, [-0.5], rtol=1e-6)
+    np.testing.assert_allclose(q_net.b.detach().numpy(), [0.5, 0.5, 0.0, 0.5, 0.5, 0.5],
+                               atol=1e-6)

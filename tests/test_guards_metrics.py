@@ -112,3 +112,21 @@ def test_mean_se_of_one_value_warns_nothing():
         warnings.simplefilter("error")
         m, se = metrics.mean_se([4.0])
     assert m == 4.0 and math.isnan(se)
+
+
+# -- survivors of the second sampled mutmut run (seed 1; docs/testing.md) ---------------------
+
+def test_nmac_counter_compares_float_keys_exactly_as_int64():
+    """Keys given as floats (as read back from a table) are the int64 keys: the pairs
+    (2**29, 2**30) and (2**29, 2**30 + 1) have keys one apart, which float64 cannot
+    tell apart; a float key of one pair must not hide the next step's other pair (one event
+    each step, in either order)."""
+    k0 = metrics.pair_keys([2**29], [2**30])
+    k1 = metrics.pair_keys([2**30 + 1], [2**29])
+    assert k0.tolist() == [2**60 + 2**30] and k1.tolist() == [2**60 + 2**30 + 1]
+    assert float(k0[0]) == float(k1[0])            # one apart: the same float64
+    for first, second in [(k0.astype(float), k1), (k1, k0.astype(float))]:
+        counter = metrics.NmacEventCounter()
+        assert counter.update(first) == 1
+        assert counter.update(second) == 1
+        assert (counter.events, counter.pair_steps) == (2, 2)

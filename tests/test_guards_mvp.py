@@ -111,3 +111,68 @@ def test_missing_backend_key_defaults_to_numba():
 def test_backend_key_is_honoured(backend):
     """The `backend` key picks the path: the compiled step exists on numba only."""
     assert (_compiled(_cas("past_cpa", backend)) is None) == (backend == "numpy")
+
+
+@pytest.mark.parametrize("key, value, expected", [
+    ("variant", "bogus", r"^cas\.variant='bogus': must be one of continuous, quantised$"),
+    ("resume", "bogus",
+     r"^cas\.resume='bogus': must be one of past_cpa, route_clear, no_conflict$"),
+    ("step_version", "2", r"^cas\.step_version=2: must be 1 \(")])
+def test_bad_cas_key_names_the_key_the_value_and_the_choices(key, value, expected):
+    """`mvp_cas` rejects a bad `cas.variant`, `cas.resume` or `cas.step_version` with a
+    ConfigError naming the dotted key, the value given and what is allowed."""
+    from dac.config import ConfigError
+
+    with pytest.raises(ConfigError, match=expected):
+        mvp_cas(compose(["cas=mvp", f"cas.{key}={value}"]))
+
+
+def test_coincident_pair_gives_no_push_and_no_warning():
+    """Two aircraft at the same point (rho = 0, head-on fallback with a zero line of sight):
+    the displacement is zero, and the divisions by rho raise no RuntimeWarning."""
+    import warnings
+
+    cpa = closest_approach(np.array([[0.0, 0.0]]), np.array([[-100.0, 0.0]]), 180.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        dv = mvp_displacement(cpa, 180.0, 1.05, 10.0, 1.0)
+    np.testing.assert_array_equal(dv, 0.0)
+
+
+def test_past_cpa_releases_a_diverging_pair_exactly_at_the_zone_edge():
+    """past_cpa: a pair in conflict (A east, B 220 m north flying south), then one step later
+    exactly on the zone edge (rho = R = 180 m), diverging (B flies north) and not bouncing
+    (headings 90 deg apart): a loss of separation is strictly inside R (BlueSky's
+    `dist < rpz`), so both resume (COC), on the reference path and in the compiled step."""
+    dest = np.array([[5000.0, 0.0], [0.0, 5000.0]])
+    steps = [(np.array([[0.0, 0.0], [0.0, 220.0]]), np.array([0.0, -np.pi / 2])),
+             (np.array([[0.0, 0.0], [0.0, 180.0]]), np.array([0.0, np.pi / 2]))]
+    ref = _cas("past_cpa", "numpy")
+    assert ref.radius == 180.0
+    fused = _cas("past_cpa", "numba")
+    for k, (xy, hdg) in enumerate(steps):
+        obs = observe(xy, hdg, SPEED, dest, sense_pairs(xy, RANGE), ids=np.arange(2))
+        if k == 1:
+            assert (obs.states[:, 0] == 180.0).all()
+            assert not ref.detect(obs)[1].any()                  # no conflict now
+        advisory = ref.command(obs)[0]
+        compiled = fused.airspace_step(xy, hdg, SPEED, RANGE, NMAC, ids=np.arange(2),
+                                       dest=dest).advisory
+        assert (advisory != COC).all() if k == 0 else (advisory == COC).all()
+        np.testing.assert_array_equal(advisory, compiled)
+
+
+def test_compiled_step_takes_big_endian_positions():
+    """Positions in another byte order (e.g. read from a big-endian file) are converted to
+    native float64 before the kernel: the same step as the native array."""
+    cas = _cas("past_cpa", "numba")
+    xy = np.array([[0.1, 0.2], [900.3, 60.7], [800.9, -100.3]])
+    hdg = np.array([0.1, np.pi + 0.1, np.pi + 0.1])
+    dest = np.array([[5000.0, 0.0], [-5000.0, 60.0], [-5000.0, -100.0]])
+    runs = []
+    for pos in (xy.astype(">f8"), xy):
+        cas.reset()
+        runs.append(cas.airspace_step(pos, hdg, np.full(3, 50.0), RANGE, NMAC, dest=dest))
+    assert (runs[1].advisory != COC).any()
+    np.testing.assert_array_equal(runs[0].advisory, runs[1].advisory)
+    np.testing.assert_array_equal(runs[0].turn_rate, runs[1].turn_rate)

@@ -276,3 +276,124 @@ def test_default_networks_keep_their_artifact_names():
 
     assert h() == "51ec3237cf1b4a4a"
     assert h("correction.target=sum") == "4a2ee202cb700c1c"
+
+
+# -- survivors of the second sampled mutmut run (seed 1; docs/testing.md) ---------------------
+
+class NanDelta(nn.Module):
+    """A 'network' that answers NaN everywhere and counts its calls."""
+
+    def __init__(self):
+        super().__init__()
+        self.calls = 0
+
+    def forward(self, obs):
+        self.calls += 1
+        return torch.full((obs.shape[0], 6), float("nan"))
+
+
+def test_zero_weight_flies_q_lo_without_evaluating_the_network():
+    """cas.w_c = 0 is VICASMulti exactly: q is the hand-worked Q_lo row (-2, -4, -6, -8, -10,
+    -1) even with a network that answers NaN, and the network is not evaluated at all (no
+    forward pass per step for the uncorrected baseline)."""
+    net = NanDelta()
+    cas = CorrectedCAS("c", RhoTable(), Encoder("closest", sensing_range=1000.0), net, 0.0)
+    states = np.array([[500.0, 1.0, 2.0, 50.0, 50.0]])
+    q, sensed = cas.corrected_values(states, np.array([0]), 2,
+                                     np.array([[0.1, 4000.0, 4050.0], [0.0, 3000.0, 3000.0]]))
+    np.testing.assert_array_equal(q, [[-2.0, -4.0, -6.0, -8.0, -10.0, -1.0], np.zeros(6)])
+    assert sensed.tolist() == [True, False]
+    assert net.calls == 0
+
+
+def test_bad_dest_scale_is_refused_naming_its_key():
+    """An unknown dest_scale is a ConfigError whose message names sim.casim.dest_scale (the
+    key a user sets) and the valid choices."""
+    from dac.config import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        CorrectedCAS("c", RhoTable(), Encoder("closest", sensing_range=1000.0),
+                     KnownDelta(DELTA), 0.5, dest_scale="routes")
+    assert str(err.value) == "sim.casim.dest_scale='routes': must be one of fixed, route"
+
+
+def _clear_sky_obs(n):
+    """n aircraft with no intruder at all, flying east to a destination 3 km ahead."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(xy=np.zeros((n, 2)), heading=np.full(n, np.pi / 2),
+                           dest=np.tile([3000.0, 0.0], (n, 1)), prev_dist=np.full(n, 3000.0),
+                           states=np.empty((0, 5)), own=np.empty(0, dtype=np.int64), n=n)
+
+
+@pytest.mark.parametrize("over, clear_is_coc", [(["~cas.coc_when_clear"], True),
+                                                (["cas.coc_when_clear=false"], False)])
+def test_factory_flies_coc_when_clear_by_default(monkeypatch, over, clear_is_coc):
+    """`corrected_cas` with cas.coc_when_clear deleted keeps the CAS interface's default (an
+    aircraft that senses no intruder gets COC, index 5), and with false flies the corrected
+    argmax: MAINTAIN (index 2), where the stand-in network puts its largest correction."""
+    import dac.correction.policy as policy
+    import dac.vi
+    from dac.mdp import ACTION_NAMES
+
+    monkeypatch.setattr(dac.vi, "table_from_config", lambda cfg, progress=False: RhoTable())
+    monkeypatch.setattr(policy, "load_or_train",
+                        lambda cfg, table, progress=True, allow_train=True:
+                        (KnownDelta(DELTA), None, True))
+    cas = policy.corrected_cas(compose(["cas=corrected_closest", "cas.w_c=0.5", *over]))
+    want = "COC" if clear_is_coc else "MAINTAIN"
+    assert cas.advise(_clear_sky_obs(3)).tolist() == [ACTION_NAMES.index(want)] * 3
+
+
+def test_trained_network_records_its_key_for_the_training_weight(tmp_path, monkeypatch):
+    """A network built by `load_or_train` stores its network key with it, so `cas.w_c:
+    training` reads back the correction.w_c it was trained with (0.37 here); the training
+    itself is a stand-in (an untrained net), nothing is learned."""
+    import pandas as pd
+
+    import dac.correction.dqn as dqn_mod
+    from dac.correction.network import CorrectionNet, load_network
+    from dac.correction.policy import flown_w_c, load_or_train, stored_training_weight
+
+    def fake_train(cfg, table, **kwargs):
+        return dqn_mod.TrainResult(CorrectionNet(hidden=(8,), dueling=False), pd.DataFrame(),
+                                   40, 3, 0.1)
+
+    monkeypatch.setattr(dqn_mod, "train", fake_train)
+    over = ["experiment=correction_smoke", "correction.w_c=0.37", f"paths.outputs={tmp_path}"]
+    cfg = compose(over)
+    _, path, cached = load_or_train(cfg, table=RhoTable(), progress=False)
+    assert not cached
+    _, extra = load_network(path)
+    assert extra["key"] == network_key(cfg) and extra["steps"] == 40
+    assert stored_training_weight(path) == 0.37
+    fly = compose(over + ["cas=corrected_closest", "cas.w_c=training", "cas.train_seed=0",
+                          "seed=9"])
+    assert flown_w_c(fly, path) == 0.37
+
+
+def test_networks_live_under_artifacts_correction():
+    """The documented artifact location `<paths.artifacts>/correction/<hash>.pt`
+    (docs/outputs-and-resume.md; docs/casim-corrected.md names
+    artifacts/correction/51ec3237cf1b4a4a.pt for the default closest network): a renamed
+    folder would orphan every trained network."""
+    from pathlib import Path
+
+    cfg = compose(["correction=closest", "paths.artifacts=/data/art"])
+    assert network_path(cfg) == Path("/data/art/correction/51ec3237cf1b4a4a.pt")
+
+
+def test_train_command_names_a_config_that_builds_the_same_network():
+    """The command the missing-network error prints composes to the same network key: for a
+    plain config the plain command (no experiment=), for an experiment's config that
+    experiment."""
+    from dac.correction.policy import train_command
+
+    prefix = "python -m dac.train "
+    plain = compose(["correction=closest", "mdp=small", "seed=0"])
+    assert train_command(plain) == prefix + "correction=closest mdp=small seed=0"
+    smoke = compose(["experiment=correction_smoke", "seed=2"])
+    cmd = train_command(smoke)
+    assert cmd.startswith(prefix + "experiment=correction_smoke ")
+    over = cmd[len(prefix):].split()
+    assert network_key(compose(over)) == network_key(smoke)

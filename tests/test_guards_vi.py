@@ -153,3 +153,49 @@ def test_one_kernel_airspace_advice_fuses_two_intruders(small_table):
         assert nearest[0] == 1 and close.shape[0] == 0
         np.testing.assert_allclose(fused[0], row, rtol=1e-9, atol=1e-12, err_msg=fusion)
         assert adv[0] == np.argmax(row)
+
+
+TINY_GRID = ["mdp.grid.rho.n=5", "mdp.grid.theta.n=6", "mdp.grid.psi.n=6"]
+
+
+def test_solve_info_has_every_documented_timing(tmp_path):
+    """The table's solve info, which `python -m dac.solve` prints (docs/commands.md: states,
+    nnz, sweeps, residual, build_s, solve_s, sweep_s, cached, path), has a value for every
+    key: the timings are positive seconds that fit inside the wall time of the solve,
+    sweep_s is solve_s per sweep; a second load reads the same info from the artifact."""
+    import time
+
+    keys = ("states", "nnz", "sweeps", "residual", "build_s", "solve_s", "sweep_s", "cached",
+            "path")
+    cfg = compose(["mdp=small", f"paths.outputs={tmp_path}", *TINY_GRID])
+    t0 = time.perf_counter()
+    first = table_from_config(cfg, progress=False).meta
+    wall = time.perf_counter() - t0
+    assert set(keys) <= set(first), sorted(first)
+    assert first["states"] == 5 * 6 * 6 and first["cached"] is False
+    assert 0 < first["build_s"] and 0 < first["solve_s"]
+    assert first["build_s"] + first["solve_s"] <= wall
+    assert first["sweep_s"] == pytest.approx(first["solve_s"] / first["sweeps"], rel=1e-12)
+    again = table_from_config(cfg, progress=False).meta
+    assert again["cached"] is True
+    assert {k: again[k] for k in keys if k != "cached"} == \
+        {k: first[k] for k in keys if k != "cached"}
+
+
+def test_compiled_transition_keeps_the_reference_int32_indices():
+    """The compiled build stores T's column indices and row pointers in the same 4-byte ints
+    as the numpy reference build (half the index bytes of int64: the transition's memory,
+    `transition_bytes` in the solve info)."""
+    from dac.grid import Grid
+    from dac.mdp import PairwiseModel
+    from dac.vi import build_transition
+
+    cfg = compose(["mdp=small", *TINY_GRID])
+    grid = Grid.from_config(cfg.mdp.grid)
+    model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
+    fast = build_transition(grid, model, 64, progress=False, backend="numba", threads=2)
+    ref = build_transition(grid, model, 64, progress=False, backend="numpy")
+    assert ref.indices.dtype == np.int32 and ref.indptr.dtype == np.int32
+    assert fast.indices.dtype == ref.indices.dtype
+    assert fast.indptr.dtype == ref.indptr.dtype
+    assert fast.nnz == ref.nnz and fast.indices.nbytes == ref.indices.nbytes
