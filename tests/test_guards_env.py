@@ -174,3 +174,96 @@ def test_episode_is_truncated_after_exactly_max_steps():
         assert not terminated.any()
         assert truncated.tolist() == [t == 5] * 3
     assert info["episode"]["l"].tolist() == [5, 5, 5]
+
+
+# -- survivors of the second sampled mutmut run (seed 1) ---------------------------------------
+
+def test_short_episode_observations_stay_inside_the_observation_space():
+    """max_steps = 1: the flight term of the distance bound (50 m) is below arrival_radius
+    (120 m), yet the reset observation (distance = dest_range) and the one after the step
+    lie in `observation_space`; the bound covers the farthest reachable distance,
+    dest_range + max_steps * own_speed * dt (triangle inequality)."""
+    from dac.correction.env import make_env
+
+    env = make_env(compose(["experiment=correction_smoke", "correction.env.max_steps=1"]),
+                   FixedRow(np.zeros(6)))
+    p = env.params
+    obs, _ = env.reset(seed=0)
+    after = env.step(COC)[0]
+    assert obs[-2] == pytest.approx(1.0)                  # dest_range / dest_scale
+    assert env.observation_space.contains(obs) and env.observation_space.contains(after)
+    reach = (p.dest_range + p.max_steps * p.own_speed * p.dt) / p.encoder.dest_scale
+    assert np.all(env.observation_space.high[-2:] >= np.float32(reach))
+
+
+@pytest.mark.parametrize("override, pattern", [
+    (["correction.env.ring_radius=900"],
+     r"^correction\.env\.ring_radius=900(\.0)?: must exceed correction\.sensing_range"),
+    (["correction.env.n_intruders.min=3", "correction.env.n_intruders.max=1"],
+     r"^correction\.env\.n_intruders=\{'min': 3, 'max': 1\}: needs 0 <= min <= max"),
+], ids=["ring_radius", "n_intruders"])
+def test_bad_env_setting_is_refused_naming_the_key_and_the_requirement(override, pattern):
+    """A ring inside the sensing range (1000 m) and n_intruders min > max are refused with a
+    ConfigError naming the key and what it must satisfy."""
+    from dac.config import ConfigError
+
+    with pytest.raises(ConfigError, match=pattern):
+        EnvParams.from_config(compose(["experiment=correction_smoke"] + override))
+
+
+def test_live_intruder_count_is_the_episode_target_across_episodes():
+    """After every reset and step each environment has exactly its target number of live
+    intruders, also in a second episode whose target is smaller than the first's (the slots
+    left over from the first episode stay dead)."""
+    env = batch([], FixedRow(np.zeros(6)), 40, seed=2)
+    for _episode in range(2):
+        assert (env.alive.sum(axis=1) == env.target_n).all()
+        for _ in range(6):
+            env.step(np.full(env.E, COC))
+            assert (env.alive.sum(axis=1) == env.target_n).all()
+        first_target = env.target_n.copy()
+        env.reset()
+    assert (env.target_n < first_target).sum() > 5        # the case the guard is about
+
+
+def test_intruder_goal_lies_goal_offset_counterclockwise_of_its_spawn_point():
+    """goal_offset_deg = [80, 100]: each intruder's goal is on the ring, 80-100 deg
+    counterclockwise (positive angle) of its spawn point as seen from the ownship."""
+    env = batch(["correction.env.goal_offset_deg.min=80", "correction.env.goal_offset_deg.max=100"],
+                FixedRow(np.zeros(6)), 30, seed=3)
+    e, k = np.nonzero(env.alive)
+    start = env.int_xy[e, k] - env.own_xy[e]
+    goal = env.int_goal[e, k] - env.own_xy[e]
+    np.testing.assert_allclose(np.hypot(goal[:, 0], goal[:, 1]), env.p.ring_radius)
+    turn = np.rad2deg(np.arctan2(goal[:, 1], goal[:, 0]) - np.arctan2(start[:, 1], start[:, 0]))
+    turn = np.mod(turn, 360.0)
+    assert turn.size > 30
+    assert np.all((turn >= 80 - 1e-9) & (turn <= 100 + 1e-9)), turn
+
+
+def test_intruder_at_exactly_the_sensing_range_sees_the_ownship():
+    """Sensing is symmetric and inclusive: an intruder exactly sensing_range (1000 m) from
+    the ownship is encoded by the ownship (the encoder's `<=`) and, greedy, answers the
+    ownship with the argmax of its Q row (WL), not COC."""
+    row = np.array([0.0, 0.1, 0.2, 0.9, 0.3, 0.4])        # argmax: WL (3)
+    env = batch(["correction.env.intruder_policy=greedy", "correction.env.n_intruders.min=1",
+                 "correction.env.n_intruders.max=1"], FixedRow(row), 3)
+    env.int_xy = env.own_xy[:, None] + np.array([env.p.sensing_range, 0.0])
+    env._observe()
+    assert env.present[:, 0].all()
+    assert env.intruder_advisories()[:, 0].tolist() == [3, 3, 3]
+
+
+def test_episode_starts_at_the_origin_dest_range_away_pointing_at_it():
+    """At a reset (all environments, then one of them after some steps) the ownship is
+    dest_range from its destination with zero heading error."""
+    env = batch([], FixedRow(np.zeros(6)), 50, seed=6)
+    np.testing.assert_allclose(env.dest_feat[:, 1], env.p.dest_range, atol=1e-6)
+    np.testing.assert_allclose(env.dest_feat[:, 0], 0.0, atol=1e-9)
+    for _ in range(3):
+        env.step(np.zeros(env.E, dtype=np.int64))          # SR: turn off course
+    mask = np.arange(env.E) == 7
+    env.reset(mask)
+    assert env.dest_feat[7, 1] == pytest.approx(env.p.dest_range, abs=1e-6)
+    assert abs(env.dest_feat[7, 0]) < 1e-9
+    assert abs(env.dest_feat[8, 0]) > 1e-3                 # the others fly on

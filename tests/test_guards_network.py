@@ -37,3 +37,40 @@ def test_network_written_on_a_gpu_loads_on_a_cpu_only_machine(tmp_path, monkeypa
     x = torch.rand(5, 23)
     assert {p.device for p in back.parameters()} == {torch.device("cpu")}
     assert torch.equal(back(x), net.eval()(x))
+
+
+# -- survivors of the second sampled mutmut run (seed 1) ---------------------------------------
+
+def test_network_metadata_with_numpy_numbers_round_trips(tmp_path):
+    """save_network stores "any metadata": numbers that come out of numpy (np.float64,
+    np.int64) in `extra` load back equal (the file is read as a full pickle, not only
+    tensors)."""
+    import numpy as np
+
+    extra = {"complete": True, "wall_s": np.float64(2.5), "steps": np.int64(400)}
+    save_network(CorrectionNet(hidden=(8,)), tmp_path / "n.pt", extra)
+    _, back = load_network(tmp_path / "n.pt")
+    assert back == extra
+
+
+def test_dueling_output_is_value_plus_centred_advantage():
+    """Dueling head by hand: advantage weights zero with biases 1..6, value bias 10, so every
+    input gives Q = 10 + (b - mean b) = 7.5, 8.5, ..., 12.5; the mean over actions is V."""
+    net = CorrectionNet(hidden=(4,), dueling=True)
+    with torch.no_grad():
+        net.advantage.weight.zero_()
+        net.advantage.bias.copy_(torch.arange(1.0, 7.0))
+        net.value.weight.zero_()
+        net.value.bias.fill_(10.0)
+    out = net(torch.rand(3, 23))
+    torch.testing.assert_close(out, torch.tensor([7.5, 8.5, 9.5, 10.5, 11.5, 12.5]).expand(3, 6))
+
+
+def test_network_accepts_unbatched_and_nested_batches():
+    """Like nn.Linear, the network maps one observation (23,) to its row (6,) and a batch of
+    any leading shape row by row: a (2, 5, 23) batch gives the rows of the flat (10, 23)."""
+    net = CorrectionNet(hidden=(8, 4), dueling=True)
+    x = torch.rand(2, 5, 23)
+    flat = net(x.reshape(10, 23))
+    torch.testing.assert_close(net(x[1, 2]), flat[7])
+    torch.testing.assert_close(net(x), flat.reshape(2, 5, 6))

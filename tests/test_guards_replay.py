@@ -96,3 +96,35 @@ def test_prioritized_batch_has_the_uniform_dtypes_and_a_float32_loss():
     net = CorrectionNet(hidden=(8,))
     loss, _, _ = td_loss(bp, net, net, 0.5, 0.9, True, 1.0)
     assert loss.dtype == torch.float32
+
+
+# -- survivors of the second sampled mutmut run (seed 1) ---------------------------------------
+
+class ZeroDraws:
+    """A generator whose uniform draws are all 0.0 (a value numpy's `random` can return)."""
+
+    def random(self, n):
+        return np.zeros(n)
+
+
+def test_prioritized_sampling_never_draws_a_zero_priority_transition():
+    """Leaf i owns the half-open interval [sum_{j<i} p_j, sum_{j<=i} p_j) of the sum tree.
+    Priorities 0, 1, 1, 1 (eps = 0) and stratified draws u = 0, 1, 2 (all uniform draws 0):
+    the strata pick transitions 1, 2, 3, never the zero-priority transition 0."""
+    buf = PrioritizedReplayBuffer(4, ZeroDraws(), alpha=1.0, beta=0.5, eps=0.0)
+    add_random(buf, 4, np.random.default_rng(0))
+    buf.update_priorities(np.arange(4), np.array([0.0, 1.0, 1.0, 1.0]))
+    batch = buf.sample(3)
+    assert batch["index"].tolist() == [1, 2, 3]
+    np.testing.assert_allclose(batch["weight"].numpy(), 1.0)
+
+
+@pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
+def test_resuming_into_a_buffer_of_another_size_is_refused(cls):
+    """A replay checkpoint of capacity 8 loaded into a buffer of 16 raises a ValueError that
+    gives both sizes and names correction.dqn.buffer_size."""
+    a = cls(8, np.random.default_rng(0))
+    add_random(a, 3, np.random.default_rng(1))
+    b = cls(16, np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"capacity 8, correction\.dqn\.buffer_size is 16"):
+        b.load_state_dict(a.state_dict())
