@@ -28,12 +28,51 @@ class ConfigError(ValueError):
     """A config value the study cannot run with; the message names the key."""
 
 
+def memoize_config_files() -> None:
+    """Parse each config file's YAML once per process (Hydra parses every file again for every
+    composition, in pure-Python YAML: most of a composition's time when a study or a sweep
+    checks hundreds of cells). Keyed by the file's real path, size and mtime, so an edited
+    file is read again; each load still gets its own fresh config object. Idempotent."""
+    from hydra._internal.core_plugins.file_config_source import FileConfigSource
+    from hydra.plugins.config_source import ConfigLoadError, ConfigResult, ConfigSource
+
+    if getattr(FileConfigSource.load_config, "memoized", False):
+        return
+    import yaml
+    from omegaconf._utils import get_yaml_loader
+
+    parsed: dict[tuple, tuple] = {}
+
+    def load_config(self, config_path: str) -> ConfigResult:
+        full_path = os.path.realpath(os.path.join(self.path,
+                                                  self._normalize_file_name(config_path)))
+        try:
+            st = os.stat(full_path)
+        except FileNotFoundError:
+            raise ConfigLoadError(f"Config not found : {full_path}") from None
+        key = (full_path, st.st_size, st.st_mtime_ns)
+        if key not in parsed:
+            with open(full_path, encoding="utf-8") as f:
+                text = f.read()
+            parsed[key] = (ConfigSource._get_header_dict(text[:512]),
+                           yaml.load(text, Loader=get_yaml_loader()))
+        header, obj = parsed[key]
+        cfg = OmegaConf.create() if obj is None else OmegaConf.create(copy.deepcopy(obj))
+        return ConfigResult(config=cfg, path=f"{self.scheme()}://{self.path}",
+                            provider=self.provider, header=dict(header))
+
+    load_config.memoized = True
+    load_config.__wrapped_original__ = FileConfigSource.load_config
+    FileConfigSource.load_config = load_config
+
+
 def compose(overrides: list[str] | None = None) -> DictConfig:
     """Compose the root config with Hydra overrides, outside of a Hydra app."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
+    memoize_config_files()
     overrides = list(overrides or [])
     check_group_choices(overrides)  # (values are validated by `validate`, not here)
     if GlobalHydra.instance().is_initialized():

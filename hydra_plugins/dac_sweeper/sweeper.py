@@ -78,8 +78,9 @@ def all_cells_done(argv: list[str]) -> int:
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
 
-    from dac.config import CONF_DIR
+    from dac.config import CONF_DIR, memoize_config_files
 
+    memoize_config_files()
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
     loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(CONF_DIR)))
@@ -99,6 +100,9 @@ class SkipDoneSweeper(BasicSweeper):
 
     def setup(self, *, hydra_context, task_function, config) -> None:
         super().setup(hydra_context=hydra_context, task_function=task_function, config=config)
+        from dac.config import memoize_config_files
+
+        memoize_config_files()   # the launch-side check composes every cell
         inner = self.launcher
         loader = hydra_context.config_loader
 
