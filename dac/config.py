@@ -32,7 +32,9 @@ def memoize_config_files() -> None:
     """Parse each config file's YAML once per process (Hydra parses every file again for every
     composition, in pure-Python YAML: most of a composition's time when a study or a sweep
     checks hundreds of cells). Keyed by the file's real path, size and mtime, so an edited
-    file is read again; each load still gets its own fresh config object. Idempotent."""
+    file is read again; each load still gets its own fresh config object. Idempotent. It
+    replaces `load_config` of hydra-core 1.3's `FileConfigSource` (the version pinned in
+    pyproject.toml); tests/test_config_memo.py checks its compositions against Hydra's own."""
     from hydra._internal.core_plugins.file_config_source import FileConfigSource
     from hydra.plugins.config_source import ConfigLoadError, ConfigResult, ConfigSource
 

@@ -178,7 +178,7 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
     of Q in a sweep falls below `tolerance` or after `max_sweeps` sweeps. With `threads` > 1
     the states are split into blocks swept in parallel. backend "numba": the fused
     `dac.kernels.bellman_sweep` (one pass over T a sweep); "numpy": the reference, scipy's
-    product and numpy's reductions. Both give the same Q bit for bit (tests/test_vi.py).
+    product and numpy's reductions. Both give the same Q bit for bit (tests/test_kernels.py).
     """
     check_backend(backend)
     n = R.shape[1]
