@@ -22,7 +22,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 CASIM = ["sim.casim.shared_sensor=true", "sim.casim.unwrapped_heading_error=true"]
@@ -61,7 +60,7 @@ def commands(cas: str, wc: float, sweep: str, rates, seeds, train_seeds, combos,
 def compact(df: pd.DataFrame) -> None:
     """Per CAS and metric: rate x combination, mean ± s.e. (seeds) and the paper's tolerance
     verdict (`ok` / `OUT`: within 2 s.e. + 15 % of the paper's value, as casim_table)."""
-    from benchmarks.casim_table import TOL_REL, fmt
+    from benchmarks.casim_table import fmt, tolerance_gap
     from dac import metrics, paper
 
     ref = paper.performance_wide().set_index(["cas", "rate"])
@@ -79,16 +78,15 @@ def compact(df: pd.DataFrame) -> None:
                         cells.append("-")
                         continue
                     m, se = metrics.mean_se(x)
-                    tol = 2 * (se if np.isfinite(se) else 0.0) + TOL_REL * abs(pv)
                     cells.append(f"{fmt(m, se, dec)} ({x.size}) "
-                                 f"{'ok' if abs(m - pv) <= tol else 'OUT'}")
+                                 f"{'ok' if tolerance_gap(m, se, pv) <= 0 else 'OUT'}")
                 print(f"| {rate:g} | {pv:.{dec}f} ± {pse:.{dec}f} | " + " | ".join(cells) + " |")
 
 
 def verdicts(df: pd.DataFrame) -> None:
     """Per CAS, metric and rate: which combinations are within tolerance of the paper
     (2 s.e. + 15 %), and the nearest combination where none is."""
-    from benchmarks.casim_table import TOL_REL
+    from benchmarks.casim_table import tolerance_gap
     from dac import metrics, paper
 
     ref = paper.performance_wide().set_index(["cas", "rate"])
@@ -106,9 +104,8 @@ def verdicts(df: pd.DataFrame) -> None:
                     if x.empty:
                         continue
                     m, se = metrics.mean_se(x)
-                    tol = 2 * (se if np.isfinite(se) else 0.0) + TOL_REL * abs(pv)
-                    gaps[t] = (abs(m - pv) - tol, m)
-                    if abs(m - pv) <= tol:
+                    gaps[t] = (tolerance_gap(m, se, pv), m)
+                    if gaps[t][0] <= 0:
                         ok.append(t)
                 if ok:
                     cells.append("ok: " + ", ".join(ok))

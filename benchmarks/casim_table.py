@@ -25,6 +25,12 @@ mean_se = metrics.mean_se
 TOL_REL = 0.15   # the issue's tolerance: 2 s.e. + 15 % of the paper's value
 
 
+def tolerance_gap(mean: float, se: float, paper: float) -> float:
+    """|mean - paper| minus the tolerance 2 s.e. + 15 % of the paper's value (a missing s.e.
+    counts as 0): <= 0 is within tolerance ("ok"), > 0 outside it ("OUT")."""
+    return abs(mean - paper) - (2 * (se if np.isfinite(se) else 0.0) + TOL_REL * abs(paper))
+
+
 def with_d_tv(df: pd.DataFrame) -> pd.DataFrame:
     bins = list(metrics.ENCOUNTER_BINS)
     ref = df[df["cas"] == "nocas"].set_index(["tag", "mode", "rate", "seed"])
@@ -93,8 +99,7 @@ def print_tables(df: pd.DataFrame) -> None:
                 if not np.isfinite(pv) or not np.isfinite(mean):
                     verdict.append("-")
                     continue
-                tol = 2 * (se if np.isfinite(se) else 0.0) + TOL_REL * abs(pv)
-                verdict.append("ok" if abs(mean - pv) <= tol else "OUT")
+                verdict.append("ok" if tolerance_gap(mean, se, pv) <= 0 else "OUT")
             print(f"| {mode} | {cas} | {rate:g} | {g['seed'].nunique()} | " + " | ".join(cells)
                   + f" | {' / '.join(pvals)} | {' / '.join(verdict)} |")
 

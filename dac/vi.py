@@ -191,7 +191,7 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
         spans = list(zip(edges[:-1], edges[1:], strict=True))
         buffers = [np.zeros_like(R), np.zeros(n)], [np.empty_like(R), np.empty(n)]
 
-        def sweep(k):
+        def sweep(k, Q):   # Q is buffers[k % 2]'s q: the sweeps alternate two buffers
             (q, v), (q_out, v_out) = buffers[k % 2], buffers[(k + 1) % 2]
             args = (T.indptr, T.indices, T.data, R, q, v, discount, q_out, v_out)
             if pool is None:
@@ -200,17 +200,13 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
     else:
         bounds = np.linspace(0, T.shape[0], threads + 1).astype(int)
         blocks = [row_block(T, lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
-        state = {"Q": np.zeros_like(R)}
-
         def apply(V):
             if pool is None:
                 return T @ V
             return np.concatenate(list(pool.map(lambda block: block @ V, blocks)))
 
-        def sweep(k):
-            Q = state["Q"]
+        def sweep(k, Q):
             Q_new = R + discount * apply(Q.max(axis=0)).reshape(N_ACTIONS, n)
-            state["Q"] = Q_new
             return float(np.max(np.abs(Q_new - Q))), Q_new
 
     Q = np.zeros_like(R)
@@ -221,7 +217,7 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
                leave=False)
     sweeps = 0
     while sweeps < max_sweeps:
-        residual, Q = sweep(sweeps)
+        residual, Q = sweep(sweeps, Q)
         residual = float(residual)
         sweeps += 1
         residuals.append(residual)

@@ -14,6 +14,8 @@ from hydra._internal.core_plugins.basic_sweeper import BasicSweeper, BasicSweepe
 from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf, open_dict
 
+from dac.config import memoize_config_files
+
 
 @dataclass
 class SkipDoneSweeperConf(BasicSweeperConf):
@@ -22,6 +24,11 @@ class SkipDoneSweeperConf(BasicSweeperConf):
 
 ConfigStore.instance().store(group="hydra/sweeper", name="skip_done",
                              node=SkipDoneSweeperConf, provider="dac")
+
+# Hydra's plugin scan imports this module in every dac process that runs Hydra: from here on
+# each config file's YAML is parsed once per process (the launch-side check and
+# `all_cells_done` compose every cell of a sweep)
+memoize_config_files()
 
 
 def cell_done(sweep_config, quiet: bool = False) -> bool:
@@ -78,9 +85,8 @@ def all_cells_done(argv: list[str]) -> int:
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
 
-    from dac.config import CONF_DIR, memoize_config_files
+    from dac.config import CONF_DIR
 
-    memoize_config_files()
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
     loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(CONF_DIR)))
@@ -100,9 +106,6 @@ class SkipDoneSweeper(BasicSweeper):
 
     def setup(self, *, hydra_context, task_function, config) -> None:
         super().setup(hydra_context=hydra_context, task_function=task_function, config=config)
-        from dac.config import memoize_config_files
-
-        memoize_config_files()   # the launch-side check composes every cell
         inner = self.launcher
         loader = hydra_context.config_loader
 
