@@ -426,12 +426,12 @@ def compose_many(jobs: list[list[str]]):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         for job in jobs:
             check_group_choices(job)
-            choices = tuple(o for o in job if _is_choice(o))
+            choices = tuple(o for o in job if is_group_choice(o))
             try:
                 if choices not in refs:
                     refs[choices] = hydra_compose(config_name="config", overrides=list(choices))
                 cfg = copy.deepcopy(refs[choices])
-                for o in parser.parse_overrides([o for o in job if not _is_choice(o)]):
+                for o in parser.parse_overrides([o for o in job if not is_group_choice(o)]):
                     key = o.key_or_group
                     if o.is_delete():
                         OmegaConf.set_struct(cfg, False)
@@ -457,7 +457,7 @@ def compose_many(jobs: list[list[str]]):
 _MISSING = object()
 
 
-def _is_choice(override: str) -> bool:
+def is_group_choice(override: str) -> bool:
     """Whether `override` picks a config-group option (`mdp=small`, `experiment=smoke`)."""
     if "=" not in override:
         return False

@@ -238,30 +238,51 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
     return commands
 
 
-def all_done(cmd: list[str]) -> int:
-    """The number of cells of a `dac.run --multirun` stage command if all of them are done
-    (the command would only skip them: it is not started), else 0. Any doubt (another
-    sweeper, a config it cannot compose here) is 0: the command runs and says for itself."""
+def _artifact_cached(cmd: list[str]) -> bool:
+    """Whether a `dac.solve` or `dac.train` command would only find its artifact cached
+    (composed and validated as the command would be; any doubt: False, it runs)."""
+    from dac.checks import validate
+
+    try:
+        cfg = compose(entry.expand_all(cmd[3:]))
+        validate(cfg)
+        if cmd[2] == "dac.solve":
+            from dac.vi import table_is_cached
+            return table_is_cached(cfg)
+        from dac.correction.policy import network_is_cached
+        return network_is_cached(cfg)
+    except Exception:  # noqa: BLE001 - the command itself reports what is wrong
+        return False
+
+
+def all_done(cmd: list[str]) -> str:
+    """Why a stage command need not start, or "" if it must: a `dac.run --multirun` sweep
+    whose cells are all done (counted as its own launching process would count them), or a
+    `dac.solve` / `dac.train` whose artifact is cached and valid. Any doubt (another sweeper,
+    a config it cannot compose here) is "": the command runs and says for itself."""
+    if cmd[2:3] in (["dac.solve"], ["dac.train"]):
+        return "its artifact is cached" if _artifact_cached(cmd) else ""
     if cmd[2:4] != ["dac.run", "--multirun"]:
-        return 0
+        return ""
     from hydra_plugins.dac_sweeper.sweeper import all_cells_done
 
     try:
-        return all_cells_done(entry.expand_all(cmd[4:]))
+        done = all_cells_done(entry.expand_all(cmd[4:]))
     except Exception:  # noqa: BLE001 - the command itself reports what is wrong
-        return 0
+        return ""
+    return f"all {done} cells complete" if done else ""
 
 
 def run_stage(name: str, commands: list[list[str]], parallel: int) -> float:
-    """Run a stage's commands (up to `parallel` at once), except a sweep whose cells are all
-    done; returns its wall time in s."""
+    """Run a stage's commands (up to `parallel` at once), except those with nothing to do
+    (`all_done`); returns its wall time in s."""
     t0 = time.perf_counter()
     print(f"\n=== {name}: {len(commands)} command(s)", flush=True)
     pending = []
     for cmd in commands:
         done = all_done(cmd)
         if done:
-            print(f"$ {shlex.join(cmd[1:])}\n  all {done} cells complete: not started",
+            print(f"$ {shlex.join(cmd[1:])}\n  {done}: not started",
                   flush=True)
         else:
             pending.append(cmd)

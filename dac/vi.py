@@ -400,6 +400,14 @@ def _is_valid(path, grid: Grid) -> bool:
         return False
 
 
+def table_is_cached(cfg) -> bool:
+    """Whether the table of `cfg.mdp` is in the artifact cache and valid: what
+    `table_from_config` would load without solving (`dac.study` skips a done solve with it)."""
+    key = table_key(subtree(cfg, "mdp"))
+    path = artifact_path(cfg.paths.artifacts, "qtable", key, "npz")
+    return path.exists() and _is_valid(path, Grid.from_config(cfg.mdp.grid))
+
+
 def table_from_config(cfg, progress: bool = True, q_dtype: str = "float64") -> QTable:
     """The solved table for `cfg.mdp`, from the artifact cache or solved and cached now.
 

@@ -158,6 +158,51 @@ def test_glob_sweeps_every_cas(tmp_path):
     assert sorted(df.choice_cas) == group_options("cas")
 
 
+def test_study_starts_no_solve_or_train_whose_artifact_is_cached(tmp_path, small_outputs,
+                                                                 small_table, capsys):
+    """A solve or a training whose artifact is cached and valid (the check the command makes
+    itself) is not started; a missing, incomplete or damaged one is."""
+    import shutil
+
+    import torch
+
+    from dac.correction.network import CorrectionNet, save_network
+    from dac.correction.policy import network_path
+    from dac.study import all_done, run_stage
+
+    solve = [sys.executable, "-m", "dac.solve", "mdp=small", f"paths.outputs={small_outputs}"]
+    assert all_done(solve) == "its artifact is cached"
+    run_stage("solve", [solve], 1)
+    assert "its artifact is cached: not started" in capsys.readouterr().out
+    fresh = [*solve[:-1], f"paths.outputs={tmp_path / 'fresh'}"]
+    assert all_done(fresh) == ""                               # not solved there
+    shutil.copytree(small_outputs / "artifacts", tmp_path / "fresh" / "artifacts")
+    assert all_done(fresh) == "its artifact is cached"
+    table = next((tmp_path / "fresh" / "artifacts").rglob("*.npz"))
+    table.write_bytes(table.read_bytes()[:1000])                # damaged: solved again
+    assert all_done(fresh) == ""
+    assert all_done([*solve, "mdp.reward.w_conflict=7.0"]) == ""   # another table
+    assert all_done([*solve, "mdp.grid.rho.n=-1"]) == ""         # invalid: the command says so
+
+    train = [sys.executable, "-m", "dac.train", "experiment=correction_smoke",
+             f"paths.outputs={small_outputs}", "seed=17"]
+    cfg = compose(train[3:])
+    path = network_path(cfg)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    assert all_done(train) == ""
+    net = CorrectionNet()
+    save_network(net, path, {"complete": False})
+    assert all_done(train) == ""                                # an unfinished network
+    save_network(net, path, {"complete": True})
+    assert all_done(train) == "its artifact is cached"
+    assert all_done([*train[:-1], "seed=18"]) == ""             # another network
+    with torch.no_grad():
+        next(net.parameters())[0, 0] = float("nan")
+    save_network(net, path, {"complete": True})
+    assert all_done(train) == ""                                # a diverged one
+    path.unlink()
+
+
 def test_study_starts_no_sweep_command_whose_cells_are_all_done(tmp_path, capsys):
     """`dac.study.all_done` counts a sweep command's cells as its own launching process
     would (same expansion, same done check): all done -> the command is not started."""
@@ -167,21 +212,21 @@ def test_study_starts_no_sweep_command_whose_cells_are_all_done(tmp_path, capsys
     sweep = ["sim=airspace", "cas=nocas", "seed=0,1", *TINY, f"paths.outputs={out}",
              "sweep_id=s"]
     cmd = [sys.executable, "-m", "dac.run", "--multirun", *sweep]
-    assert all_done(cmd) == 0                     # nothing run yet
+    assert all_done(cmd) == ""                    # nothing run yet
     res = run_cli(cmd[2:])
     assert res.returncode == 0, res.stderr[-2000:]
     files = sorted((out / "multirun" / "s").rglob("airspace.parquet"))
     assert len(files) == 2
-    assert all_done(cmd) == 2
+    assert all_done(cmd) == "all 2 cells complete"
     more = [sys.executable, "-m", "dac.run", "--multirun",
             *[("seed=0,1,2" if o == "seed=0,1" else o) for o in sweep]]
-    assert all_done(more) == 0                    # a new seed: one cell to run
-    assert all_done([*cmd, "sim.dt=0.5"]) == 0    # another result (another folder)
+    assert all_done(more) == ""                   # a new seed: one cell to run
+    assert all_done([*cmd, "sim.dt=0.5"]) == ""   # another result (another folder)
     stamps = [p.stat().st_mtime_ns for p in files]
     run_stage("sweep", [cmd], 1)
     assert "all 2 cells complete: not started" in capsys.readouterr().out
     assert [p.stat().st_mtime_ns for p in files] == stamps
     files[0].unlink()
-    assert all_done(cmd) == 0                     # a lost cell: the command runs again
+    assert all_done(cmd) == ""                    # a lost cell: the command runs again
     run_stage("sweep", [cmd], 1)
     assert files[0].exists() and files[1].stat().st_mtime_ns == stamps[1]

@@ -75,6 +75,13 @@ def _is_valid(path) -> bool:
         return False
 
 
+def network_is_cached(cfg) -> bool:
+    """Whether the network of `cfg` is in the artifact cache and valid: what `load_or_train`
+    would load without training (`dac.study` skips a done training with it)."""
+    path = network_path(cfg)
+    return path.exists() and _is_valid(path)
+
+
 def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = True,
                   on_step=None) -> tuple[CorrectionNet, Path, bool]:
     """(network on cfg.device, artifact path, cached) for the correction of `cfg`.

@@ -7,6 +7,7 @@ for it, so rerunning a finished sweep only reads file metadata. The rest run as 
 `hydra/sweeper=basic`.
 """
 
+import copy
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,17 +50,55 @@ def cell_done(sweep_config, quiet: bool = False) -> bool:
     return True
 
 
+def _sweep_configs(loader, config, cells):
+    """Yield each cell's job config (`hydra` node included), as `loader.load_sweep_config`
+    would compose it. Hydra composes each distinct set of group choices once; a cell's value
+    overrides are then applied to a copy with Hydra's own `_apply_overrides_to_config`, and
+    its `hydra.overrides.task` and `hydra.job.override_dirname` set as Hydra sets them, so a
+    sweep over seeds, rates and knobs composes once per CAS (tests/test_sweeper_compose.py
+    checks the two agree). A cell the shortcut cannot take is composed in full."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra._internal.config_loader_impl import get_overrides_dirname
+
+    from dac.config import is_group_choice
+
+    parser = OverridesParser.create()
+    refs: dict[tuple, object] = {}
+    for overrides in cells:
+        overrides = list(overrides)
+        choices = tuple(o for o in overrides if is_group_choice(o))
+        try:
+            parsed = parser.parse_overrides(overrides)
+            if any(o.is_hydra_override() for o in parsed):
+                raise ValueError("a hydra override in a cell")
+            if choices not in refs:
+                refs[choices] = loader.load_sweep_config(config, list(choices))
+            cfg = copy.deepcopy(refs[choices])
+            values = [o for o in parsed if not is_group_choice(o.input_line)]
+            ConfigLoaderImpl._apply_overrides_to_config(values, cfg)
+            cfg.hydra.overrides.task = overrides
+            dirname = cfg.hydra.job.config.override_dirname
+            cfg.hydra.job.override_dirname = get_overrides_dirname(
+                overrides=parsed, kv_sep=dirname.kv_sep, item_sep=dirname.item_sep,
+                exclude_keys=dirname.exclude_keys)
+            OmegaConf.copy_cache(from_config=config, to_config=cfg)
+        except Exception:  # noqa: BLE001 - composed in full, as the job will be
+            cfg = loader.load_sweep_config(config, overrides)
+        yield overrides, cfg
+
+
 def _pending(loader, config, cells, initial_job_idx: int = 0, quiet: bool = False,
              first_only: bool = False) -> list:
     """The cells (override lists) of a batch whose job folder holds no complete result,
-    each composed as the job would be (`cell_done`); with `first_only`, up to the first."""
+    each composed as the job would be (`_sweep_configs`, `cell_done`); with `first_only`,
+    up to the first."""
     from hydra.core.hydra_config import HydraConfig
 
     saved = HydraConfig.instance().cfg
     pending = []
     try:
-        for idx, overrides in enumerate(cells):
-            cfg = loader.load_sweep_config(config, list(overrides))
+        for idx, (overrides, cfg) in enumerate(_sweep_configs(loader, config, cells)):
             with open_dict(cfg):
                 cfg.hydra.job.id = f"check_{initial_job_idx + idx}"
                 cfg.hydra.job.num = initial_job_idx + idx
@@ -73,12 +112,10 @@ def _pending(loader, config, cells, initial_job_idx: int = 0, quiet: bool = Fals
     return pending
 
 
-def all_cells_done(argv: list[str]) -> int:
-    """How many cells the `dac.run --multirun` command line `argv` (its overrides) has if
-    every one is done, found as that command's launching process would find them (the same
-    sweep expansion, the same `cell_done`), else 0 (it stops at the first cell not done):
-    `dac.study` does not start a command whose cells are all done. 0 as well where the
-    command would not use Hydra's basic sweeper (as `with_skip_done` decides)."""
+def sweep_cells(argv: list[str]):
+    """(loader, master config, cells) of the `dac.run --multirun` command line `argv` (its
+    overrides), as that command's launching process finds them: the same master config, the
+    same sweep expansion."""
     from hydra._internal.config_loader_impl import ConfigLoaderImpl
     from hydra._internal.utils import create_config_search_path
     from hydra.core.global_hydra import GlobalHydra
@@ -92,12 +129,22 @@ def all_cells_done(argv: list[str]) -> int:
     loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(CONF_DIR)))
     config = loader.load_configuration("config", overrides=list(argv),
                                        run_mode=RunMode.MULTIRUN)
-    if config.hydra.runtime.choices.get("hydra/sweeper") not in ("basic", "skip_done"):
-        return 0
     task = [o for o in argv if not o.lstrip("+~").startswith("hydra")]
     params = [f"{k}={v}" for k, v in (config.hydra.sweeper.get("params") or {}).items()]
     parsed = OverridesParser.create().parse_overrides(params + task)
     cells = [c for batch in BasicSweeper.split_arguments(parsed, None) for c in batch]
+    return loader, config, cells
+
+
+def all_cells_done(argv: list[str]) -> int:
+    """How many cells the `dac.run --multirun` command line `argv` (its overrides) has if
+    every one is done, found as that command's launching process would find them (the same
+    sweep expansion, the same `cell_done`), else 0 (it stops at the first cell not done):
+    `dac.study` does not start a command whose cells are all done. 0 as well where the
+    command would not use Hydra's basic sweeper (as `with_skip_done` decides)."""
+    loader, config, cells = sweep_cells(argv)
+    if config.hydra.runtime.choices.get("hydra/sweeper") not in ("basic", "skip_done"):
+        return 0
     return 0 if _pending(loader, config, cells, quiet=True, first_only=True) else len(cells)
 
 
