@@ -318,7 +318,10 @@ def plot_frontiers(summary, fronts, defaults: dict, tuned, figures) -> None:
     handles, labels = axes[0][0].get_legend_handles_labels()
     marks = [plt.Line2D([], [], ls="none", marker=m, color="0.3", mfc=fc, ms=ms)
              for m, fc, ms in (("o", "none", 9), ("*", "0.3", 12), ("x", "0.3", 9))]
+    # as many legend columns as the panels' width holds (a wider legend widens the figure)
+    n_items = len(labels) + 3
     fig.legend(handles + marks, labels + ["default setting", "tuned (held-out seeds)",
-                                          "paper"], loc="lower center",
-               ncol=min(len(labels) + 3, 9), bbox_to_anchor=(0.5, -0.1), fontsize=9)
+                                          "paper"], loc="upper center",
+               ncol=min(n_items, 9, max(3, 2 * len(rates) + 1)), bbox_to_anchor=(0.5, 0.0),
+               fontsize=9)
     plotting.save_figure(fig, "frontier", figures)
