@@ -112,6 +112,47 @@ def _z(better: float, worse: float, se_a: float, se_b: float) -> float:
     return gap / se
 
 
+# a gap counts when it is at least this many pooled standard errors (the comparison table's
+# verdict against the tuned baseline)
+Z_CLEAR = 2.0
+
+
+def versus(row: dict, base: dict) -> dict:
+    """How `row` (a comparison point: means and s.e.) stands against `base` (the tuned
+    baseline at the same rate and mode): `z_nmac` (> 0: `row` is safer), `z_route` (> 0:
+    `row`'s route is shorter), each its gap over the pooled s.e., and `versus` in words, a
+    gap counting when |z| >= Z_CLEAR: "dominates", "dominated", "safer, longer",
+    "shorter, less safe", "as safe, shorter", "as short, safer", "as safe, longer",
+    "as short, less safe" or "no clear difference"."""
+    z_nmac = _z(row[Y], base[Y], row[f"{Y}_se"], base[f"{Y}_se"])
+    z_route = _z(row[X], base[X], row[f"{X}_se"], base[f"{X}_se"])
+    if math.isnan(z_nmac) or math.isnan(z_route):
+        return {"z_nmac": z_nmac, "z_route": z_route, "versus": ""}
+    sign = [0 if abs(z) < Z_CLEAR else (1 if z > 0 else -1) for z in (z_nmac, z_route)]
+    words = {(1, 1): "dominates", (-1, -1): "dominated", (1, -1): "safer, longer",
+             (-1, 1): "shorter, less safe", (0, 1): "as safe, shorter",
+             (1, 0): "as short, safer", (0, -1): "as safe, longer",
+             (-1, 0): "as short, less safe", (0, 0): "no clear difference"}
+    return {"z_nmac": z_nmac, "z_route": z_route, "versus": words[tuple(sign)]}
+
+
+def against_tuned(comparison: pd.DataFrame, base_cas: str = "vicas_multi") -> pd.DataFrame:
+    """`comparison` with `versus`'s columns for every row against the tuned `base_cas` of its
+    rate and mode (blank where that rate has no tuned row, and on the tuned row itself)."""
+    if comparison.empty or "rule" not in comparison:
+        return comparison
+    tuned = comparison["row"].str.endswith(", tuned") & (comparison["cas"] == base_cas)
+    out = []
+    for _, r in comparison.iterrows():
+        base = comparison[tuned & (comparison["mode"] == r["mode"])
+                          & (comparison["rate"] == r["rate"])]
+        if base.empty or (tuned[r.name]):
+            out.append({"z_nmac": math.nan, "z_route": math.nan, "versus": ""})
+        else:
+            out.append(versus(r.to_dict(), base.iloc[0].to_dict()))
+    return pd.concat([comparison, pd.DataFrame(out, index=comparison.index)], axis=1)
+
+
 def dominance(fronts: pd.DataFrame, a: str, b: str, mode: str = "default") -> pd.DataFrame:
     """Per rate: does CAS `a`'s frontier dominate CAS `b`'s?
 
@@ -255,6 +296,7 @@ def report(root, figures=None) -> dict[str, pd.DataFrame]:
             comp += [{"row": f"{plotting.cas_label(r['cas'])}, tuned", **r}
                      for r in s.merge(picked, on=["cas", "rate", "knob"]).to_dict("records")]
     tt_root = root / "tuned_table" / "airspace"
+    tt = None
     if tt_root.is_dir():
         tt_grids = {c: {"cas.w_c": []} for c in fr["tuned_table_cas"]}
         tt = knob_summary(knob_rows(analysis.load_kind(tt_root, "airspace", verbose=False),
@@ -266,19 +308,21 @@ def report(root, figures=None) -> dict[str, pd.DataFrame]:
         comparison = comparison.sort_values(["mode", "rate"], kind="stable",
                                             key=lambda c: c != "default" if c.name == "mode"
                                             else c)
-    out["comparison"] = comparison
+    out["comparison"] = against_tuned(comparison)
     if figures is not None:
         for name in ("frontier", "dominance", "tuned", "comparison"):
             if name in out and not out[name].empty:
                 plotting.save_table(out[name], "frontier" if name == "frontier"
                                     else f"frontier_{name}", figures)
-        plot_frontiers(summary, fronts, fr["defaults"], tuned, figures)
+        plot_frontiers(summary, fronts, fr["defaults"], tuned, figures, tuned_table=tt)
     return out
 
 
-def plot_frontiers(summary, fronts, defaults: dict, tuned, figures) -> None:
+def plot_frontiers(summary, fronts, defaults: dict, tuned, figures, tuned_table=None) -> None:
     """One panel per rate: each CAS's frontier (mean +/- s.e.), its default setting (open
-    circle), its tuned setting (star) and the paper's point (cross); log axes."""
+    circle), its tuned setting (star), the paper's point (cross) and, where given, the
+    corrected CAS retrained on the tuned table (`tuned_table`: a knob summary; diamond);
+    log axes."""
     import matplotlib.pyplot as plt
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter, ScalarFormatter
 
@@ -302,6 +346,10 @@ def plot_frontiers(summary, fronts, defaults: dict, tuned, figures) -> None:
                 ax.plot(t[X], t[Y], "*", color=color, ms=14, mec="k", mew=0.6)
             p = ref[(ref["cas"] == cas) & (ref["rate"] == rate)]
             ax.plot(p[X], p[Y], "x", color=color, ms=9, mew=2)
+            if tuned_table is not None:
+                t = tuned_table[(tuned_table["cas"] == cas) & (tuned_table["rate"] == rate)]
+                ax.errorbar(t[X], t[Y], xerr=t[f"{X}_se"], yerr=t[f"{Y}_se"], fmt="D",
+                            color=color, ms=8, mec="k", mew=0.6, capsize=2)
         ax.set_xscale("log")
         ax.set_yscale("log")
         lo, hi = ax.get_xlim()
@@ -316,12 +364,15 @@ def plot_frontiers(summary, fronts, defaults: dict, tuned, figures) -> None:
         ax.set_xlabel("Normalized route length")
     axes[0][0].set_ylabel("NMAC / flight hour (×10⁻³)")
     handles, labels = axes[0][0].get_legend_handles_labels()
+    shapes = [("o", "none", 9, "default setting"), ("*", "0.3", 12, "tuned (held-out seeds)"),
+              ("x", "0.3", 9, "paper")]
+    if tuned_table is not None and not tuned_table.empty:
+        shapes.append(("D", "0.3", 7, "corrected, on the tuned table"))
     marks = [plt.Line2D([], [], ls="none", marker=m, color="0.3", mfc=fc, ms=ms)
-             for m, fc, ms in (("o", "none", 9), ("*", "0.3", 12), ("x", "0.3", 9))]
+             for m, fc, ms, _ in shapes]
     # as many legend columns as the panels' width holds (a wider legend widens the figure)
-    n_items = len(labels) + 3
-    fig.legend(handles + marks, labels + ["default setting", "tuned (held-out seeds)",
-                                          "paper"], loc="upper center",
+    n_items = len(labels) + len(shapes)
+    fig.legend(handles + marks, labels + [name for *_, name in shapes], loc="upper center",
                ncol=min(n_items, 9, max(3, 2 * len(rates) + 1)), bbox_to_anchor=(0.5, 0.0),
                fontsize=9)
     plotting.save_figure(fig, "frontier", figures)

@@ -221,3 +221,41 @@ def test_report_sets_the_casim_comparison_beside_ours(tmp_path):
         assert both.loc["casim", "nmac_paper"] == pytest.approx(
             both.loc["default", "nmac_paper"] + 10.0), row
         assert both.loc["casim", "knob"] == both.loc["default", "knob"]
+
+
+def _point(nmac, route, se_n=0.1, se_r=0.01, **kw):
+    return {"nmac_paper": nmac, "nmac_paper_se": se_n, "route_len_norm": route,
+            "route_len_norm_se": se_r, **kw}
+
+
+@pytest.mark.parametrize("nmac, route, words", [
+    (1.0, 1.10, "dominates"), (3.0, 1.30, "dominated"), (1.0, 1.30, "safer, longer"),
+    (3.0, 1.10, "shorter, less safe"), (2.1, 1.10, "as safe, shorter"),
+    (1.0, 1.21, "as short, safer"), (2.1, 1.30, "as safe, longer"),
+    (3.0, 1.19, "as short, less safe"), (1.9, 1.21, "no clear difference")])
+def test_versus_by_hand(nmac, route, words):
+    """Against a base at NMAC 2.0 / route 1.2 (s.e. 0.1 / 0.01 on both sides, so a pooled
+    s.e. of 0.1414 / 0.01414): gaps of 1.0 and 0.1 are 7.07 s.e. (clear), 0.1 and 0.01 are
+    0.71 s.e. (not)."""
+    got = pareto.versus(_point(nmac, route), _point(2.0, 1.2))
+    assert got["versus"] == words
+    assert got["z_nmac"] == pytest.approx((2.0 - nmac) / math.hypot(0.1, 0.1))
+    assert got["z_route"] == pytest.approx((1.2 - route) / math.hypot(0.01, 0.01))
+
+
+def test_against_tuned_compares_within_a_rate_and_mode():
+    rows = pd.DataFrame([
+        {"row": "VICASMulti, tuned", "cas": "vicas_multi", "mode": "default", "rate": 20,
+         "rule": "r", **_point(2.0, 1.2)},
+        {"row": "CorrectedClosest, the tuned table", "cas": "corrected_closest",
+         "mode": "default", "rate": 20, "rule": None, **_point(1.0, 1.1)},
+        {"row": "VICASMulti, tuned", "cas": "vicas_multi", "mode": "casim", "rate": 20,
+         "rule": "r", **_point(0.5, 1.0)},
+        {"row": "CorrectedClosest, the tuned table", "cas": "corrected_closest",
+         "mode": "default", "rate": 60, "rule": None, **_point(1.0, 1.1)},
+        {"row": "MVP, tuned", "cas": "mvp", "mode": "casim", "rate": 20, "rule": "r",
+         **_point(0.9, 1.5, se_n=0.0, se_r=0.0)}])
+    out = pareto.against_tuned(rows)
+    assert list(out["versus"]) == ["", "dominates", "", "", "dominated"]
+    assert out["z_route"].iloc[4] == pytest.approx(-0.5 / 0.01)
+    assert math.isnan(out["z_nmac"].iloc[3])      # no tuned VICASMulti at rate 60
