@@ -153,6 +153,34 @@ def against_tuned(comparison: pd.DataFrame, base_cas: str = "vicas_multi") -> pd
     return pd.concat([comparison, pd.DataFrame(out, index=comparison.index)], axis=1)
 
 
+def against_frontier(comparison: pd.DataFrame, fronts: pd.DataFrame,
+                     base_cas: str = "vicas_multi") -> pd.DataFrame:
+    """`comparison` with `frontier_versus`: for each row of another CAS, where it stands
+    against `base_cas`'s whole frontier at its rate and mode (in the means): "dominated by
+    <knob> (z ...)" (of the frontier points that dominate it, the one with the strongest
+    evidence, the larger of its two z-scores as in `dominance`), or "not dominated,
+    dominates N of M" (the frontier points the row weakly dominates)."""
+    if comparison.empty:
+        return comparison
+    words = []
+    for _, r in comparison.iterrows():
+        f = fronts[(fronts["cas"] == base_cas) & (fronts["mode"] == r["mode"])
+                   & (fronts["rate"] == r["rate"])]
+        if r["cas"] == base_cas or f.empty:
+            words.append("")
+            continue
+        dom = f[(f[X] <= r[X]) & (f[Y] <= r[Y])]
+        if dom.empty:
+            n = int(((f[X] >= r[X]) & (f[Y] >= r[Y])).sum())
+            words.append(f"not dominated, dominates {n} of {len(f)}")
+            continue
+        zs = [max(_z(p[Y], r[Y], p[f"{Y}_se"], r[f"{Y}_se"]),
+                  _z(p[X], r[X], p[f"{X}_se"], r[f"{X}_se"])) for _, p in dom.iterrows()]
+        best = int(np.nanargmax(zs)) if not np.isnan(zs).all() else 0
+        words.append(f"dominated by {dom.iloc[best]['knob']} (z {zs[best]:.1f})")
+    return comparison.assign(frontier_versus=words)
+
+
 def dominance(fronts: pd.DataFrame, a: str, b: str, mode: str = "default") -> pd.DataFrame:
     """Per rate: does CAS `a`'s frontier dominate CAS `b`'s?
 
@@ -308,7 +336,7 @@ def report(root, figures=None) -> dict[str, pd.DataFrame]:
         comparison = comparison.sort_values(["mode", "rate"], kind="stable",
                                             key=lambda c: c != "default" if c.name == "mode"
                                             else c)
-    out["comparison"] = against_tuned(comparison)
+    out["comparison"] = against_frontier(against_tuned(comparison), fronts)
     if figures is not None:
         for name in ("frontier", "dominance", "tuned", "comparison"):
             if name in out and not out[name].empty:

@@ -259,3 +259,22 @@ def test_against_tuned_compares_within_a_rate_and_mode():
     assert list(out["versus"]) == ["", "dominates", "", "", "dominated"]
     assert out["z_route"].iloc[4] == pytest.approx(-0.5 / 0.01)
     assert math.isnan(out["z_nmac"].iloc[3])      # no tuned VICASMulti at rate 60
+
+
+def test_against_frontier_by_hand():
+    """VICASMulti's frontier at rate 20: (route 1.1, NMAC 3), (1.2, 2), (1.4, 1); s.e. 0.5 on
+    NMAC and 0.01 on route on every point (pooled: 0.707 and 0.01414)."""
+    fronts = _summary("vicas_multi", 20, [(1.1, 3.0), (1.2, 2.0), (1.4, 1.0)])
+    rows = pd.DataFrame([
+        # behind (1.2, 2) and (1.1, 3): the stronger evidence is (1.1, 3)'s route gap
+        {"row": "x", "cas": "corrected_closest", "mode": "default", "rate": 20,
+         **_point(3.5, 1.3, se_n=0.5)},
+        # beyond the frontier: it dominates (1.2, 2) and (1.4, 1)
+        {"row": "y", "cas": "corrected_closest", "mode": "default", "rate": 20,
+         **_point(1.0, 1.15, se_n=0.5)},
+        {"row": "z", "cas": "vicas_multi", "mode": "default", "rate": 20, **_point(2, 1.2)},
+        {"row": "w", "cas": "mvp", "mode": "casim", "rate": 20, **_point(9, 1.5)}])
+    out = pareto.against_frontier(rows, fronts)
+    z = max((3.5 - 3.0) / math.hypot(0.5, 0.5), (1.3 - 1.1) / math.hypot(0.01, 0.01))
+    assert list(out["frontier_versus"]) == [
+        f"dominated by k=0 (z {z:.1f})", "not dominated, dominates 2 of 3", "", ""]
