@@ -98,10 +98,13 @@ def skip(message: str) -> None:
 
 def route_ticks(lo: float, hi: float) -> list[float]:
     """Ticks of a log route-length axis spanning [lo, hi]: 1.1-1.3 only on a narrow span
-    (over a 2.5x span they would print on top of each other)."""
+    (over a 2.5x span they would print on top of each other), and neither 1.5 nor 8 over a 6x
+    span (the labels "8.0" and "10.0" overlap on a panel a few inches wide)."""
     fine = (1.0, 1.1, 1.2, 1.3, 1.5, 2, 3, 5, 8, 10, 20)
     coarse = (1.0, 1.5, 2, 3, 5, 8, 10, 20)
-    return [t for t in (fine if hi <= 2.5 * lo else coarse) if lo <= t <= hi]
+    wide = (1.0, 2, 3, 5, 10, 20)
+    ticks = fine if hi <= 2.5 * lo else coarse if hi <= 6 * lo else wide
+    return [t for t in ticks if lo <= t <= hi]
 
 
 def setup_plots() -> None:

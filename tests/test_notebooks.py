@@ -397,7 +397,8 @@ def test_variants_and_repeats(tmp_path):
     assert df.set_index("variant").loc["cas.w_c=0.05", "nmac_paper"] == 3.0
 
 
-@pytest.mark.parametrize("lo, hi", [(1.0, 1.9), (1.05, 2.4), (1.0, 10.0), (1.3, 9.0)])
+@pytest.mark.parametrize("lo, hi", [(1.0, 1.9), (1.05, 2.4), (1.0, 10.0), (1.3, 9.0),
+                                    (1.0, 10.5), (1.1, 5.0)])
 def test_route_ticks_stay_in_range_and_spaced(lo, hi):
     """Log route-length ticks: inside [lo, hi], and on a log axis never closer than ~4 %
     of its span (1.1, 1.2, 1.3 overlap on a 10x axis; they are the ticks of a narrow one)."""
@@ -409,6 +410,8 @@ def test_route_ticks_stay_in_range_and_spaced(lo, hi):
     assert gaps.min() > 0.04
     if hi <= 2.5 * lo:
         assert any(1.0 < t < 1.5 for t in ticks)
+    if hi > 6 * lo:   # a wide axis: labels like "8.0" and "10.0" need more than 4 % apart
+        assert min(b / a for a, b in zip(ticks, ticks[1:])) >= 1.5
 
 
 def test_reward_grid_keeps_the_simulator_modes_apart(tmp_path):
