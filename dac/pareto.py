@@ -153,6 +153,17 @@ def against_tuned(comparison: pd.DataFrame, base_cas: str = "vicas_multi") -> pd
     return pd.concat([comparison, pd.DataFrame(out, index=comparison.index)], axis=1)
 
 
+def _dominating(points: pd.DataFrame, q) -> tuple[pd.DataFrame, np.ndarray]:
+    """The rows of `points` that weakly dominate point `q` in the means, and each one's
+    evidence: the larger of its two z-scores (NMAC and route gaps over their pooled s.e.;
+    NaN where an s.e. is unknown)."""
+    dom = points[(points[X] <= q[X]) & (points[Y] <= q[Y])]
+    zs = np.array([max(_z(p[Y], q[Y], p[f"{Y}_se"], q[f"{Y}_se"]),
+                       _z(p[X], q[X], p[f"{X}_se"], q[f"{X}_se"]))
+                   for _, p in dom.iterrows()])
+    return dom, zs
+
+
 def against_frontier(comparison: pd.DataFrame, fronts: pd.DataFrame,
                      base_cas: str = "vicas_multi") -> pd.DataFrame:
     """`comparison` with `frontier_versus`: for each row of another CAS, where it stands
@@ -169,13 +180,11 @@ def against_frontier(comparison: pd.DataFrame, fronts: pd.DataFrame,
         if r["cas"] == base_cas or f.empty:
             words.append("")
             continue
-        dom = f[(f[X] <= r[X]) & (f[Y] <= r[Y])]
+        dom, zs = _dominating(f, r)
         if dom.empty:
             n = int(((f[X] >= r[X]) & (f[Y] >= r[Y])).sum())
             words.append(f"not dominated, dominates {n} of {len(f)}")
             continue
-        zs = [max(_z(p[Y], r[Y], p[f"{Y}_se"], r[f"{Y}_se"]),
-                  _z(p[X], r[X], p[f"{X}_se"], r[f"{X}_se"])) for _, p in dom.iterrows()]
         best = int(np.nanargmax(zs)) if not np.isnan(zs).all() else 0
         words.append(f"dominated by {dom.iloc[best]['knob']} (z {zs[best]:.1f})")
     return comparison.assign(frontier_versus=words)
@@ -199,14 +208,10 @@ def dominance(fronts: pd.DataFrame, a: str, b: str, mode: str = "default") -> pd
         pa, pb = fa[fa["rate"] == rate], fb[fb["rate"] == rate]
         covered, evidence = 0, []
         for _, q in pb.iterrows():
-            dom = pa[(pa[X] <= q[X]) & (pa[Y] <= q[Y])]
+            dom, zs = _dominating(pa, q)
             if dom.empty:
                 continue
             covered += 1
-            # per dominating point the larger of its two z-scores; NaN where an s.e. is unknown
-            zs = np.array([max(_z(p[Y], q[Y], p[f"{Y}_se"], q[f"{Y}_se"]),
-                               _z(p[X], q[X], p[f"{X}_se"], q[f"{X}_se"]))
-                           for _, p in dom.iterrows()])
             evidence.append(math.nan if np.isnan(zs).any() else float(zs.max()))
         full = covered == len(pb) and len(pb) > 0
         weakest = math.nan if not full or np.isnan(evidence).any() else float(min(evidence))

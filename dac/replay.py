@@ -321,14 +321,11 @@ def missing_artifacts(overrides: list[str]) -> str:
     """Why the run of `overrides` cannot fly without building something first (its Q table
     or correction network is not in the artifact cache); "" when it can."""
     from dac import results
-    from dac.artifacts import artifact_path
-    from dac.config import subtree
-    from dac.vi import table_key
+    from dac.vi import table_path
 
     cfg = compose(list(overrides))
     if results.flies_table(cfg):
-        path = artifact_path(cfg.paths.artifacts, "qtable", table_key(subtree(cfg, "mdp")),
-                             "npz")
+        path = table_path(cfg)
         if not path.exists():
             return f"no solved table at {path} (python -m dac.solve)"
     if results.flies_network(cfg):

@@ -13,6 +13,7 @@ import json
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
@@ -200,6 +201,7 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
     else:
         bounds = np.linspace(0, T.shape[0], threads + 1).astype(int)
         blocks = [row_block(T, lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
+
         def apply(V):
             if pool is None:
                 return T @ V
@@ -400,11 +402,15 @@ def _is_valid(path, grid: Grid) -> bool:
         return False
 
 
+def table_path(cfg) -> Path:
+    """Where the artifact cache keeps the table of `cfg.mdp`."""
+    return artifact_path(cfg.paths.artifacts, "qtable", table_key(subtree(cfg, "mdp")), "npz")
+
+
 def table_is_cached(cfg) -> bool:
     """Whether the table of `cfg.mdp` is in the artifact cache and valid: what
     `table_from_config` would load without solving (`dac.study` skips a done solve with it)."""
-    key = table_key(subtree(cfg, "mdp"))
-    path = artifact_path(cfg.paths.artifacts, "qtable", key, "npz")
+    path = table_path(cfg)
     return path.exists() and _is_valid(path, Grid.from_config(cfg.mdp.grid))
 
 
@@ -412,11 +418,10 @@ def table_from_config(cfg, progress: bool = True, q_dtype: str = "float64") -> Q
     """The solved table for `cfg.mdp`, from the artifact cache or solved and cached now.
 
     `q_dtype`: how the returned table stores Q for lookups (the artifact is float64 always)."""
-    mdp_dict = subtree(cfg, "mdp")
-    key = table_key(mdp_dict)
+    key = table_key(subtree(cfg, "mdp"))
     grid = Grid.from_config(cfg.mdp.grid)
     model = PairwiseModel.from_config(cfg.mdp, grid.rho_max)
-    path = artifact_path(cfg.paths.artifacts, "qtable", key, "npz")
+    path = table_path(cfg)
     backend = check_backend(str(cfg.get("backend", "numba")))
     check_q_dtype(q_dtype)
     solved = {}

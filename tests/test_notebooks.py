@@ -411,7 +411,7 @@ def test_route_ticks_stay_in_range_and_spaced(lo, hi):
     if hi <= 2.5 * lo:
         assert any(1.0 < t < 1.5 for t in ticks)
     if hi > 6 * lo:   # a wide axis: labels like "8.0" and "10.0" need more than 4 % apart
-        assert min(b / a for a, b in zip(ticks, ticks[1:])) >= 1.5
+        assert min(b / a for a, b in zip(ticks, ticks[1:], strict=False)) >= 1.5
 
 
 def test_reward_grid_keeps_the_simulator_modes_apart(tmp_path):

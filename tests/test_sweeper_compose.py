@@ -42,7 +42,7 @@ def _composed_by_hydra_and_by_the_shortcut(argv):
 def test_the_shortcut_composes_what_hydra_composes(argv):
     cells, fast, full, calls = _composed_by_hydra_and_by_the_shortcut(argv)
     assert len(cells) == len(fast) == len(full) >= 2
-    for cell, (overrides, got), want in zip(cells, fast, full):
+    for cell, (overrides, got), want in zip(cells, fast, full, strict=True):
         assert overrides == list(cell)
         assert OmegaConf.to_container(got) == OmegaConf.to_container(want), cell
         assert got.hydra.job.override_dirname == want.hydra.job.override_dirname

@@ -57,9 +57,8 @@ def _sweep_configs(loader, config, cells):
     its `hydra.overrides.task` and `hydra.job.override_dirname` set as Hydra sets them, so a
     sweep over seeds, rates and knobs composes once per CAS (tests/test_sweeper_compose.py
     checks the two agree). A cell the shortcut cannot take is composed in full."""
-    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra._internal.config_loader_impl import get_overrides_dirname
 
     from dac.config import is_group_choice
 
