@@ -35,10 +35,6 @@ from dac.kernels import (
 )
 from dac.mdp import N_ACTIONS
 
-# ownships per block (each block allocates its scratch arrays once)
-BLOCK = 64
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
 def cell_grid(xy, cell):
     """Aircraft bucketed into square cells of side >= `cell` (m) over their bounding box.
@@ -139,18 +135,63 @@ def _interp3(q, r0, r1, r2, lo, hi, sp, nn, per, strides):
     return acc
 
 
+def row_floors(q, nn, strides) -> tuple[np.ndarray, np.ndarray]:
+    """The least Q value (over actions) of each interpolation cell of a 3-axis table, over
+    its (rho, psi) corners whatever theta (n_rho, n_psi), and over its (rho, theta, psi)
+    corners (n_rho, n_theta, n_psi): the bounds `airspace_advice` skips intruders with. Cell
+    (i, j, k) spans nodes i..i+1 (the last rho cell: its node alone), j..j+1 and k..k+1
+    (periodic angles wrap)."""
+    n0, n1, n2 = (int(v) for v in nn)
+    s0, s1, s2 = (int(v) for v in strides)
+    rows = (np.arange(n0)[:, None, None] * s0 + np.arange(n1)[None, :, None] * s1
+            + np.arange(n2)[None, None, :] * s2)
+    node = q[rows].min(axis=3)                                     # (n0, n1, n2)
+    up = np.minimum(node, np.concatenate([node[1:], node[-1:]]))   # rho i and i + 1
+    up = np.minimum(up, np.roll(up, -1, axis=1))                   # theta j and j + 1
+    cell3 = np.minimum(up, np.roll(up, -1, axis=2))                # psi k and k + 1
+    return np.ascontiguousarray(cell3.min(axis=1)), np.ascontiguousarray(cell3)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _floor_cell(xi, lo, sp, n, per):
+    """The `row_floors` cell on one axis whose nodes include every node `bracket` can give
+    xi: floor((xi - lo) / sp), clamped to the last cell (a non-periodic axis: its last
+    interval). Snapping moves xi at most to the node above, which the cell holds."""
+    if per:
+        c = int(math.floor(xi / sp))   # `bracket` wraps from 0
+        return min(max(c, 0), n - 1)
+    c = int(math.floor((xi - lo) / sp))
+    return min(max(c, 0), n - 2)
+
+
+# the sensing scan's cells per sensing range (min and closest fusions)
+SCAN_CELLS = 3
+
+# an intruder is skipped only if its floor exceeds the fused row's largest value by this much
+# (relative): far above the rounding of an 8-corner interpolation (about 1e-15)
+FLOOR_MARGIN = 1e-9
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, sp, nn, per,
-                    strides, rho_max, q_term, fusion, coc):
-    """One step of a table CAS over all n aircraft: (counts, close, fused, advisory, nearest).
+                    strides, rho_max, q_term, fusion, coc, floor2, floor3):
+    """One step of a table CAS over all n aircraft: (counts, close, fused, advisory, nearest,
+    rows).
 
     xy (n, 2) m, heading (n,) rad, speed (n,) m/s. counts (n,): intruders each aircraft
     senses (range <= sensing_range); close (k, 2): the pairs i < j closer than nmac_radius,
     by i then j; fused (n, 6): the fused Q row (fusion 0 = min over intruders, 1 = sum,
     2 = the nearest intruder's row, first on a tie); advisory (n,): its argmax (first on
     ties), `coc` for an aircraft that senses nobody; nearest (n,): each aircraft's nearest
-    sensed intruder (-1 for none; on an exact tie of ranges, the first found). The grid
-    arrays are those of `kernels.axis_arrays` (a 3-axis grid reads states' first three columns).
+    sensed intruder (-1 for none; on an exact tie of ranges, the first found); rows (n,): the
+    intruder rows each aircraft interpolated or took from `q_term`. The grid arrays are those
+    of `kernels.axis_arrays` (a 3-axis grid reads states' first three columns).
+
+    Each ownship first lists its sensed intruders, then fuses their rows. The min fusion
+    starts from the nearest intruder and skips an intruder whose cell floor (`row_floors`:
+    floor2 from its rho and psi before the atan2, then floor3 with its theta; (0, 0) and
+    (0, 0, 0) arrays: never skip) exceeds every value of the fused row so far: none of its
+    values could lower the min, so the fused row is bit for bit the one without skipping.
     """
     n = xy.shape[0]
     counts = np.zeros(n, dtype=np.int64)
@@ -158,77 +199,116 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
     fused = np.zeros((n, N_ACTIONS))
     adv = np.full(n, coc, dtype=np.int64)
     nearest = np.full(n, -1, dtype=np.int64)
+    rows = np.zeros(n, dtype=np.int64)
     if n == 0:
-        return counts, np.empty((0, 2), dtype=np.int64), fused, adv, nearest
-    ncx, ncy, size, x0, y0, start, members = cell_grid(xy, sensing_range)
-    n_blocks = (n + BLOCK - 1) // BLOCK
+        return counts, np.empty((0, 2), dtype=np.int64), fused, adv, nearest, rows
+    # cells a third of the sensing range wide, and only those that reach within it, hold
+    # about half the candidates of 3 x 3 range-wide cells; the sum keeps range-wide cells,
+    # whose visiting order is the order its rows were always added in
+    ncx, ncy, size, x0, y0, start, members = cell_grid(
+        xy, sensing_range if fusion == 1 else sensing_range / SCAN_CELLS)
+    reach = int(math.ceil(sensing_range / size))
     three = lo.shape[0] == 3
+    use_floor = three and fusion == 0 and floor2.shape[0] == nn[0]
     far = sensing_range * sensing_range * (1.0 + 1e-9)
-    for b in range(n_blocks):
-        idx = np.empty(MAX_CORNERS, dtype=np.int64)
-        w = np.empty(MAX_CORNERS)
-        x = np.empty(5)
-        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-            xi, yi, hi_ = xy[i, 0], xy[i, 1], heading[i]
-            cx = min(int((xi - x0) / size), ncx - 1)
-            cy = min(int((yi - y0) / size), ncy - 1)
-            c = 0
-            nc = 0
-            best = math.inf
-            near = math.inf
-            f0 = f1 = f2 = f3 = f4 = f5 = 0.0
-            for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
-                for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-                    g = gx * ncy + gy
-                    for t in range(start[g], start[g + 1]):
-                        j = members[t]
-                        if j == i:
-                            continue
-                        dx = xy[j, 0] - xi
-                        dy = xy[j, 1] - yi
-                        if dx * dx + dy * dy > far:   # surely out of range: skip the hypot
-                            continue
-                        rho = math.hypot(dx, dy)
-                        if rho > sensing_range:
-                            continue
-                        if rho < near:
-                            near = rho
-                            nearest[i] = j
-                        if j > i and rho < nmac_radius:
-                            nc += 1
-                        if fusion == 2 and not rho < best:
-                            c += 1
-                            continue
-                        if rho > rho_max:
-                            a0, a1, a2 = q_term[0], q_term[1], q_term[2]
-                            a3, a4, a5 = q_term[3], q_term[4], q_term[5]
-                        elif three:
-                            a0, a1, a2, a3, a4, a5 = _interp3(
-                                q, rho, wrap_2pi_diff(math.atan2(dy, dx) - hi_),
-                                wrap_2pi_diff(heading[j] - hi_), lo, hi, sp, nn, per, strides)
-                        else:
-                            x[0] = rho
-                            x[1] = wrap_2pi_diff(math.atan2(dy, dx) - hi_)
-                            x[2] = wrap_2pi_diff(heading[j] - hi_)
-                            x[3] = speed[i]
-                            x[4] = speed[j]
-                            k = corners(x, lo, hi, sp, nn, per, strides, idx, w)
-                            a0, a1, a2, a3, a4, a5 = corner_row(q, idx, w, k)
-                        first = c == 0 or fusion == 2
-                        if first:
-                            best = rho
-                        f0, f1, f2, f3, f4, f5 = fuse_row(fusion, first, f0, f1, f2, f3, f4,
-                                                          f5, a0, a1, a2, a3, a4, a5)
-                        c += 1
-            counts[i] = c
-            n_close[i] = nc
-            if c == 0:
-                continue
-            fused[i, 0], fused[i, 1], fused[i, 2] = f0, f1, f2
-            fused[i, 3], fused[i, 4], fused[i, 5] = f3, f4, f5
-            adv[i] = argmax6(f0, f1, f2, f3, f4, f5)
+    idx = np.empty(MAX_CORNERS, dtype=np.int64)
+    w = np.empty(MAX_CORNERS)
+    x = np.empty(5)
+    # the sensed intruders of one ownship: index, range and offset (m)
+    cand_j = np.empty(n, dtype=np.int64)
+    cand_rho = np.empty(n)
+    cand_dx = np.empty(n)
+    cand_dy = np.empty(n)
+    for i in range(n):
+        xi, yi, hi_ = xy[i, 0], xy[i, 1], heading[i]
+        cx = min(int((xi - x0) / size), ncx - 1)
+        cy = min(int((yi - y0) / size), ncy - 1)
+        m = 0
+        nc = 0
+        near = math.inf
+        k_near = -1
+        for gx in range(max(cx - reach, 0), min(cx + reach + 1, ncx)):
+            # the x gap (m) from the ownship to this column of cells (0 inside it)
+            ex = max(x0 + gx * size - xi, xi - (x0 + (gx + 1) * size), 0.0)
+            for gy in range(max(cy - reach, 0), min(cy + reach + 1, ncy)):
+                ey = max(y0 + gy * size - yi, yi - (y0 + (gy + 1) * size), 0.0)
+                if ex * ex + ey * ey > far:   # the whole cell is out of range
+                    continue
+                g = gx * ncy + gy
+                for t in range(start[g], start[g + 1]):
+                    j = members[t]
+                    if j == i:
+                        continue
+                    dx = xy[j, 0] - xi
+                    dy = xy[j, 1] - yi
+                    if dx * dx + dy * dy > far:   # surely out of range: skip the hypot
+                        continue
+                    rho = math.hypot(dx, dy)
+                    if rho > sensing_range:
+                        continue
+                    if rho < near:
+                        near = rho
+                        k_near = m
+                    if j > i and rho < nmac_radius:
+                        nc += 1
+                    cand_j[m] = j
+                    cand_rho[m] = rho
+                    cand_dx[m] = dx
+                    cand_dy[m] = dy
+                    m += 1
+        counts[i] = m
+        n_close[i] = nc
+        if m == 0:
+            continue
+        nearest[i] = cand_j[k_near]
+        # the order the rows are fused in: the sum in the order found (its last bits depend
+        # on it), the min from the nearest (the lowest row, most often), the closest alone
+        n_rows = 1 if fusion == 2 else m
+        f0 = f1 = f2 = f3 = f4 = f5 = top = 0.0
+        for p in range(n_rows):
+            if fusion == 1:
+                t = p
+            elif p == 0:
+                t = k_near
+            else:
+                t = p - 1 if p - 1 < k_near else p
+            j, rho, dx, dy = cand_j[t], cand_rho[t], cand_dx[t], cand_dy[t]
+            if rho > rho_max:
+                a0, a1, a2 = q_term[0], q_term[1], q_term[2]
+                a3, a4, a5 = q_term[3], q_term[4], q_term[5]
+            elif three:
+                psi = wrap_2pi_diff(heading[j] - hi_)
+                if use_floor and p > 0:
+                    r_lo = _floor_cell(rho, lo[0], sp[0], nn[0], per[0])
+                    p_lo = _floor_cell(psi, lo[2], sp[2], nn[2], per[2])
+                    bound = floor2[r_lo, p_lo]
+                    if bound - FLOOR_MARGIN * abs(bound) > top:
+                        continue
+                    theta = wrap_2pi_diff(math.atan2(dy, dx) - hi_)
+                    bound = floor3[r_lo, _floor_cell(theta, lo[1], sp[1], nn[1], per[1]), p_lo]
+                    if bound - FLOOR_MARGIN * abs(bound) > top:
+                        continue
+                else:
+                    theta = wrap_2pi_diff(math.atan2(dy, dx) - hi_)
+                a0, a1, a2, a3, a4, a5 = _interp3(q, rho, theta, psi, lo, hi, sp, nn, per,
+                                                  strides)
+            else:
+                x[0] = rho
+                x[1] = wrap_2pi_diff(math.atan2(dy, dx) - hi_)
+                x[2] = wrap_2pi_diff(heading[j] - hi_)
+                x[3] = speed[i]
+                x[4] = speed[j]
+                k = corners(x, lo, hi, sp, nn, per, strides, idx, w)
+                a0, a1, a2, a3, a4, a5 = corner_row(q, idx, w, k)
+            rows[i] += 1
+            f0, f1, f2, f3, f4, f5 = fuse_row(fusion, p == 0, f0, f1, f2, f3, f4, f5, a0, a1,
+                                              a2, a3, a4, a5)
+            top = max(f0, f1, f2, f3, f4, f5)
+        fused[i, 0], fused[i, 1], fused[i, 2] = f0, f1, f2
+        fused[i, 3], fused[i, 4], fused[i, 5] = f3, f4, f5
+        adv[i] = argmax6(f0, f1, f2, f3, f4, f5)
     close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
-    return counts, close, fused, adv, nearest
+    return counts, close, fused, adv, nearest, rows
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -238,6 +318,7 @@ def _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, member
     for i in range(n_close.shape[0]):
         total += n_close[i]
     out = np.empty((total, 2), dtype=np.int64)
+    reach = int(math.ceil(nmac_radius / size))   # cells each side that can hold a pair
     row = 0
     for i in range(n_close.shape[0]):
         if n_close[i] == 0:
@@ -245,8 +326,8 @@ def _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, member
         first = row
         cx = min(int((xy[i, 0] - x0) / size), ncx - 1)
         cy = min(int((xy[i, 1] - y0) / size), ncy - 1)
-        for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
-            for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
+        for gx in range(max(cx - reach, 0), min(cx + reach + 1, ncx)):
+            for gy in range(max(cy - reach, 0), min(cy + reach + 1, ncy)):
                 g = gx * ncy + gy
                 for t in range(start[g], start[g + 1]):
                     j = members[t]

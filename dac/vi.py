@@ -318,13 +318,15 @@ class QTable:
                             self.grid.rho_max, self.q_terminal, FUSION_CODES[fusion], COC)
 
     def airspace_advice(self, xy, heading, speed, sensing_range: float, nmac_radius: float,
-                        fusion: str):
+                        fusion: str, skip: bool = True, with_rows: bool = False):
         """A table CAS's whole airspace step in one compiled kernel
         (`dac.kernels_airspace.airspace_advice`): (counts (n,), close pairs (k, 2),
         fused Q (n, 6), advisory (n,), nearest sensed intruder (n,), -1 for none) for
-        aircraft at xy (n, 2) m, heading (n,) rad, speed (n,) m/s."""
+        aircraft at xy (n, 2) m, heading (n,) rad, speed (n,) m/s. The min fusion skips
+        intruders that cannot lower the min (`skip=False`: it interpolates every row; the
+        same result bit for bit); `with_rows` adds the rows each aircraft interpolated."""
         from dac.kernels import FUSION_CODES
-        from dac.kernels_airspace import airspace_advice
+        from dac.kernels_airspace import airspace_advice, row_floors
 
         xy = np.ascontiguousarray(xy, dtype=np.float64)
         speed = np.ascontiguousarray(speed, dtype=np.float64)
@@ -332,9 +334,18 @@ class QTable:
         probe[:, 3:] = speed[:1, None]
         sub = self._speed_slice(probe)   # every pair flies the same node speeds
         grid, q = sub if sub is not None else (self.grid, self.q)
-        return airspace_advice(xy, np.ascontiguousarray(heading, dtype=np.float64), speed,
-                               float(sensing_range), float(nmac_radius), q, *self._axes(grid),
-                               self.grid.rho_max, self.q_terminal, FUSION_CODES[fusion], COC)
+        axes = self._axes(grid)
+        floors = (np.zeros((0, 0)), np.zeros((0, 0, 0)))
+        if skip and fusion == "min" and len(grid.axes) == 3:
+            key = ("floors", id(q))     # q: self.q or a cached speed sub-table
+            if key not in self._axes_cache or self._axes_cache[key][0] is not q:
+                self._axes_cache[key] = (q, row_floors(q, axes[3], axes[5]))
+            floors = self._axes_cache[key][1]
+        out = airspace_advice(xy, np.ascontiguousarray(heading, dtype=np.float64), speed,
+                              float(sensing_range), float(nmac_radius), q, *axes,
+                              self.grid.rho_max, self.q_terminal, FUSION_CODES[fusion], COC,
+                              *floors)
+        return out if with_rows else out[:5]
 
     def _speed_slice(self, states: np.ndarray):
         """(grid over rho, theta, psi; its Q (k, 6)) when all states share speeds that sit

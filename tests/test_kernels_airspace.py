@@ -109,3 +109,70 @@ def test_airspace_one_kernel_against_the_reference_run(small_table):
                             "sim.square_m=6000"]), fast).run()
     assert one.backend == "numba"
     assert one.summary() == ref.summary()
+
+
+def dense_airspace(rng, n=900, side=4000.0):
+    """Random aircraft in a square crowded enough that each senses ~40 intruders."""
+    xy = rng.uniform(0, side, (n, 2))
+    xy[:30] = xy[30:60] + rng.normal(0, 40.0, (30, 2))
+    return xy, rng.uniform(0, 2 * np.pi, n), np.full(n, 50.0)
+
+
+def test_min_fusion_skips_rows_and_gives_the_unskipped_result_bit_for_bit(small_table):
+    """The min fusion skips intruders whose cell floor lies above the fused row: the same
+    counts, NMAC pairs, fused rows (bytes), advisories and nearest intruders as the kernel
+    that interpolates every row, with far fewer rows interpolated. The closest fusion
+    interpolates one row per ownship, the sum every one."""
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        xy, heading, speed = dense_airspace(rng)
+        full = small_table.airspace_advice(xy, heading, speed, RANGE, NMAC, "min", skip=False,
+                                           with_rows=True)
+        fast = small_table.airspace_advice(xy, heading, speed, RANGE, NMAC, "min",
+                                           with_rows=True)
+        counts, rows = full[0], full[5]
+        assert counts.mean() > 20
+        np.testing.assert_array_equal(rows, counts)
+        for a, b in zip(full[:5], fast[:5], strict=True):
+            assert a.tobytes() == b.tobytes()
+        assert fast[5].sum() < 0.6 * counts.sum()
+        assert (fast[5] >= (counts > 0)).all()
+        closest = small_table.airspace_advice(xy, heading, speed, RANGE, NMAC, "closest",
+                                              with_rows=True)
+        np.testing.assert_array_equal(closest[5], counts > 0)
+        assert small_table.airspace_advice(xy, heading, speed, RANGE, NMAC, "sum",
+                                           with_rows=True)[5].sum() == counts.sum()
+
+
+def test_row_floors_bound_every_interpolated_row_of_their_cell(small_table):
+    """Brute force: at random (rho, theta, psi), snapped onto nodes or between them, the
+    floor of the cell `_floor_cell` picks lies below every action's interpolated value
+    (floor3), and floor2 below floor3; each floor is the least corner value of its cell,
+    so some state of the cell (a corner) attains it."""
+    from dac.kernels_airspace import _floor_cell, row_floors
+
+    probe = np.array([[0.0, 0.0, 0.0, 50.0, 50.0]])
+    grid, q = small_table._speed_slice(probe)
+    axes = small_table._axes(grid)
+    lo, hi, sp, nn, per, strides = axes
+    floor2, floor3 = row_floors(q, nn, strides)
+    rng = np.random.default_rng(5)
+    s = np.column_stack([rng.uniform(0, hi[0], 4000), rng.uniform(0, 2 * np.pi, 4000),
+                         rng.uniform(0, 2 * np.pi, 4000)])
+    for a in range(3):   # some coordinates a hair off a node: snapped up or down
+        k = rng.integers(0, nn[a], 600)
+        s[600 * a:600 * (a + 1), a] = np.minimum(k * sp[a] + rng.choice([-1e-12, 1e-12], 600),
+                                                 hi[a] - 1e-12)
+    s[3500:, 1:] = 2 * np.pi - 1e-13   # angles just below 2 pi: node 0 after snapping
+    rows = q_rows(s, q, *axes, np.inf, np.zeros(6))
+    cell = np.array([[_floor_cell.py_func(v, lo[a], sp[a], nn[a], per[a])
+                      for a, v in enumerate(state)] for state in s])
+    f3 = floor3[cell[:, 0], cell[:, 1], cell[:, 2]]
+    f2 = floor2[cell[:, 0], cell[:, 2]]
+    assert (rows.min(axis=1) >= f3).all()
+    assert (f3 >= f2).all()
+    # the floor of a cell is attained at one of its corners
+    corner = q.reshape(nn[0], nn[1], nn[2], 6).min(axis=3)
+    i, j, k = 3, nn[1] - 1, 2
+    assert floor3[i, j, k] == min(corner[a, b, c] for a in (i, i + 1) for b in (j, 0)
+                                  for c in (k, k + 1))
