@@ -35,6 +35,7 @@ from dac.kernels import (
 )
 from dac.mdp import N_ACTIONS
 
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def cell_grid(xy, cell):
     """Aircraft bucketed into square cells of side >= `cell` (m) over their bounding box.
