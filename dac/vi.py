@@ -262,6 +262,7 @@ class QTable:
         self.q_terminal = model.terminal_reward()
         self.meta = meta or {}
         self._speed_cache: dict = {}  # (v_own node, v_int node) -> (3-axis grid, its Q)
+        self._speed_nodes: dict = {}  # (v_own, v_int) m/s -> their node pair, None if off a node
         self._axes_cache: dict = {}   # grid shape -> the kernels' per-axis arrays
 
     @property
@@ -356,13 +357,19 @@ class QTable:
         v0 = v[0]
         if not (v == v0).all():
             return None
-        nodes = []
-        for axis, speed in zip(self.grid.axes[3:], v0, strict=True):
-            lower, _, frac = axis.bracket(np.array([speed]))
-            if frac[0] != 0.0:
-                return None
-            nodes.append(int(lower[0]))
-        key = tuple(nodes)
+        speeds = (float(v0[0]), float(v0[1]))
+        if speeds in self._speed_nodes:          # the brackets of a speed pair seen before
+            key = self._speed_nodes[speeds]
+        else:
+            nodes = []
+            for axis, speed in zip(self.grid.axes[3:], speeds, strict=True):
+                lower, _, frac = axis.bracket(np.array([speed]))
+                nodes.append(int(lower[0]) if frac[0] == 0.0 else None)
+            key = None if None in nodes else tuple(nodes)
+            if len(self._speed_nodes) < 1024:   # bounded: random speeds would never repeat
+                self._speed_nodes[speeds] = key
+        if key is None:
+            return None
         cache = self._speed_cache
         if key not in cache:
             q3 = self.q.reshape(self.grid.shape + (N_ACTIONS,))[:, :, :, key[0], key[1], :]

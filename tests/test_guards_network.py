@@ -74,3 +74,27 @@ def test_network_accepts_unbatched_and_nested_batches():
     flat = net(x.reshape(10, 23))
     torch.testing.assert_close(net(x[1, 2]), flat[7])
     torch.testing.assert_close(net(x), flat.reshape(2, 5, 6))
+
+
+@pytest.mark.parametrize("dueling", [True, False])
+def test_forward_is_its_modules_composition_bit_for_bit(dueling):
+    """The forward calls the layers' operations directly; it gives, bit for bit, what
+    calling the modules does (the trunk's Linear and ReLU in turn, then the head), so the
+    networks trained before it are the networks trained now."""
+    torch.manual_seed(3)
+    net = CorrectionNet(dueling=dueling)
+    x = torch.rand(300, 23)
+    z = net.trunk(x)
+    if dueling:
+        adv = net.advantage(z)
+        want = net.value(z) + adv - adv.mean(dim=-1, keepdim=True)
+    else:
+        want = net.head(z)
+    got = net(x)
+    assert got.shape == (300, 6) and torch.equal(got, want)
+    # the gradients too
+    want.sum().backward()
+    g_want = [p.grad.clone() for p in net.parameters()]
+    net.zero_grad()
+    net(x).sum().backward()
+    assert all(torch.equal(p.grad, g) for p, g in zip(net.parameters(), g_want, strict=True))

@@ -128,3 +128,29 @@ def test_resuming_into_a_buffer_of_another_size_is_refused(cls):
     b = cls(16, np.random.default_rng(0))
     with pytest.raises(ValueError, match=r"capacity 8, correction\.dqn\.buffer_size is 16"):
         b.load_state_dict(a.state_dict())
+
+
+def test_sampled_fields_are_the_stored_transitions():
+    """The fields share one float32 array; a batch gives, per drawn index, exactly the
+    transition stored there (action as int64), and a checkpoint holds int64 actions."""
+    rng = np.random.default_rng(8)
+    buf = ReplayBuffer(50, np.random.default_rng(1))
+    m = 70   # wraps around: the last 50 are kept
+    fields = dict(obs=rng.random((m, OBS_DIM), dtype=np.float32),
+                  q_lo=rng.random((m, N_ACTIONS), dtype=np.float32),
+                  action=rng.integers(0, N_ACTIONS, m), reward=rng.random(m, dtype=np.float32),
+                  next_obs=rng.random((m, OBS_DIM), dtype=np.float32),
+                  next_q_lo=rng.random((m, N_ACTIONS), dtype=np.float32),
+                  terminated=(rng.random(m) < 0.5).astype(np.float32))
+    for a in range(0, m, 7):
+        buf.add(*(v[a:a + 7] for v in fields.values()))
+    batch = buf.sample(200)
+    slot = batch["index"]
+    # slot s holds the transition added last there: s + 50 if that was added, else s
+    src = np.where(slot + 50 < m, slot + 50, slot)
+    for name, values in fields.items():
+        got = batch[name].numpy()
+        np.testing.assert_array_equal(got, values[src], err_msg=name)
+    assert batch["action"].dtype == torch.int64
+    assert batch["obs"].is_contiguous() and batch["next_obs"].is_contiguous()
+    assert buf.state_dict()["action"].dtype == np.int64

@@ -199,3 +199,23 @@ def test_compiled_transition_keeps_the_reference_int32_indices():
     assert fast.indices.dtype == ref.indices.dtype
     assert fast.indptr.dtype == ref.indptr.dtype
     assert fast.nnz == ref.nnz and fast.indices.nbytes == ref.indices.nbytes
+
+
+def test_speed_sub_tables_are_picked_per_speed_pair(tmp_path):
+    """The node pair of a speed pair is remembered; each pair still gets its own sub-table:
+    on-node pairs in any order give the full 5-axis interpolation, an off-node pair none."""
+    cfg = compose(["mdp=small", f"paths.outputs={tmp_path}", *TINY_GRID,
+                   "mdp.grid.v_own.min=40", "mdp.grid.v_own.max=60", "mdp.grid.v_own.n=3",
+                   "mdp.grid.v_int.min=40", "mdp.grid.v_int.max=60", "mdp.grid.v_int.n=3"])
+    table = table_from_config(cfg, progress=False)
+    rng = np.random.default_rng(2)
+    s = np.column_stack([rng.uniform(0, 1500, 40), rng.uniform(0, 6.28, 40),
+                         rng.uniform(0, 6.28, 40), np.zeros(40), np.zeros(40)])
+    for v_own, v_int in [(40.0, 50.0), (50.0, 40.0), (40.0, 50.0), (50.0, 50.0), (50.0, 40.0)]:
+        s[:, 3], s[:, 4] = v_own, v_int
+        assert table._speed_slice(s) is not None
+        idx, w = table.grid.interpolants(s)     # the 5-axis interpolation, by the grid alone
+        np.testing.assert_allclose(table.q_values(s), np.einsum("mk,mka->ma", w, table.q[idx]),
+                                   rtol=1e-12)
+    s[:, 3] = 45.0
+    assert table._speed_slice(s) is None and table._speed_slice(s) is None

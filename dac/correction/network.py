@@ -8,6 +8,7 @@ with Q_lo the max-min fusion of the pairwise Q rows over the intruders in the ne
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from dac.encoding import OBS_DIM
@@ -27,6 +28,7 @@ class CorrectionNet(nn.Module):
             layers += [nn.Linear(width, h), nn.ReLU()]
             width = h
         self.trunk = nn.Sequential(*layers)
+        self._linears = tuple(m for m in self.trunk if isinstance(m, nn.Linear))
         self.dueling = dueling
         if dueling:
             self.value = nn.Linear(width, 1)
@@ -35,11 +37,17 @@ class CorrectionNet(nn.Module):
             self.head = nn.Linear(width, n_actions)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        z = self.trunk(obs)
+        # the layers' own operations (F.linear, torch.relu), called directly: calling each
+        # nn.Module costs more than its matmul at these widths (the same results, bit for bit)
+        z = obs
+        for layer in self._linears:
+            z = torch.relu(F.linear(z, layer.weight, layer.bias))
         if not self.dueling:
-            return self.head(z)
-        adv = self.advantage(z)
-        return self.value(z) + adv - adv.mean(dim=-1, keepdim=True)
+            return F.linear(z, self.head.weight, self.head.bias)
+        adv = F.linear(z, self.advantage.weight, self.advantage.bias)
+        return F.linear(z, self.value.weight, self.value.bias) + adv - adv.mean(dim=-1,
+                                                                              keepdim=True)
+
 
 
 # what the network is trained on (correction.target): the weighted sum

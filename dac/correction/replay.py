@@ -17,20 +17,26 @@ FIELDS = ("obs", "q_lo", "action", "reward", "next_obs", "next_q_lo", "terminate
 
 
 class ReplayBuffer:
-    """Fixed-size ring buffer sampled uniformly."""
+    """Fixed-size ring buffer sampled uniformly.
+
+    The fields live side by side in one float32 array (an action index is exact in float32),
+    so a batch is one gather of whole rows; `obs`, `q_lo`, ... are column views of it.
+    """
 
     def __init__(self, capacity: int, rng: np.random.Generator, device: str = "cpu"):
         self.capacity = int(capacity)
         self.rng = rng
         self.device = torch.device(device)
-        n = self.capacity
-        self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
-        self.next_obs = np.zeros((n, OBS_DIM), dtype=np.float32)
-        self.q_lo = np.zeros((n, N_ACTIONS), dtype=np.float32)
-        self.next_q_lo = np.zeros((n, N_ACTIONS), dtype=np.float32)
-        self.action = np.zeros(n, dtype=np.int64)
-        self.reward = np.zeros(n, dtype=np.float32)
-        self.terminated = np.zeros(n, dtype=np.float32)
+        widths = {"obs": OBS_DIM, "q_lo": N_ACTIONS, "action": 1, "reward": 1,
+                  "next_obs": OBS_DIM, "next_q_lo": N_ACTIONS, "terminated": 1}
+        self.columns, col = {}, 0
+        for f in FIELDS:
+            self.columns[f] = slice(col, col + widths[f])
+            col += widths[f]
+        self.data = np.zeros((self.capacity, col), dtype=np.float32)
+        for f in FIELDS:
+            view = self.data[:, self.columns[f]]
+            setattr(self, f, view if widths[f] > 1 else view[:, 0])
         self.pos = 0
         self.size = 0
 
@@ -53,7 +59,11 @@ class ReplayBuffer:
         return idx
 
     def _gather(self, idx: np.ndarray) -> dict:
-        batch = {f: torch.from_numpy(getattr(self, f)[idx]).to(self.device) for f in FIELDS}
+        rows = torch.from_numpy(self.data[idx]).to(self.device)
+        batch = {f: rows[:, self.columns[f]].contiguous() for f in FIELDS}
+        for f in ("action", "reward", "terminated"):
+            batch[f] = batch[f][:, 0]
+        batch["action"] = batch["action"].long()
         batch["index"] = idx
         return batch
 
@@ -71,6 +81,7 @@ class ReplayBuffer:
     def state_dict(self) -> dict:
         """The stored transitions (the filled part only), write position and RNG state."""
         state = {f: getattr(self, f)[:self.size].copy() for f in FIELDS}
+        state["action"] = state["action"].astype(np.int64)
         state.update(pos=self.pos, size=self.size, capacity=self.capacity,
                      rng=self.rng.bit_generator.state)
         return state
