@@ -6,7 +6,9 @@ path (k-d tree + `observe` + `fused_advice`), same traffic.
         [--threads N] [hydra overrides ...]
 
 Prints per run: wall s, CPU s, aircraft-steps, mean airborne, ratio to No CAS, whether the
-metrics agree with the previous path, peak RSS and the load average (the machine is shared).
+metrics agree with the previous path, peak RSS and the load average (the machine is shared);
+then, on VICASMulti's last state, the sensed pairs, the rows the min fusion interpolated
+with and without its skip, and the kernel's time a step each way.
 """
 
 from __future__ import annotations
@@ -14,8 +16,10 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import time
 
 import numba
+import numpy as np
 from _timing import timed  # benchmarks/_timing.py: the script's folder is on sys.path
 
 from dac.cas import TableCAS, make_cas
@@ -60,6 +64,19 @@ def main():
         same = "" if name == "nocas" else str(sim.summary() == prev)
         print(f"| {name} | {wall:.1f} | {cpu:.1f} | {sim.aircraft_steps} | "
               f"{sim.summary()['mean_airborne']:.0f} | {wall / base:.1f} | {same} |")
+    # the min fusion's skip on the last state: rows interpolated against sensed pairs
+    sim = out["vicas_multi"][0]
+    speed = np.full(sim.n, sim.speed)
+    r_cfg = (sim.sensing_range, sim.nmac_radius, "min")
+    for skip in (False, True):
+        counts, *_, rows = table.airspace_advice(sim.xy, sim.heading, speed, *r_cfg, skip=skip,
+                                                 with_rows=True)
+        t0 = time.perf_counter()
+        for _ in range(10):
+            table.airspace_advice(sim.xy, sim.heading, speed, *r_cfg, skip=skip)
+        print(f"last state, {sim.n} aircraft, skip={skip}: {counts.sum()} sensed pairs, "
+              f"{rows.sum()} rows interpolated, {(time.perf_counter() - t0) / 10 * 1e3:.2f} "
+              f"ms a step")
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak RSS {rss:.0f} MiB; load after {os.getloadavg()}")
 

@@ -171,6 +171,21 @@ def test_done_cells_are_skipped_before_a_job_starts(tmp_path):
     assert basic.stdout.count("complete, skipped") == 1 and done.stat().st_mtime_ns != stamp
 
 
+def test_a_lone_pending_cell_runs_in_the_launching_process(tmp_path):
+    """Under the default joblib launcher a multirun with one cell left to run runs it in the
+    launching process (Hydra's basic launcher), and one with two starts joblib's workers:
+    both write their cells."""
+    args = ["-m", "cas=nocas", "rate=20", *TINY, "sweep_id=p"]
+    one = cli("dac.run", [*args, "seed=0"], tmp_path)
+    assert one.returncode == 0, one.stderr
+    log = one.stdout + one.stderr
+    assert "Launching 1 jobs locally" in log and "Joblib" not in log, log
+    two = cli("dac.run", [*args, "seed=0,1,2"], tmp_path)
+    assert two.returncode == 0, two.stderr
+    assert "Joblib.Parallel" in two.stdout + two.stderr and "complete, skipped" in two.stdout
+    assert len(list((tmp_path / "multirun" / "p").rglob("airspace.parquet"))) == 3
+
+
 def test_study_settings_stay_out_of_cells_and_an_added_seed_runs_only_new_cells(tmp_path):
     from dac.study import stage_commands
 

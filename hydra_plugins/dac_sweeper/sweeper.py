@@ -148,19 +148,36 @@ def all_cells_done(argv: list[str]) -> int:
 
 
 class SkipDoneSweeper(BasicSweeper):
-    """BasicSweeper whose launcher gets only the cells not done yet."""
+    """BasicSweeper whose launcher gets only the cells not done yet.
+
+    A batch left with one cell under the local joblib launcher runs it in the launching
+    process (Hydra's basic launcher): one job cannot use a second core, and starting a worker
+    process (imports, kernels) costs about 3 s here, more than most single cells.
+    """
 
     def setup(self, *, hydra_context, task_function, config) -> None:
         super().setup(hydra_context=hydra_context, task_function=task_function, config=config)
         inner = self.launcher
         loader = hydra_context.config_loader
 
+        def in_process():
+            from hydra._internal.core_plugins.basic_launcher import BasicLauncher
+
+            basic = BasicLauncher()
+            basic.setup(hydra_context=hydra_context, task_function=task_function,
+                        config=config)
+            return basic
+
         class _Pending:
             """The configured launcher, handed only the batch's cells not done yet."""
 
             def launch(self, job_overrides, initial_job_idx):
                 pending = _pending(loader, config, job_overrides, initial_job_idx)
-                return inner.launch(pending, initial_job_idx) if pending else []
+                if not pending:
+                    return []
+                if len(pending) == 1 and type(inner).__name__ == "JoblibLauncher":
+                    return in_process().launch(pending, initial_job_idx)
+                return inner.launch(pending, initial_job_idx)
 
         self.launcher = _Pending()
 
