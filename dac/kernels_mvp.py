@@ -145,7 +145,12 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
         near = math.inf
         sx = sy = 0.0
         for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
+            # the x gap (m) from the ownship to this column of cells (0 inside it)
+            ex = max(x0 + gx * size - xi, xi - (x0 + (gx + 1) * size), 0.0)
             for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
+                ey = max(y0 + gy * size - yi, yi - (y0 + (gy + 1) * size), 0.0)
+                if ex * ex + ey * ey > far:   # the whole cell is out of range
+                    continue
                 g = gx * ncy + gy
                 for t in range(start[g], start[g + 1]):
                     wx = cell_x[t] - xi
