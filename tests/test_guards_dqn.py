@@ -257,3 +257,40 @@ def test_gradient_step_trains_the_sum_target_when_asked():
     np.testing.assert_allclose(td, [-0.5], rtol=1e-6)
     np.testing.assert_allclose(q_net.b.detach().numpy(), [0.5, 0.5, 0.0, 0.5, 0.5, 0.5],
                                atol=1e-6)
+
+
+def test_separate_chooser_gives_the_joint_loss_and_gradients_to_rounding():
+    """correction.dqn.chooser: the online network values s' in its own pass without gradient
+    (separate) or beside s (joint); the loss, the chosen actions and the gradients are the
+    same up to the rounding of summing 512 rows instead of 1,024 (half of them zero), and
+    without double Q the chooser has no say."""
+    from dac.correction.network import CorrectionNet
+
+    torch.manual_seed(4)
+    q_net, target_net = CorrectionNet(), CorrectionNet()
+    rng = np.random.default_rng(3)
+    n = 512
+    batch = {"obs": torch.rand(n, OBS_DIM), "next_obs": torch.rand(n, OBS_DIM),
+             "q_lo": -torch.rand(n, N_ACTIONS), "next_q_lo": -torch.rand(n, N_ACTIONS),
+             "action": torch.from_numpy(rng.integers(0, N_ACTIONS, n)),
+             "reward": torch.rand(n), "terminated": (torch.rand(n) < 0.1).float(),
+             "weight": torch.ones(n)}
+    grads, losses = {}, {}
+    for chooser in dqn_mod.CHOOSERS:
+        q_net.zero_grad()
+        loss, td, q_sa = dqn_mod.td_loss(batch, q_net, target_net, 0.25, 0.99, True, 1.0,
+                                         chooser=chooser)
+        loss.backward()
+        losses[chooser] = (loss.item(), td)
+        grads[chooser] = [p.grad.clone() for p in q_net.parameters()]
+    (l_joint, td_joint), (l_sep, td_sep) = losses["joint"], losses["separate"]
+    assert l_sep == pytest.approx(l_joint, rel=1e-6)
+    torch.testing.assert_close(td_sep, td_joint, rtol=1e-5, atol=1e-6)
+    for g_sep, g_joint in zip(grads["separate"], grads["joint"], strict=True):
+        torch.testing.assert_close(g_sep, g_joint, rtol=1e-4, atol=1e-6)
+    # a chooser that took the target network instead would change the targets
+    plain = dqn_mod.td_loss(batch, q_net, target_net, 0.25, 0.99, False, 1.0)[0].item()
+    assert plain != pytest.approx(l_sep, rel=1e-6)
+    bad = compose([*LOOP, "correction.dqn.chooser=both"])
+    with pytest.raises(Exception, match="correction.dqn.chooser"):
+        dqn_mod.train(bad, FlatTable(), progress=False)

@@ -276,6 +276,9 @@ def test_default_networks_keep_their_artifact_names():
 
     assert h() == "51ec3237cf1b4a4a"
     assert h("correction.target=sum") == "4a2ee202cb700c1c"
+    # the double-Q chooser: its default keeps the key, the other is keyed apart
+    assert h("correction.dqn.chooser=joint") == "51ec3237cf1b4a4a"
+    assert h("correction.dqn.chooser=separate") not in ("51ec3237cf1b4a4a", "4a2ee202cb700c1c")
 
 
 # -- survivors of the second sampled mutmut run (seed 1; docs/testing.md) ---------------------

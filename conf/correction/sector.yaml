@@ -68,6 +68,10 @@ dqn:
   hidden: [64, 32, 32, 32, 32]
   dueling: true
   double_q: true
+  # how the online network values s' for double Q: joint (s and s' in one pass, as every
+  # network trained so far) | separate (s' alone, no gradient: ~7 % less per update, other
+  # networks; dac.correction.dqn.CHOOSERS)
+  chooser: joint
   lr: 1.0e-4
   adam_eps: 1.0e-8
   grad_clip: 10.0          # global gradient-norm clip

@@ -70,25 +70,36 @@ def make_networks(dqn, device) -> tuple[CorrectionNet, CorrectionNet, torch.opti
     return q_net, target, optimizer
 
 
+# how double Q's online network values s' to choose a*: joint (one pass over s and s'
+# together, the gradient's products summed over both halves, s' adding zeros) | separate (s'
+# in its own pass without gradient: the backward sums half the rows, about 7 % less per
+# update, and the last bits of every gradient differ, so the networks do)
+CHOOSERS = ("joint", "separate")
+
+
 def td_loss(batch: dict, q_net, target_net, w_c: float, gamma: float, double_q: bool,
-            huber_delta: float, target: str = "weighted"
+            huber_delta: float, target: str = "weighted", chooser: str = "joint"
             ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Importance-weighted Huber TD loss on the corrected value; (loss, td error, Q(s, a))."""
     n = batch["obs"].shape[0]
-    if double_q:
+    if double_q and chooser == "joint":
         # one pass of the online network over s and s' (s' only to choose a*)
         both = corrected_q(q_net, torch.cat([batch["obs"], batch["next_obs"]]),
                            torch.cat([batch["q_lo"], batch["next_q_lo"]]), w_c, target)
-        q_all, chooser = both[:n], both[n:].detach()
+        q_all, chooser_q = both[:n], both[n:].detach()
     else:
         q_all = corrected_q(q_net, batch["obs"], batch["q_lo"], w_c, target)
+        if double_q:
+            with torch.no_grad():
+                chooser_q = corrected_q(q_net, batch["next_obs"], batch["next_q_lo"], w_c,
+                                        target)
     q_sa = q_all.gather(1, batch["action"][:, None]).squeeze(1)
     with torch.no_grad():
         next_target = corrected_q(target_net, batch["next_obs"], batch["next_q_lo"], w_c,
                                   target)
         if not double_q:
-            chooser = next_target
-        best = chooser.argmax(dim=1, keepdim=True)
+            chooser_q = next_target
+        best = chooser_q.argmax(dim=1, keepdim=True)
         next_q = next_target.gather(1, best).squeeze(1)
         y = batch["reward"] + gamma * (1.0 - batch["terminated"]) * next_q
     td = y - q_sa
@@ -98,10 +109,10 @@ def td_loss(batch: dict, q_net, target_net, w_c: float, gamma: float, double_q: 
 
 def gradient_step(batch, q_net, target_net, optimizer, w_c: float, gamma: float,
                   double_q: bool, huber_delta: float, grad_clip: float,
-                  target: str = "weighted"):
+                  target: str = "weighted", chooser: str = "joint"):
     """One optimiser step on a batch; returns (loss, mean Q(s, a), td errors as numpy)."""
     loss, td, q_sa = td_loss(batch, q_net, target_net, w_c, gamma, double_q, huber_delta,
-                             target)
+                             target, chooser)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     torch.nn.utils.clip_grad_norm_(q_net.parameters(), grad_clip, foreach=True)
@@ -208,6 +219,9 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     device = torch.device(str(cfg.device))
     torch.set_num_threads(int(dqn.threads))
     gamma, double_q, huber = float(dqn.discount), bool(dqn.double_q), float(dqn.huber_delta)
+    chooser = str(dqn.get("chooser", "joint"))
+    require(chooser in CHOOSERS, "correction.dqn.chooser", f"must be one of {', '.join(CHOOSERS)}",
+            chooser)
     n_envs = int(corr.env.n_envs)
     total_steps = int(dqn.total_steps)
     n_iters = math.ceil(total_steps / n_envs)
@@ -274,7 +288,7 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                     batch = buffer.sample(batch_size)
                     loss, q_mean, td = gradient_step(batch, q_net, target_net, optimizer, w_c,
                                                      gamma, double_q, huber, grad_clip,
-                                                     target)
+                                                     target, chooser)
                     buffer.update_priorities(batch["index"], td)
                     log.update(loss, q_mean)
                     updates += 1

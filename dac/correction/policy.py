@@ -35,6 +35,7 @@ from dac.mdp import COC
 # correction keys left out of the network key at these values (the networks trained before the
 # key existed keep their artifacts)
 _KEY_DEFAULTS = {"target": "weighted"}
+_DQN_KEY_DEFAULTS = {"chooser": "joint"}
 # the value of cas.w_c that flies the network's stored training weight (correction.w_c)
 TRAINING_WC = "training"
 
@@ -48,6 +49,9 @@ def network_key(cfg) -> dict:
     corr = without(subtree(cfg, "correction"), NON_RESULT_KEYS + NAME_KEYS, "correction")
     corr = {k: v for k, v in corr.items()
             if not (k in _KEY_DEFAULTS and v == _KEY_DEFAULTS[k])}
+    if isinstance(corr.get("dqn"), dict):
+        corr["dqn"] = {k: v for k, v in corr["dqn"].items()
+                       if not (k in _DQN_KEY_DEFAULTS and v == _DQN_KEY_DEFAULTS[k])}
     sim = subtree(cfg, "sim")
     kinematics = {"dt": sim["dt"], "steering": sim["steering"]}
     return {"correction": corr, "mdp": table_key(subtree(cfg, "mdp")),
