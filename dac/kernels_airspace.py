@@ -2,12 +2,14 @@
 
 `airspace_advice` does, per ownship and without materialising any pair array, what
 `traffic.sense_pairs` (k-d tree) + `traffic.observe` + `kernels.fused_advice` + the step's
-NMAC pair test do together: a uniform grid of cells at least one sensing range wide holds the
-aircraft; each ownship visits the 3 x 3 cells around its own, forms the relative state of
-every intruder within the sensing range, interpolates the Q table there (`kernels.corners`,
-the same arithmetic as `fused_advice`) and fuses the rows (min, sum or nearest). One
-thread: a sweep runs one single-threaded job per core, and threads across ownships did not
-pay where they were measured (docs/benchmarks-speed.md).
+NMAC pair test do together: a uniform grid of cells (a third of the sensing range wide; a
+whole range for the sum) holds the aircraft; each ownship visits the cells that reach within
+its sensing range, lists the intruders there, then interpolates the Q table at each one's
+relative state (`kernels.corners`, the same arithmetic as `fused_advice`) and fuses the rows
+(min, sum or nearest). The min skips the intruders whose cell floor (`row_floors`) lies above
+the fused row so far: they cannot lower it. One thread: a sweep runs one single-threaded job
+per core, and threads across ownships did not pay where they were measured
+(docs/benchmarks-speed.md).
 
 Against the reference path (tests/test_kernels_airspace.py): the sensed pairs and counts are
 the same; theta takes libm's atan2 where the reference takes numpy's (which differs from it
