@@ -211,15 +211,27 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
     ncx, ncy, size, x0, y0, start, members = cell_grid(
         xy, sensing_range if fusion == 1 else sensing_range / SCAN_CELLS)
     reach = int(math.ceil(sensing_range / size))
+    # positions in cell order: the candidate scan reads them contiguously
+    cell_x = np.empty(n)
+    cell_y = np.empty(n)
+    for t in range(n):
+        cell_x[t] = xy[members[t], 0]
+        cell_y[t] = xy[members[t], 1]
     three = lo.shape[0] == 3
     use_floor = three and fusion == 0 and floor2.shape[0] == nn[0]
+    # squared ranges (m^2) beyond which a test on the squared offset is sure (its rounding is
+    # ~1e-16 relative) and the hypot is needed only in between, where its exact value decides
     far = sensing_range * sensing_range * (1.0 + 1e-9)
+    inner = sensing_range * sensing_range * (1.0 - 1e-9)
+    nmac_lo, nmac_hi = nmac_radius * nmac_radius * (1.0 - 1e-9), nmac_radius * nmac_radius * (
+        1.0 + 1e-9)
+    rmax_lo, rmax_hi = rho_max * rho_max * (1.0 - 1e-9), rho_max * rho_max * (1.0 + 1e-9)
     idx = np.empty(MAX_CORNERS, dtype=np.int64)
     w = np.empty(MAX_CORNERS)
     x = np.empty(5)
-    # the sensed intruders of one ownship: index, range and offset (m)
+    # the sensed intruders of one ownship: index, squared range (m^2) and offset (m)
     cand_j = np.empty(n, dtype=np.int64)
-    cand_rho = np.empty(n)
+    cand_d2 = np.empty(n)
     cand_dx = np.empty(n)
     cand_dy = np.empty(n)
     for i in range(n):
@@ -229,7 +241,6 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
         m = 0
         nc = 0
         near = math.inf
-        k_near = -1
         for gx in range(max(cx - reach, 0), min(cx + reach + 1, ncx)):
             # the x gap (m) from the ownship to this column of cells (0 inside it)
             ex = max(x0 + gx * size - xi, xi - (x0 + (gx + 1) * size), 0.0)
@@ -239,23 +250,22 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
                     continue
                 g = gx * ncy + gy
                 for t in range(start[g], start[g + 1]):
+                    dx = cell_x[t] - xi
+                    dy = cell_y[t] - yi
+                    d2 = dx * dx + dy * dy
+                    if d2 > far:   # surely out of range
+                        continue
                     j = members[t]
                     if j == i:
                         continue
-                    dx = xy[j, 0] - xi
-                    dy = xy[j, 1] - yi
-                    if dx * dx + dy * dy > far:   # surely out of range: skip the hypot
+                    if d2 > inner and math.hypot(dx, dy) > sensing_range:
                         continue
-                    rho = math.hypot(dx, dy)
-                    if rho > sensing_range:
-                        continue
-                    if rho < near:
-                        near = rho
-                        k_near = m
-                    if j > i and rho < nmac_radius:
+                    if j > i and d2 < nmac_hi and (d2 < nmac_lo
+                                                   or math.hypot(dx, dy) < nmac_radius):
                         nc += 1
+                    near = min(near, d2)
                     cand_j[m] = j
-                    cand_rho[m] = rho
+                    cand_d2[m] = d2
                     cand_dx[m] = dx
                     cand_dy[m] = dy
                     m += 1
@@ -263,6 +273,14 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
         n_close[i] = nc
         if m == 0:
             continue
+        # the nearest by its range (the hypot, first found on a tie) among the few whose
+        # squared range is within rounding of the least
+        k_near, best = -1, math.inf
+        for t in range(m):
+            if cand_d2[t] <= near * (1.0 + 1e-12):
+                rho = math.hypot(cand_dx[t], cand_dy[t])
+                if rho < best:
+                    k_near, best = t, rho
         nearest[i] = cand_j[k_near]
         # the order the rows are fused in: the sum in the order found (its last bits depend
         # on it), the min from the nearest (the lowest row, most often), the closest alone
@@ -275,14 +293,17 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
                 t = k_near
             else:
                 t = p - 1 if p - 1 < k_near else p
-            j, rho, dx, dy = cand_j[t], cand_rho[t], cand_dx[t], cand_dy[t]
-            if rho > rho_max:
+            j, d2, dx, dy = cand_j[t], cand_d2[t], cand_dx[t], cand_dy[t]
+            if d2 > rmax_hi or (d2 > rmax_lo and math.hypot(dx, dy) > rho_max):
                 a0, a1, a2 = q_term[0], q_term[1], q_term[2]
                 a3, a4, a5 = q_term[3], q_term[4], q_term[5]
             elif three:
                 psi = wrap_2pi_diff(heading[j] - hi_)
                 if use_floor and p > 0:
-                    r_lo = _floor_cell(rho, lo[0], sp[0], nn[0], per[0])
+                    # the cell of sqrt(d2) holds every node the hypot's bracket can use: the
+                    # two differ by ~1e-16 relative, and where their floors differ the bracket
+                    # snaps onto the node between (grid.SNAP, 1e-9 of a spacing)
+                    r_lo = _floor_cell(math.sqrt(d2), lo[0], sp[0], nn[0], per[0])
                     p_lo = _floor_cell(psi, lo[2], sp[2], nn[2], per[2])
                     bound = floor2[r_lo, p_lo]
                     if bound - FLOOR_MARGIN * abs(bound) > top:
@@ -293,10 +314,10 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
                         continue
                 else:
                     theta = wrap_2pi_diff(math.atan2(dy, dx) - hi_)
-                a0, a1, a2, a3, a4, a5 = _interp3(q, rho, theta, psi, lo, hi, sp, nn, per,
-                                                  strides)
+                a0, a1, a2, a3, a4, a5 = _interp3(q, math.hypot(dx, dy), theta, psi, lo, hi,
+                                                  sp, nn, per, strides)
             else:
-                x[0] = rho
+                x[0] = math.hypot(dx, dy)
                 x[1] = wrap_2pi_diff(math.atan2(dy, dx) - hi_)
                 x[2] = wrap_2pi_diff(heading[j] - hi_)
                 x[3] = speed[i]

@@ -176,3 +176,34 @@ def test_row_floors_bound_every_interpolated_row_of_their_cell(small_table):
     i, j, k = 3, nn[1] - 1, 2
     assert floor3[i, j, k] == min(corner[a, b, c] for a in (i, i + 1) for b in (j, 0)
                                   for c in (k, k + 1))
+
+
+def test_range_and_nmac_tests_at_their_boundaries_follow_the_hypot(small_table):
+    """The scan decides on squared offsets and takes the hypot only within rounding of the
+    sensing range or the NMAC radius: intruders exactly at, an ulp inside and an ulp outside
+    each radius, along the axes and the diagonals, are sensed and paired exactly as
+    `math.hypot` says (brute force), and the nearest lies at the least hypot."""
+    import math
+
+    pts = [(0.0, 0.0)]
+    for r in (RANGE, NMAC):
+        for v in (r, np.nextafter(r, 0.0), np.nextafter(r, np.inf)):
+            for ax, ay in ((1.0, 0.0), (0.0, -1.0), (math.sqrt(0.5), math.sqrt(0.5)),
+                           (-0.6, 0.8)):
+                pts.append((v * ax, v * ay))
+    # spread out so that only the ownship at the origin senses them all
+    xy = np.array(pts)
+    n = len(xy)
+    heading = np.zeros(n)
+    counts, close, fused, adv, nearest = small_table.airspace_advice(
+        xy, heading, np.full(n, 50.0), RANGE, NMAC, "min")
+    d = np.array([[math.hypot(*(xy[j] - xy[i])) for j in range(n)] for i in range(n)])
+    np.fill_diagonal(d, np.inf)
+    np.testing.assert_array_equal(counts, (d <= RANGE).sum(axis=1))
+    want = sorted((i, j) for i in range(n) for j in range(i + 1, n) if d[i, j] < NMAC)
+    assert [tuple(p) for p in close] == want
+    assert counts[0] < n - 1 and (d[0] < NMAC).sum() < 12      # some fall outside each test
+    # the nearest is at the least hypot (these points tie: any of the tied is the first found)
+    d[d > RANGE] = np.inf
+    assert (nearest >= 0).all()
+    np.testing.assert_array_equal(d[np.arange(n), nearest], d.min(axis=1))
