@@ -263,7 +263,8 @@ class QTable:
         self.meta = meta or {}
         self._speed_cache: dict = {}  # (v_own node, v_int node) -> (3-axis grid, its Q)
         self._speed_nodes: dict = {}  # (v_own, v_int) m/s -> their node pair, None if off a node
-        self._axes_cache: dict = {}   # grid shape -> the kernels' per-axis arrays
+        # grid shape -> the kernels' per-axis arrays; ("floors", id(q)) -> (q, its row floors)
+        self._axes_cache: dict = {}
 
     @property
     def turn_rates(self) -> np.ndarray:

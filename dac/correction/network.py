@@ -49,7 +49,6 @@ class CorrectionNet(nn.Module):
                                                                               keepdim=True)
 
 
-
 # what the network is trained on (correction.target): the weighted sum
 # (1 - w_c) Q_lo + w_c delta (dac's default; the authors' train.sh) | the plain sum
 # Q_lo + delta (the authors' default, train.jl weighted_correction_sum=false; graph.jl
