@@ -7,6 +7,10 @@ figures folder, plus the executed notebooks under `<figures>/notebooks/`:
     python -m dac.report                                   # outputs/multirun -> outputs/figures
     python -m dac.report --results outputs/multirun/smoke --figures outputs/figures/smoke
     python -m dac.report --only stress --only alerts       # a subset of the notebooks
+    python -m dac.report --jobs 1                          # one notebook at a time
+
+Notebooks run `--jobs` at a time (default: one per core), each in its own process and kernel;
+their reports print in the notebooks' order.
 
 The notebooks read parquet only (and the correction's CSV training logs). Each has a
 parameters cell (RESULTS, FIGURES, TRAINING_LOGS, QUERY) whose defaults come from the
@@ -243,6 +247,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--inprocess", action="store_true",
                     help="run the notebooks' code in this process instead of a kernel "
                          "(quicker; no executed .ipynb is saved)")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="notebooks executed at once, each in its own kernel [the number of "
+                         "cores]; --inprocess runs them one after another")
     ap.add_argument("--force", action="store_true",
                     help="render every notebook, also those whose inputs have not changed")
     ap.add_argument("--list", action="store_true", help="list the notebooks and exit")
@@ -281,17 +288,34 @@ def main(argv: list[str] | None = None) -> int:
         known = json.loads(known_file.read_text()) if known_file.exists() else {}
     except (OSError, ValueError):
         known = {}   # unreadable: render everything again
+    if args.jobs < 1:
+        print(f"error: --jobs {args.jobs}: must be >= 1", file=sys.stderr, flush=True)
+        return 2
     shared = shared_fingerprint(results, logs, args.query)
+    fingerprints = {p.stem: notebook_fingerprint(p, shared) for p in paths}
+    todo = [p for p in paths
+            if args.force or not up_to_date(known.get(p.stem), fingerprints[p.stem])]
+    # the notebooks are independent (each reads results, writes its own files): with
+    # several jobs each runs in its own process and kernel, reported in their order
+    pool = None
+    if len(todo) > 1 and args.jobs > 1 and not args.inprocess:
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(max_workers=min(args.jobs, len(todo)))
+        futures = {p.stem: pool.submit(execute_notebook, p, results, figures, logs,
+                                       args.query, args.timeout) for p in todo}
     summary = []
     for p in paths:
-        fingerprint = notebook_fingerprint(p, shared)
-        if not args.force and up_to_date(known.get(p.stem), fingerprint):
+        fingerprint = fingerprints[p.stem]
+        if p not in todo:
             print(f"--- {p.stem}: up to date (inputs unchanged since its last run; --force "
                   "renders it again)", flush=True)
             summary.append({**known[p.stem], "up_to_date": True})
             continue
         print(f"--- {p.stem} ...", flush=True)
-        if args.inprocess:
+        if pool is not None:
+            r = futures[p.stem].result()
+        elif args.inprocess:
             r = execute_inprocess(p, results, figures, logs, args.query)
         else:
             r = execute_notebook(p, results, figures, logs, args.query, timeout=args.timeout)
@@ -307,6 +331,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"    wrote {Path(w).relative_to(figures) if w.startswith(str(figures)) else w}")
         for s in r["skipped"]:
             print(f"    skip  {s}")
+    if pool is not None:
+        pool.shutdown()
     with atomic_write(figures / "report.json") as tmp:
         tmp.write_text(json.dumps([{k: v for k, v in r.items()
                                     if k not in ("output", "fingerprint")} for r in summary],

@@ -61,3 +61,12 @@ def test_unchanged_inputs_skip_and_a_changed_result_renders_again(tmp_path, caps
     # another query is another input
     rc, out, _ = _render(results, figures, capsys, "--query", "seed == 0")
     assert "--- 02_alerts ..." in out
+
+
+def test_bad_jobs_is_refused_naming_the_option(tmp_path, capsys):
+    from test_notebooks import write_synthetic_results
+
+    results = write_synthetic_results(tmp_path / "results")
+    rc = report.main(["--results", str(results), "--figures", str(tmp_path / "f"), "--jobs",
+                      "0"])
+    assert rc == 2 and "--jobs 0: must be >= 1" in capsys.readouterr().err
