@@ -70,6 +70,27 @@ def cell_grid(xy, cell):
     return ncx, ncy, size, x0, y0, start, members
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def cell_positions(xy, members):
+    """(x, y) of the aircraft in `cell_grid`'s member order: a candidate scan reads them
+    contiguously."""
+    n = members.shape[0]
+    cell_x = np.empty(n)
+    cell_y = np.empty(n)
+    for t in range(n):
+        cell_x[t] = xy[members[t], 0]
+        cell_y[t] = xy[members[t], 1]
+    return cell_x, cell_y
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def cell_gap(origin, size, g, p):
+    """The gap (m) from coordinate p to cell column (or row) g of a `cell_grid` starting at
+    `origin` with cells `size` wide: 0 inside it. A cell whose x and y gaps put it beyond a
+    range holds nobody within that range."""
+    return max(origin + g * size - p, p - (origin + (g + 1) * size), 0.0)
+
+
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _axis_nodes(xi, lo, hi, sp, n, per):
     """(node, upper node, fraction, one node only) of xi on one axis (`kernels.bracket`).
@@ -211,12 +232,7 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
     ncx, ncy, size, x0, y0, start, members = cell_grid(
         xy, sensing_range if fusion == 1 else sensing_range / SCAN_CELLS)
     reach = int(math.ceil(sensing_range / size))
-    # positions in cell order: the candidate scan reads them contiguously
-    cell_x = np.empty(n)
-    cell_y = np.empty(n)
-    for t in range(n):
-        cell_x[t] = xy[members[t], 0]
-        cell_y[t] = xy[members[t], 1]
+    cell_x, cell_y = cell_positions(xy, members)
     three = lo.shape[0] == 3
     use_floor = three and fusion == 0 and floor2.shape[0] == nn[0]
     # squared ranges (m^2) beyond which a test on the squared offset is sure (its rounding is
@@ -242,10 +258,9 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
         nc = 0
         near = math.inf
         for gx in range(max(cx - reach, 0), min(cx + reach + 1, ncx)):
-            # the x gap (m) from the ownship to this column of cells (0 inside it)
-            ex = max(x0 + gx * size - xi, xi - (x0 + (gx + 1) * size), 0.0)
+            ex = cell_gap(x0, size, gx, xi)
             for gy in range(max(cy - reach, 0), min(cy + reach + 1, ncy)):
-                ey = max(y0 + gy * size - yi, yi - (y0 + (gy + 1) * size), 0.0)
+                ey = cell_gap(y0, size, gy, yi)
                 if ex * ex + ey * ey > far:   # the whole cell is out of range
                     continue
                 g = gx * ncy + gy

@@ -28,7 +28,7 @@ from numba import njit
 
 from dac.geometry import TWO_PI
 from dac.kernels import wrap_2pi_diff
-from dac.kernels_airspace import _close_pairs, cell_grid
+from dac.kernels_airspace import _close_pairs, cell_gap, cell_grid, cell_positions
 
 # resume rules, in the order of dac.mvp.RESUMES
 PAST_CPA, ROUTE_CLEAR, NO_CONFLICT = 0, 1, 2
@@ -126,12 +126,7 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
     cos_h = np.cos(heading)
     sin_h = np.sin(heading)
     ncx, ncy, size, x0, y0, start, members = cell_grid(xy, sensing_range)
-    # positions in cell order: the candidate scan reads them contiguously
-    cell_x = np.empty(n)
-    cell_y = np.empty(n)
-    for m in range(n):
-        cell_x[m] = xy[members[m], 0]
-        cell_y[m] = xy[members[m], 1]
+    cell_x, cell_y = cell_positions(xy, members)   # the scan reads them contiguously
     far = sensing_range * sensing_range * (1.0 + 1e-9)
     r_big = radius * factor
     for i in range(n):
@@ -145,10 +140,9 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
         near = math.inf
         sx = sy = 0.0
         for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
-            # the x gap (m) from the ownship to this column of cells (0 inside it)
-            ex = max(x0 + gx * size - xi, xi - (x0 + (gx + 1) * size), 0.0)
+            ex = cell_gap(x0, size, gx, xi)
             for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-                ey = max(y0 + gy * size - yi, yi - (y0 + (gy + 1) * size), 0.0)
+                ey = cell_gap(y0, size, gy, yi)
                 if ex * ex + ey * ey > far:   # the whole cell is out of range
                     continue
                 g = gx * ncy + gy
