@@ -97,7 +97,7 @@ hydra:
         # non-result keys of dac.config.NON_RESULT_KEYS (a test checks the two agree)
         exclude_keys: [sweep_id, experiment, hydra/launcher, hydra.launcher.n_jobs,
                        paths.outputs, paths.artifacts, paths.multirun, paths.figures,
-                       device, sim.progress, mdp.solver.threads, correction.dqn.threads,
+                       device, sim.progress, sim.threads, mdp.solver.threads, correction.dqn.threads,
                        cas.threads, study.name, study.seeds, study.rates, study.cas,
                        study.sims, study.encodings, study.jobs, study.modes,
                        study.train_seeds, study.report, study.wc_selection.values,

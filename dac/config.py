@@ -129,7 +129,8 @@ def subtree(cfg: DictConfig, key: str) -> dict:
 # training checkpoint's key (`dac.correction.policy.network_key`) all drop them; conf/config.yaml's
 # `override_dirname.exclude_keys` is checked against them (tests/test_results.py).
 NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progress",
-                   "mdp.solver.threads", "mdp.solver.chunk_states", "correction.dqn.threads",
+                   "sim.threads", "mdp.solver.threads", "mdp.solver.chunk_states",
+                   "correction.dqn.threads",
                    "correction.dqn.log_every", "correction.dqn.checkpoint_every",
                    "cas.threads", "cas.train_if_missing", "sim.timeseries",
                    "cas._target_")

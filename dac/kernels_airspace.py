@@ -7,9 +7,8 @@ whole range for the sum) holds the aircraft; each ownship visits the cells that 
 its sensing range, lists the intruders there, then interpolates the Q table at each one's
 relative state (`kernels.corners`, the same arithmetic as `fused_advice`) and fuses the rows
 (min, sum or nearest). The min skips the intruders whose cell floor (`row_floors`) lies above
-the fused row so far: they cannot lower it. One thread: a sweep runs one single-threaded job
-per core, and threads across ownships did not pay where they were measured
-(docs/benchmarks-speed.md).
+the fused row so far: they cannot lower it. Ownships are shared among numba's threads
+(`sim.threads`; a sweep's jobs run one thread each): their outputs do not depend on it.
 
 Against the reference path (tests/test_kernels_airspace.py): the sensed pairs and counts are
 the same; theta takes libm's atan2 where the reference takes numpy's (which differs from it
@@ -23,7 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from dac.kernels import (
     MAX_CORNERS,
@@ -191,6 +190,11 @@ def _floor_cell(xi, lo, sp, n, per):
 # the sensing scan's cells per sensing range (min and closest fusions)
 SCAN_CELLS = 3
 
+# ownship ranges per thread (the dense part of the airspace is not spread evenly over them),
+# and the fewest aircraft worth waking the other threads for
+CHUNKS_PER_THREAD = 8
+PARALLEL_MIN_AIRCRAFT = 256
+
 # an intruder is skipped only if its floor exceeds the fused row's largest value by this much
 # (relative): far above the rounding of an 8-corner interpolation (about 1e-15)
 FLOOR_MARGIN = 1e-9
@@ -198,9 +202,9 @@ FLOOR_MARGIN = 1e-9
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, sp, nn, per,
-                    strides, rho_max, q_term, fusion, coc, floor2, floor3):
+                    strides, rho_max, q_term, fusion, coc, floor2, floor3, threads):
     """One step of a table CAS over all n aircraft: (counts, close, fused, advisory, nearest,
-    rows).
+    rows), on `threads` threads (numba's; 1: this one alone).
 
     xy (n, 2) m, heading (n,) rad, speed (n,) m/s. counts (n,): intruders each aircraft
     senses (range <= sensing_range); close (k, 2): the pairs i < j closer than nmac_radius,
@@ -216,6 +220,7 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
     floor2 from its rho and psi before the atan2, then floor3 with its theta; (0, 0) and
     (0, 0, 0) arrays: never skip) exceeds every value of the fused row so far: none of its
     values could lower the min, so the fused row is bit for bit the one without skipping.
+    Every output of an ownship depends on it alone, so they are the same whatever `threads`.
     """
     n = xy.shape[0]
     counts = np.zeros(n, dtype=np.int64)
@@ -242,6 +247,47 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
     nmac_lo, nmac_hi = nmac_radius * nmac_radius * (1.0 - 1e-9), nmac_radius * nmac_radius * (
         1.0 + 1e-9)
     rmax_lo, rmax_hi = rho_max * rho_max * (1.0 - 1e-9), rho_max * rho_max * (1.0 + 1e-9)
+    grid_n, grid_m = (ncx, ncy, reach), (size, x0, y0)
+    radii = (sensing_range, far, inner, nmac_radius, nmac_lo, nmac_hi, rho_max, rmax_lo,
+             rmax_hi)
+    if threads > 1 and n >= PARALLEL_MIN_AIRCRAFT:
+        _advise_chunks(threads * CHUNKS_PER_THREAD, xy, heading, speed, q, lo, hi, sp, nn, per,
+                       strides, q_term, fusion, floor2, floor3, use_floor, three, grid_n,
+                       grid_m, start, members, cell_x, cell_y, radii, counts, n_close, fused,
+                       adv, nearest, rows)
+    else:
+        _advise_ownships(0, n, xy, heading, speed, q, lo, hi, sp, nn, per, strides, q_term,
+                         fusion, floor2, floor3, use_floor, three, grid_n, grid_m, start,
+                         members, cell_x, cell_y, radii, counts, n_close, fused, adv, nearest,
+                         rows)
+    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
+    return counts, close, fused, adv, nearest, rows
+
+
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def _advise_chunks(n_chunks, xy, heading, speed, q, lo, hi, sp, nn, per, strides, q_term,
+                   fusion, floor2, floor3, use_floor, three, grid_n, grid_m, start, members,
+                   cell_x, cell_y, radii, counts, n_close, fused, adv, nearest, rows):
+    """`_advise_ownships` over n_chunks contiguous ranges of ownships, in parallel: each
+    ownship's outputs depend on it alone, so they are the same whatever the threads."""
+    n = xy.shape[0]
+    for c in prange(n_chunks):
+        _advise_ownships(c * n // n_chunks, (c + 1) * n // n_chunks, xy, heading, speed, q, lo,
+                         hi, sp, nn, per, strides, q_term, fusion, floor2, floor3, use_floor,
+                         three, grid_n, grid_m, start, members, cell_x, cell_y, radii, counts,
+                         n_close, fused, adv, nearest, rows)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _advise_ownships(first, last, xy, heading, speed, q, lo, hi, sp, nn, per, strides, q_term,
+                     fusion, floor2, floor3, use_floor, three, grid_n, grid_m, start, members,
+                     cell_x, cell_y, radii, counts, n_close, fused, adv, nearest, rows):
+    """`airspace_advice`'s scan, lookup and fusion for ownships first..last - 1, written into
+    their rows of the outputs (see there)."""
+    n = xy.shape[0]
+    ncx, ncy, reach = grid_n
+    size, x0, y0 = grid_m
+    sensing_range, far, inner, nmac_radius, nmac_lo, nmac_hi, rho_max, rmax_lo, rmax_hi = radii
     idx = np.empty(MAX_CORNERS, dtype=np.int64)
     w = np.empty(MAX_CORNERS)
     x = np.empty(5)
@@ -250,7 +296,7 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
     cand_d2 = np.empty(n)
     cand_dx = np.empty(n)
     cand_dy = np.empty(n)
-    for i in range(n):
+    for i in range(first, last):
         xi, yi, hi_ = xy[i, 0], xy[i, 1], heading[i]
         cx = min(int((xi - x0) / size), ncx - 1)
         cy = min(int((yi - y0) / size), ncy - 1)
@@ -346,8 +392,6 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
         fused[i, 0], fused[i, 1], fused[i, 2] = f0, f1, f2
         fused[i, 3], fused[i, 4], fused[i, 5] = f3, f4, f5
         adv[i] = argmax6(f0, f1, f2, f3, f4, f5)
-    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
-    return counts, close, fused, adv, nearest, rows
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

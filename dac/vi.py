@@ -320,13 +320,18 @@ class QTable:
                             self.grid.rho_max, self.q_terminal, FUSION_CODES[fusion], COC)
 
     def airspace_advice(self, xy, heading, speed, sensing_range: float, nmac_radius: float,
-                        fusion: str, skip: bool = True, with_rows: bool = False):
+                        fusion: str, skip: bool = True, with_rows: bool = False,
+                        threads: int | None = None):
         """A table CAS's whole airspace step in one compiled kernel
         (`dac.kernels_airspace.airspace_advice`): (counts (n,), close pairs (k, 2),
         fused Q (n, 6), advisory (n,), nearest sensed intruder (n,), -1 for none) for
         aircraft at xy (n, 2) m, heading (n,) rad, speed (n,) m/s. The min fusion skips
         intruders that cannot lower the min (`skip=False`: it interpolates every row; the
-        same result bit for bit); `with_rows` adds the rows each aircraft interpolated."""
+        same result bit for bit); `with_rows` adds the rows each aircraft interpolated.
+        `threads`: numba threads to share the ownships among (None: numba's current count;
+        the same result whatever the count)."""
+        import numba
+
         from dac.kernels import FUSION_CODES
         from dac.kernels_airspace import airspace_advice, row_floors
 
@@ -346,7 +351,7 @@ class QTable:
         out = airspace_advice(xy, np.ascontiguousarray(heading, dtype=np.float64), speed,
                               float(sensing_range), float(nmac_radius), q, *axes,
                               self.grid.rho_max, self.q_terminal, FUSION_CODES[fusion], COC,
-                              *floors)
+                              *floors, numba.get_num_threads() if threads is None else threads)
         return out if with_rows else out[:5]
 
     def _speed_slice(self, states: np.ndarray):

@@ -148,3 +148,18 @@ def test_non_boolean_casim_switch_names_the_key_and_the_choices(key):
     value and the two choices (the whole message)."""
     with pytest.raises(ConfigError, match=rf"^sim\.casim\.{key}=1: must be true or false$"):
         validate(compose([f"sim.casim.{key}=1"]))
+
+
+@pytest.mark.parametrize("value", ["0", "99", "two", "true"])
+def test_bad_sim_threads_names_the_key_and_the_range(value):
+    """`sim.threads` outside 1..NUMBA_NUM_THREADS (or not an integer) is a ConfigError naming
+    the key, the value and the range, from `validate` and from `Airspace` itself."""
+    import numba
+
+    top = numba.config.NUMBA_NUM_THREADS
+    want = rf"^sim\.threads=.*: must be null or an integer from 1 to {top} \(NUMBA_NUM_THREADS\)$"
+    cfg = compose([f"sim.threads={value}", "cas=nocas", "sim.duration_s=5"])
+    with pytest.raises(ConfigError, match=want):
+        validate(cfg)
+    with pytest.raises(ConfigError, match=want):
+        Airspace(cfg, NoCAS())

@@ -109,6 +109,15 @@ def test_airspace_one_kernel_against_the_reference_run(small_table):
                             "sim.square_m=6000"]), fast).run()
     assert one.backend == "numba"
     assert one.summary() == ref.summary()
+    # on one thread (the default run above shares its 300+ ownships among numba's threads)
+    import numba
+
+    before = numba.get_num_threads()
+    single = Airspace(compose(["mdp=small", "rate=60", "sim.duration_s=150",
+                               "sim.n_initial=300", "sim.square_m=6000", "sim.threads=1"]),
+                      fast).run()
+    assert single.threads == 1 and numba.get_num_threads() == before
+    assert single.summary() == ref.summary()
 
 
 def dense_airspace(rng, n=900, side=4000.0):
@@ -142,6 +151,33 @@ def test_min_fusion_skips_rows_and_gives_the_unskipped_result_bit_for_bit(small_
         np.testing.assert_array_equal(closest[5], counts > 0)
         assert small_table.airspace_advice(xy, heading, speed, RANGE, NMAC, "sum",
                                            with_rows=True)[5].sum() == counts.sum()
+
+
+@pytest.mark.parametrize("fusion", TableCAS.FUSIONS)
+def test_threads_share_the_ownships_and_change_no_output(small_table, fusion):
+    """The ownships shared among threads in 8 ranges a thread (16, 24 with 2, 3) give every
+    output byte for byte as one thread visiting them all; so does an airspace below
+    PARALLEL_MIN_AIRCRAFT, which stays on one thread."""
+    import numba
+
+    from dac.kernels_airspace import PARALLEL_MIN_AIRCRAFT
+
+    rng = np.random.default_rng(12)
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+    try:
+        for n in (900, 1001, PARALLEL_MIN_AIRCRAFT - 1):
+            xy, heading, speed = dense_airspace(rng, n=n)
+            one = small_table.airspace_advice(xy, heading, speed, RANGE, NMAC, fusion,
+                                              with_rows=True, threads=1)
+            assert one[0].sum() > 10 * n and one[1].shape[0] > 0
+            for threads in (2, 3):
+                many = small_table.airspace_advice(xy, heading, speed, RANGE, NMAC, fusion,
+                                                   with_rows=True, threads=threads)
+                for a, b in zip(one, many, strict=True):
+                    assert a.shape == b.shape and a.tobytes() == b.tobytes()
+    finally:
+        numba.set_num_threads(before)
 
 
 def test_row_floors_bound_every_interpolated_row_of_their_cell(small_table):

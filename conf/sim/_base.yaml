@@ -14,3 +14,7 @@ steering:
   snap_deg: 10.0
 # tqdm progress bar on long runs (shown only when stderr is a terminal).
 progress: true
+# numba threads of the compiled airspace step, which shares the ownships among them (null:
+# numba's count: every core, unless NUMBA_NUM_THREADS is set; a sweep's joblib jobs get
+# cores // jobs each). The results are the same whatever the count.
+threads: null

@@ -110,6 +110,7 @@ def validate(cfg) -> None:
     record.validate(sim)
     require(sim.casim.dest_scale in DEST_SCALES, "sim.casim.dest_scale",
             f"must be one of {', '.join(DEST_SCALES)}", sim.casim.dest_scale)
+    numba_threads(sim.get("threads"))
 
 
 class StageTimer:
@@ -142,6 +143,20 @@ class StepInfo:
     dropped: int = 0     # non-COC advisories dropped by the shared sensor
 
 
+def numba_threads(threads) -> int:
+    """`sim.threads`: numba threads for the compiled airspace step, 1 to numba's thread pool
+    (NUMBA_NUM_THREADS, every core unless set); None: the pool's current count."""
+    import numba
+
+    top = numba.config.NUMBA_NUM_THREADS
+    if threads is None:
+        return numba.get_num_threads()
+    require(isinstance(threads, int) and not isinstance(threads, bool) and 1 <= threads <= top,
+            "sim.threads", f"must be null or an integer from 1 to {top} (NUMBA_NUM_THREADS)",
+            threads)
+    return threads
+
+
 class Airspace:
     """The state of one airspace run (structure of arrays) and its running tallies."""
 
@@ -157,6 +172,7 @@ class Airspace:
         self.shared_sensor = bool(sim.casim.shared_sensor)
         # stage timing of `step` (a StageTimer; None: off, the default)
         self.timer: StageTimer | None = None
+        self.threads = numba_threads(sim.get("threads"))
         # how `observe` sorts the pairs and forms their states (same arrays either way)
         self.backend = check_backend(str(cfg.get("backend", "numba")))
         self.kin = Kinematics.from_config(
@@ -287,6 +303,17 @@ class Airspace:
         return info
 
     def run(self, progress: bool = False) -> Airspace:
+        """Step to the end, the compiled kernels on `sim.threads` threads meanwhile."""
+        import numba
+
+        before = numba.get_num_threads()
+        numba.set_num_threads(self.threads)
+        try:
+            return self._run(progress)
+        finally:
+            numba.set_num_threads(before)
+
+    def _run(self, progress: bool) -> Airspace:
         bar = tqdm(total=self.n_steps, desc=f"airspace {self.cas.name}", unit="step",
                    disable=not progress, leave=False, mininterval=1.0)
         while self.t < self.n_steps:
