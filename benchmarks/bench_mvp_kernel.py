@@ -14,6 +14,7 @@ import argparse
 import os
 import time
 
+import numba
 import numpy as np
 
 from dac.cas import make_cas
@@ -43,7 +44,8 @@ def main():
     def call(resume, radius, lookahead):
         return mvp_step(sim.xy, sim.heading, speed, sim.ids, np.zeros(n), sim.sensing_range,
                         sim.nmac_radius, radius, lookahead, cas.factor, cas.headon_dcpa,
-                        cas.tcpa_floor, resume, cas.bounce, tol, keys, kxy)
+                        cas.tcpa_floor, resume, cas.bounce, tol, keys, kxy,
+                        numba.get_num_threads())
 
     variants = {"as flown (past_cpa)": (PAST_CPA, cas.radius, cas.lookahead_s),
                 "no memory (no_conflict)": (NO_CONFLICT, cas.radius, cas.lookahead_s),

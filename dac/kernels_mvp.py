@@ -24,14 +24,24 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from dac.geometry import TWO_PI
 from dac.kernels import wrap_2pi_diff
-from dac.kernels_airspace import _close_pairs, cell_gap, cell_grid, cell_positions
+from dac.kernels_airspace import (
+    CHUNKS_PER_THREAD,
+    PARALLEL_MIN_AIRCRAFT,
+    _close_pairs,
+    cell_gap,
+    cell_grid,
+    cell_positions,
+)
 
 # resume rules, in the order of dac.mvp.RESUMES
 PAST_CPA, ROUTE_CLEAR, NO_CONFLICT = 0, 1, 2
+
+# conflicts (and memory entries beyond its share) each ownship range of a parallel step holds
+CHUNK_SLOTS = 256
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -91,8 +101,10 @@ def _find(keys, key):
 @njit(cache=True, nogil=True, error_model="numpy")
 def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radius,
              lookahead, factor, headon_dcpa, tcpa_floor, resume, bounce, step_tol,
-             mem_keys, mem_xy):
-    """One step of the `mvp` CAS over all n aircraft.
+             mem_keys, mem_xy, threads, conf_hint=0, slots=CHUNK_SLOTS):
+    """One step of the `mvp` CAS over all n aircraft, on `threads` threads (numba's; 1: this
+    one alone; the same outputs whatever the count; `conf_hint`, the conflicts expected (the
+    last step's), and `slots` size the parallel step's buffers: see `_mvp_chunks`).
 
     xy (n, 2) m, heading (n,) rad, speed (n,) m/s, ids (n,) persistent ids, dest_off (n,) rad
     (route_clear: the destination's bearing minus the heading; else unused). radius: the
@@ -114,23 +126,99 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
     dv = np.zeros((n, 2))
     active = np.zeros(n, dtype=np.bool_)
     hold = np.zeros(n, dtype=np.bool_)
-    cap = 2 * mem_keys.shape[0] + 64
-    keys_out = np.empty(cap, dtype=np.int64)
-    xy_out = np.empty((cap, 4))
-    n_kept = 0
-    conf = np.empty((64, 2), dtype=np.int64)
-    n_conf = 0
     if n == 0:
         e = np.empty((0, 2), dtype=np.int64)
-        return (counts, e, nearest, dv, active, hold, keys_out[:0], xy_out[:0], e, e)
+        return (counts, e, nearest, dv, active, hold, np.empty(0, dtype=np.int64),
+                np.empty((0, 4)), e, e)
     cos_h = np.cos(heading)
     sin_h = np.sin(heading)
     ncx, ncy, size, x0, y0, start, members = cell_grid(xy, sensing_range)
     cell_x, cell_y = cell_positions(xy, members)   # the scan reads them contiguously
+    grid = (ncx, ncy, size, x0, y0)
+    zone = (sensing_range, nmac_radius, radius, lookahead, factor, headon_dcpa, tcpa_floor,
+            bounce, step_tol)
+    outs = (counts, n_close, n_los, nearest, dv, active, hold)
+    if threads > 1 and n >= PARALLEL_MIN_AIRCRAFT:
+        conf, keys_out, xy_out = _mvp_chunks(threads * CHUNKS_PER_THREAD, xy, heading, speed,
+                                             ids, dest_off, cos_h, sin_h, grid, start, members,
+                                             cell_x, cell_y, zone, resume, mem_keys, mem_xy,
+                                             outs, conf_hint, slots)
+    else:
+        conf, n_conf, keys_out, xy_out, n_kept = _mvp_ownships(
+            0, n, xy, heading, speed, ids, dest_off, cos_h, sin_h, grid, start, members, cell_x,
+            cell_y, zone, resume, mem_keys, mem_xy, outs, np.empty((64, 2), dtype=np.int64),
+            np.empty(2 * mem_keys.shape[0] + 64, dtype=np.int64),
+            np.empty((2 * mem_keys.shape[0] + 64, 4)))
+        conf, keys_out, xy_out = conf[:n_conf], keys_out[:n_kept], xy_out[:n_kept]
+    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
+    los = _close_pairs(xy, n_los, radius, ncx, ncy, size, x0, y0, start, members)
+    return counts, close, nearest, dv, active, hold, keys_out, xy_out, conf, los
+
+
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def _mvp_chunks(n_chunks, xy, heading, speed, ids, dest_off, cos_h, sin_h, grid, start,
+                members, cell_x, cell_y, zone, resume, mem_keys, mem_xy, outs, conf_hint,
+                slots):
+    """`_mvp_ownships` over n_chunks contiguous ranges of ownships in parallel: (conflicts,
+    memory keys, their positions) in the order one thread would find them. Each range
+    writes into its own slots (four times its share of `conf_hint` conflicts and of the old
+    memory's entries, plus `slots` of each; the conflicts crowd into the gridlocked ranges); a
+    range that finds more than they hold is flown again on this thread alone, into buffers
+    that grow."""
+    n = xy.shape[0]
+    cap_conf = 4 * conf_hint // n_chunks + slots
+    cap_kept = 4 * mem_keys.shape[0] // n_chunks + slots
+    conf_all = np.empty((n_chunks, cap_conf, 2), dtype=np.int64)
+    keys_all = np.empty((n_chunks, cap_kept), dtype=np.int64)
+    xy_all = np.empty((n_chunks, cap_kept, 4))
+    n_conf = np.zeros(n_chunks, dtype=np.int64)
+    n_kept = np.zeros(n_chunks, dtype=np.int64)
+    for c in prange(n_chunks):
+        _, n_conf[c], _, _, n_kept[c] = _mvp_ownships(
+            c * n // n_chunks, (c + 1) * n // n_chunks, xy, heading, speed, ids, dest_off,
+            cos_h, sin_h, grid, start, members, cell_x, cell_y, zone, resume, mem_keys, mem_xy,
+            outs, conf_all[c], keys_all[c], xy_all[c])
+    conf = np.empty((n_conf.sum(), 2), dtype=np.int64)
+    keys_out = np.empty(n_kept.sum(), dtype=np.int64)
+    xy_out = np.empty((n_kept.sum(), 4))
+    a = b = 0
+    for c in range(n_chunks):
+        if n_conf[c] > cap_conf or n_kept[c] > cap_kept:
+            cf, _, ko, xo, _ = _mvp_ownships(
+                c * n // n_chunks, (c + 1) * n // n_chunks, xy, heading, speed, ids, dest_off,
+                cos_h, sin_h, grid, start, members, cell_x, cell_y, zone, resume, mem_keys,
+                mem_xy, outs, np.empty((2 * cap_conf, 2), dtype=np.int64),
+                np.empty(2 * cap_kept, dtype=np.int64), np.empty((2 * cap_kept, 4)))
+        else:
+            cf, ko, xo = conf_all[c], keys_all[c], xy_all[c]
+        conf[a:a + n_conf[c]] = cf[:n_conf[c]]
+        keys_out[b:b + n_kept[c]] = ko[:n_kept[c]]
+        xy_out[b:b + n_kept[c]] = xo[:n_kept[c]]
+        a += n_conf[c]
+        b += n_kept[c]
+    return conf, keys_out, xy_out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, grid, start,
+                  members, cell_x, cell_y, zone, resume, mem_keys, mem_xy, outs, conf,
+                  keys_out, xy_out):
+    """`mvp_step`'s scan, detection, resolution and memory for ownships first..last - 1:
+    their rows of `outs` (counts, n_close, n_los, nearest, dv, active, hold) written, their
+    conflicts and kept memory entries appended to `conf` and `keys_out` / `xy_out` (which
+    grow when full): (conf, conflicts, keys_out, xy_out, entries kept)."""
+    ncx, ncy, size, x0, y0 = grid
+    sensing_range, nmac_radius, radius, lookahead, factor, headon_dcpa, tcpa_floor, bounce, \
+        step_tol = zone
+    counts, n_close, n_los, nearest, dv, active, hold = outs
     far = sensing_range * sensing_range * (1.0 + 1e-9)
     r_big = radius * factor
-    for i in range(n):
+    n_conf = n_kept = 0
+    for i in range(first, last):
         xi, yi, hi_, vo = xy[i, 0], xy[i, 1], heading[i], speed[i]
+        n_close[i] = n_los[i] = 0
+        nearest[i] = -1
+        active[i] = hold[i] = False
         ch, sh = cos_h[i], sin_h[i]
         if resume == ROUTE_CLEAR:
             co, so = math.cos(dest_off[i]), math.sin(dest_off[i])
@@ -223,7 +311,4 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
                         n_kept += 1
         counts[i] = c
         dv[i, 0], dv[i, 1] = sx, sy
-    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
-    los = _close_pairs(xy, n_los, radius, ncx, ncy, size, x0, y0, start, members)
-    return (counts, close, nearest, dv, active, hold, keys_out[:n_kept], xy_out[:n_kept],
-            conf[:n_conf], los)
+    return conf, n_conf, keys_out, xy_out, n_kept

@@ -171,6 +171,7 @@ class MVP:
         """Forget the resolution pairs (the `past_cpa` memory)."""
         self._keys = np.empty(0, dtype=np.int64)     # directed (own id, intruder id) keys
         self._xy = np.empty((0, 4))                   # both positions when last seen
+        self._conflicts_seen = 0                      # the last compiled step's conflicts
 
     @property
     def max_turn(self) -> float:
@@ -225,6 +226,8 @@ class MVP:
         None on the numpy backend (then the simulator senses, observes and calls `command`)."""
         if self.backend != "numba":
             return None
+        import numba
+
         from dac.kernels_mvp import mvp_step
 
         rule = self.resume if resume is None else resume
@@ -244,7 +247,9 @@ class MVP:
          los) = mvp_step(xy, heading, speed, ids, off, float(sensing_range),
                          float(nmac_radius), self.radius, self.lookahead_s, self.factor,
                          self.headon_dcpa, self.tcpa_floor, RESUMES.index(rule), self.bounce,
-                         step, self._keys[order], np.ascontiguousarray(self._xy[order]))
+                         step, self._keys[order], np.ascontiguousarray(self._xy[order]),
+                         numba.get_num_threads(), self._conflicts_seen)
+        self._conflicts_seen = len(conflicts)
         if rule == "past_cpa":
             self._keys, self._xy = keys, kxy
         advisory, rate = self._advisories(speed, dv[:, 0], dv[:, 1], active, hold)

@@ -4,6 +4,7 @@ intruders, conflict pairs, past_cpa memory and advisories; turn rates within 1e-
 kernel rotates world-frame vectors by the ownship's heading where the reference goes through
 numpy's arctan2 and SIMD cos/sin per pair, ~1e-12 relative apart)."""
 
+import numba
 import numpy as np
 import pytest
 
@@ -82,6 +83,43 @@ def test_compiled_mvp_matches_numpy_on_random_airspaces(resume, variant):
     assert n_conf > 100
     if resume != "no_conflict" and variant == "continuous":
         assert n_hold > 10          # the resume rule held some headings
+
+
+@pytest.mark.parametrize("resume", RESUMES)
+def test_threads_share_the_ownships_and_change_no_output(resume, monkeypatch):
+    """The compiled step on 2 and 3 threads' worth of ownship ranges gives every output of
+    one thread byte for byte, conflicts and memory in the same order; so it does when ranges
+    outgrow their slots (8: flown again on one thread) and below PARALLEL_MIN_AIRCRAFT (one
+    thread). Several steps, so the memory is exercised."""
+    import dac.kernels_mvp as km
+
+    rng = np.random.default_rng(8)
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+    try:
+        for n in (700, km.PARALLEL_MIN_AIRCRAFT - 1):
+            xy = rng.uniform(0, 5000.0, (n, 2))
+            xy[:40] = xy[40:80] + rng.normal(0, 80.0, (40, 2))
+            heading = rng.uniform(0, 2 * np.pi, n)
+            speed, ids, off = np.full(n, 50.0), np.arange(n) * 3 + 5, rng.uniform(-3, 3, n)
+            keys, kxy = np.empty(0, dtype=np.int64), np.empty((0, 4))
+            for _ in range(4):
+                args = (xy, heading, speed, ids, off, RANGE, NMAC, 300.0, 60.0, 1.05, 1.0,
+                        1.0, RESUMES.index(resume), 0.3, 60.0, keys, kxy)
+                one = km.mvp_step(*args, 1)
+                assert len(one[8]) > 50
+                for threads, slots in ((2, km.CHUNK_SLOTS), (3, km.CHUNK_SLOTS), (2, 8)):
+                    many = km.mvp_step(*args, threads, len(one[8]) // 4, slots)
+                    for a, b in zip(one, many, strict=True):
+                        assert a.shape == b.shape and a.tobytes() == b.tobytes()
+                order = np.argsort(one[6], kind="stable")
+                keys, kxy = one[6][order], np.ascontiguousarray(one[7][order])
+                heading = np.mod(heading + rng.normal(0, 0.05, n), 2 * np.pi)
+                xy = xy + 50.0 * np.column_stack([np.cos(heading), np.sin(heading)])
+            if resume == "past_cpa":
+                assert keys.size > 50
+    finally:
+        numba.set_num_threads(before)
 
 
 AIRSPACE = ["sim=airspace", "cas=mvp", "rate=60", "sim.duration_s=150", "sim.n_initial=300",
