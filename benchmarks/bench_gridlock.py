@@ -1,6 +1,7 @@
 """A gridlocked airspace cell, timed back to back in one process: No CAS, VICASMulti on the
-one-kernel step (`dac.kernels_airspace`, the default) and VICASMulti on the previous compiled
-path (k-d tree + `observe` + `fused_advice`), same traffic.
+one-kernel step (`dac.kernels_airspace`, the default) on --threads numba threads and on one
+(`sim.threads=1`), and VICASMulti on the previous compiled path (k-d tree + `observe` +
+`fused_advice`), same traffic.
 
     python benchmarks/bench_gridlock.py [--rate 60] [--seed 1] [--duration 5000]
         [--threads N] [hydra overrides ...]
@@ -49,11 +50,14 @@ def main():
     multi = make_cas(compose([f"rate={args.rate:g}", "cas=vicas_multi", *args.overrides]))
     small = compose(["sim.duration_s=50", f"rate={args.rate:g}", *args.overrides])
     Airspace(small, multi).run()    # compile / load the kernels outside the timings
-    runs = {"nocas": make_cas(compose(["cas=nocas"])), "vicas_multi": multi,
-            "vicas_multi (previous path)": PreviousPath("vicas_multi", table, "min")}
+    one = compose([f"rate={args.rate:g}", f"seed={args.seed}", f"sim.duration_s={args.duration:g}",
+                   "sim.threads=1", *args.overrides])
+    runs = {"nocas": (cfg, make_cas(compose(["cas=nocas"]))), "vicas_multi": (cfg, multi),
+            "vicas_multi (1 thread)": (one, multi),
+            "vicas_multi (previous path)": (cfg, PreviousPath("vicas_multi", table, "min"))}
     out = {}
-    for name, cas in runs.items():
-        out[name] = timed(cfg, cas)
+    for name, (c, cas) in runs.items():
+        out[name] = timed(c, cas)
     base = out["nocas"][1]
     prev = out["vicas_multi (previous path)"][0].summary()
     print(f"rate={args.rate:g} seed={args.seed} duration={args.duration:g}s "
