@@ -24,7 +24,8 @@ from pathlib import Path
 
 import pandas as pd
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from hydra.types import RunMode
+from omegaconf import DictConfig, open_dict
 
 from dac import entry, results, search
 from dac.checks import validate
@@ -104,10 +105,25 @@ def _run_cell_locked(cfg, path: Path, keys: dict, choices: dict, overrides: list
     return out
 
 
+def job_threads(threads, multirun: bool, launcher_target: str):
+    """`sim.threads` for a job: as given, else (null) one thread for a multirun's job under
+    any launcher but the basic one (joblib, Ray, submitit and SLURM run jobs side by side,
+    and threads spinning against another job's cost more than they give), else null: every
+    core numba has (a single run, or the basic launcher's cells one after another)."""
+    if threads is not None or not multirun or launcher_target.endswith("BasicLauncher"):
+        return threads
+    return 1
+
+
 def main(cfg: DictConfig) -> dict | tuple[float, ...] | None:
     """Hydra's task function: one cell. Returns the search objectives for a `search` job
     (what the Optuna sweeper reads), else the cell's summary dict."""
     hc = HydraConfig.get()
+    threads = job_threads(cfg.sim.get("threads"), hc.mode == RunMode.MULTIRUN,
+                          str(hc.launcher.get("_target_", "")))
+    if threads != cfg.sim.get("threads"):
+        with open_dict(cfg):
+            cfg.sim.threads = threads
     out = run_cell(cfg, Path(hc.runtime.output_dir), dict(hc.runtime.choices),
                    list(hc.overrides.task))
     objectives = out.pop("objectives", None)

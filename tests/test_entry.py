@@ -305,3 +305,19 @@ def test_hydra_plugin_scan_imports_neither_optuna_nor_torch():
                          timeout=120, cwd=Path(__file__).resolve().parent.parent)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["True", "False", "False"]
+
+
+def test_a_multirun_job_runs_one_thread_unless_basic_or_told():
+    """`sim.threads: null` is one thread for a multirun job beside others (joblib, Ray,
+    submitit), null (every core) for a single run or the basic launcher's cells; a value
+    given is kept."""
+    from dac.run import job_threads
+
+    joblib = "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher"
+    basic = "hydra._internal.core_plugins.basic_launcher.BasicLauncher"
+    ray = "hydra_plugins.hydra_ray_launcher.ray_local_launcher.RayLocalLauncher"
+    assert job_threads(None, True, joblib) == 1
+    assert job_threads(None, True, ray) == 1
+    assert job_threads(None, True, basic) is None
+    assert job_threads(None, False, joblib) is None
+    assert job_threads(2, True, joblib) == 2

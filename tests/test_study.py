@@ -146,6 +146,11 @@ def test_sweep_runs_under_hydra_launchers(launcher, tmp_path):
     assert used._target_.endswith(expected)
     if launcher is None:
         assert used.n_jobs == -1  # every core
+    # the jobs' compiled steps: one thread each beside other jobs, the basic launcher's null
+    from dac.results import parquet_files, read_config
+
+    threads = {read_config(p).sim.threads for p in parquet_files(tmp_path / "multirun" / "l")}
+    assert threads == ({None} if launcher == "basic" else {1})
 
 
 @pytest.mark.slow

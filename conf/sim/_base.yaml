@@ -14,7 +14,8 @@ steering:
   snap_deg: 10.0
 # tqdm progress bar on long runs (shown only when stderr is a terminal).
 progress: true
-# numba threads of the compiled airspace step, which shares the ownships among them (null:
-# numba's count: every core, unless NUMBA_NUM_THREADS is set; a sweep's joblib jobs get
-# cores // jobs each). The results are the same whatever the count.
+# numba threads of the compiled airspace step, which shares the ownships among them. null:
+# every core numba has (NUMBA_NUM_THREADS) for a single run or the basic launcher's cells,
+# one for a multirun's job under any other launcher (joblib, Ray, submitit, SLURM: jobs run
+# side by side). The results are the same whatever the count.
 threads: null
