@@ -86,16 +86,31 @@ def _push(dx, dy, rho, t_cpa, cx, cy, d_cpa, r, headon_dcpa, tcpa_floor):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _find(keys, key):
-    """Index of `key` in the sorted `keys`, -1 if absent."""
-    lo, hi = 0, keys.shape[0]
+def _lower(keys, key, lo, hi):
+    """The first index in lo..hi of the sorted `keys` whose key is >= `key` (hi: none)."""
     while lo < hi:
         mid = (lo + hi) >> 1
         if keys[mid] < key:
             lo = mid + 1
         else:
             hi = mid
-    return lo if lo < keys.shape[0] and keys[lo] == key else -1
+    return lo
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _find(keys, key, lo=0, hi=-1):
+    """Index of `key` in the sorted `keys` (searched within lo..hi, hi -1: the end), -1 if
+    absent."""
+    hi = keys.shape[0] if hi < 0 else hi
+    k = _lower(keys, key, lo, hi)
+    return k if k < hi and keys[k] == key else -1
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _within(d2, wx, wy, r, r2_lo, r2_hi):
+    """hypot(wx, wy) < r, from the squared offset d2 where it is sure (d2 below r2_lo or
+    above r2_hi: r^2 (1 -+ 1e-9), far beyond either's rounding) and from the hypot between."""
+    return d2 < r2_lo or (d2 < r2_hi and math.hypot(wx, wy) < r)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -212,8 +227,19 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
         step_tol = zone
     counts, n_close, n_los, nearest, dv, active, hold = outs
     far = sensing_range * sensing_range * (1.0 + 1e-9)
+    inner = sensing_range * sensing_range * (1.0 - 1e-9)
     r_big = radius * factor
+    nmac2 = (nmac_radius * nmac_radius * (1.0 - 1e-9), nmac_radius * nmac_radius * (1.0 + 1e-9))
+    zone2 = (radius * radius * (1.0 - 1e-9), radius * radius * (1.0 + 1e-9))
+    big2 = (r_big * r_big * (1.0 - 1e-9), r_big * r_big * (1.0 + 1e-9))
     n_conf = n_kept = 0
+    # the candidates of one ownship within `far`, in the order found: index into the cell
+    # order, offset (m) and squared range (m^2)
+    n = xy.shape[0]
+    cand_t = np.empty(n, dtype=np.int64)
+    cand_x = np.empty(n)
+    cand_y = np.empty(n)
+    cand_d2 = np.empty(n)
     for i in range(first, last):
         xi, yi, hi_, vo = xy[i, 0], xy[i, 1], heading[i], speed[i]
         n_close[i] = n_los[i] = 0
@@ -224,9 +250,9 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
             co, so = math.cos(dest_off[i]), math.sin(dest_off[i])
         cx = min(int((xi - x0) / size), ncx - 1)
         cy = min(int((yi - y0) / size), ncy - 1)
-        c = 0
-        near = math.inf
-        sx = sy = 0.0
+        # pass 1: every candidate of the 3 x 3 cells written, kept when within `far` (no
+        # branch to mispredict on a test a third of the candidates pass)
+        m = 0
         for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
             ex = cell_gap(x0, size, gx, xi)
             for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
@@ -237,78 +263,99 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
                 for t in range(start[g], start[g + 1]):
                     wx = cell_x[t] - xi
                     wy = cell_y[t] - yi
-                    if wx * wx + wy * wy > far:   # surely out of range: skip the hypot
+                    d2 = wx * wx + wy * wy
+                    cand_t[m] = t
+                    cand_x[m] = wx
+                    cand_y[m] = wy
+                    cand_d2[m] = d2
+                    m += d2 <= far
+        # pass 2: the sensed intruders in the order found. A range test on the squared range
+        # is sure but within 1e-9 of a radius, where the hypot decides (it is taken there,
+        # for the nearest's candidates and for a pair in conflict only)
+        c = 0
+        near = near_d2 = math.inf
+        sx = sy = 0.0
+        own_lo = own_hi = -1   # the ownship's keys in the memory, found when first needed
+        for p in range(m):
+            j = members[cand_t[p]]
+            if j == i:
+                continue
+            wx, wy, d2 = cand_x[p], cand_y[p], cand_d2[p]
+            if d2 > inner and math.hypot(wx, wy) > sensing_range:
+                continue
+            c += 1
+            # the hypot of a squared range over 1 + 1e-12 times the nearest's is surely not
+            # below the nearest's hypot
+            if d2 <= near_d2 * (1.0 + 1e-12):
+                rho = math.hypot(wx, wy)
+                if rho < near:
+                    near, near_d2 = rho, d2
+                    nearest[i] = j
+            if j > i:
+                if _within(d2, wx, wy, nmac_radius, nmac2[0], nmac2[1]):
+                    n_close[i] += 1
+                if _within(d2, wx, wy, radius, zone2[0], zone2[1]):
+                    n_los[i] += 1
+            # body frame of the ownship (x ahead): position and velocity of j
+            dx = wx * ch + wy * sh
+            dy = -wx * sh + wy * ch
+            vj = speed[j]
+            vjx = vj * (cos_h[j] * ch + sin_h[j] * sh)
+            vjy = vj * (sin_h[j] * ch - cos_h[j] * sh)
+            ux = vjx - vo
+            uy = vjy
+            t_cpa, px, py, d_cpa, hit = _conflict(dx, dy, ux, uy, radius, lookahead)
+            if hit:
+                active[i] = True
+                ax, ay = _push(dx, dy, math.hypot(wx, wy), t_cpa, px, py, d_cpa, r_big,
+                               headon_dcpa, tcpa_floor)
+                sx += ax
+                sy += ay
+                if n_conf == conf.shape[0]:
+                    grown = np.empty((2 * n_conf, 2), dtype=np.int64)
+                    grown[:n_conf] = conf
+                    conf = grown
+                conf[n_conf, 0] = i
+                conf[n_conf, 1] = j
+                n_conf += 1
+            if resume == ROUTE_CLEAR:
+                if not hold[i]:
+                    hold[i] = _conflict(dx, dy, vjx - vo * co, vjy - vo * so, radius,
+                                        lookahead)[4]
+            elif resume == PAST_CPA:
+                # BlueSky keeps a pair while not past CPA, in a loss of separation, or
+                # bouncing; tested first: a pair that fails it needs no look-up
+                keep = dx * ux + dy * uy < 0.0 or _within(d2, wx, wy, radius, zone2[0],
+                                                           zone2[1])
+                if not keep and _within(d2, wx, wy, r_big, big2[0], big2[1]):
+                    psi = wrap_2pi_diff(heading[j] - hi_)
+                    keep = abs((psi + math.pi) % TWO_PI - math.pi) < bounce
+                if not keep:
+                    continue
+                key = (ids[i] << 31) | ids[j]
+                if not hit:   # a remembered pair, flown by the same aircraft
+                    if own_lo < 0:   # the ownship's keys share its id's high bits
+                        own_lo = _lower(mem_keys, ids[i] << 31, 0, mem_keys.shape[0])
+                        own_hi = _lower(mem_keys, (ids[i] + 1) << 31, own_lo,
+                                        mem_keys.shape[0])
+                    k = _find(mem_keys, key, own_lo, own_hi)
+                    if k < 0 or not (
+                            math.hypot(abs(xi - mem_xy[k, 0]),
+                                       abs(yi - mem_xy[k, 1])) <= step_tol
+                            and math.hypot(abs(xy[j, 0] - mem_xy[k, 2]),
+                                           abs(xy[j, 1] - mem_xy[k, 3])) <= step_tol):
                         continue
-                    j = members[t]
-                    if j == i:
-                        continue
-                    rho = math.hypot(wx, wy)
-                    if rho > sensing_range:
-                        continue
-                    c += 1
-                    if rho < near:
-                        near = rho
-                        nearest[i] = j
-                    if j > i:
-                        if rho < nmac_radius:
-                            n_close[i] += 1
-                        if rho < radius:
-                            n_los[i] += 1
-                    # body frame of the ownship (x ahead): position and velocity of j
-                    dx = wx * ch + wy * sh
-                    dy = -wx * sh + wy * ch
-                    vj = speed[j]
-                    vjx = vj * (cos_h[j] * ch + sin_h[j] * sh)
-                    vjy = vj * (sin_h[j] * ch - cos_h[j] * sh)
-                    ux = vjx - vo
-                    uy = vjy
-                    t_cpa, px, py, d_cpa, hit = _conflict(dx, dy, ux, uy, radius, lookahead)
-                    if hit:
-                        active[i] = True
-                        ax, ay = _push(dx, dy, rho, t_cpa, px, py, d_cpa, r_big,
-                                       headon_dcpa, tcpa_floor)
-                        sx += ax
-                        sy += ay
-                        if n_conf == conf.shape[0]:
-                            grown = np.empty((2 * n_conf, 2), dtype=np.int64)
-                            grown[:n_conf] = conf
-                            conf = grown
-                        conf[n_conf, 0] = i
-                        conf[n_conf, 1] = j
-                        n_conf += 1
-                    if resume == ROUTE_CLEAR:
-                        if not hold[i]:
-                            hold[i] = _conflict(dx, dy, vjx - vo * co, vjy - vo * so, radius,
-                                                lookahead)[4]
-                    elif resume == PAST_CPA:
-                        # BlueSky keeps a pair while not past CPA, in a loss of separation,
-                        # or bouncing; tested first: a pair that fails it needs no look-up
-                        keep = dx * ux + dy * uy < 0.0 or rho < radius
-                        if not keep and rho < r_big:
-                            psi = wrap_2pi_diff(heading[j] - hi_)
-                            keep = abs((psi + math.pi) % TWO_PI - math.pi) < bounce
-                        if not keep:
-                            continue
-                        key = (ids[i] << 31) | ids[j]
-                        if not hit:   # a remembered pair, flown by the same aircraft
-                            k = _find(mem_keys, key)
-                            if k < 0 or not (
-                                    math.hypot(abs(xi - mem_xy[k, 0]),
-                                               abs(yi - mem_xy[k, 1])) <= step_tol
-                                    and math.hypot(abs(xy[j, 0] - mem_xy[k, 2]),
-                                                   abs(xy[j, 1] - mem_xy[k, 3])) <= step_tol):
-                                continue
-                        hold[i] = True
-                        if n_kept == keys_out.shape[0]:
-                            k2 = np.empty(2 * n_kept, dtype=np.int64)
-                            x2 = np.empty((2 * n_kept, 4))
-                            k2[:n_kept] = keys_out
-                            x2[:n_kept] = xy_out
-                            keys_out, xy_out = k2, x2
-                        keys_out[n_kept] = key
-                        xy_out[n_kept, 0], xy_out[n_kept, 1] = xi, yi
-                        xy_out[n_kept, 2], xy_out[n_kept, 3] = xy[j, 0], xy[j, 1]
-                        n_kept += 1
+                hold[i] = True
+                if n_kept == keys_out.shape[0]:
+                    k2 = np.empty(2 * n_kept, dtype=np.int64)
+                    x2 = np.empty((2 * n_kept, 4))
+                    k2[:n_kept] = keys_out
+                    x2[:n_kept] = xy_out
+                    keys_out, xy_out = k2, x2
+                keys_out[n_kept] = key
+                xy_out[n_kept, 0], xy_out[n_kept, 1] = xi, yi
+                xy_out[n_kept, 2], xy_out[n_kept, 3] = xy[j, 0], xy[j, 1]
+                n_kept += 1
         counts[i] = c
         dv[i, 0], dv[i, 1] = sx, sy
     return conf, n_conf, keys_out, xy_out, n_kept
