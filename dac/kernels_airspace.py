@@ -310,26 +310,35 @@ def _advise_ownships(first, last, xy, heading, speed, q, lo, hi, sp, nn, per, st
                 if ex * ex + ey * ey > far:   # the whole cell is out of range
                     continue
                 g = gx * ncy + gy
+                # every candidate written, kept when surely not out of range (no branch to
+                # mispredict on a test about half of them pass)
                 for t in range(start[g], start[g + 1]):
                     dx = cell_x[t] - xi
                     dy = cell_y[t] - yi
                     d2 = dx * dx + dy * dy
-                    if d2 > far:   # surely out of range
-                        continue
-                    j = members[t]
-                    if j == i:
-                        continue
-                    if d2 > inner and math.hypot(dx, dy) > sensing_range:
-                        continue
-                    if j > i and d2 < nmac_hi and (d2 < nmac_lo
-                                                   or math.hypot(dx, dy) < nmac_radius):
-                        nc += 1
-                    near = min(near, d2)
-                    cand_j[m] = j
+                    cand_j[m] = t
                     cand_d2[m] = d2
                     cand_dx[m] = dx
                     cand_dy[m] = dy
-                    m += 1
+                    m += d2 <= far
+        # the sensed intruders among them, in place and in the order found
+        k = 0
+        for p in range(m):
+            j = members[cand_j[p]]
+            if j == i:
+                continue
+            d2, dx, dy = cand_d2[p], cand_dx[p], cand_dy[p]
+            if d2 > inner and math.hypot(dx, dy) > sensing_range:
+                continue
+            if d2 < nmac_hi and j > i and (d2 < nmac_lo or math.hypot(dx, dy) < nmac_radius):
+                nc += 1
+            near = min(near, d2)
+            cand_j[k] = j
+            cand_d2[k] = d2
+            cand_dx[k] = dx
+            cand_dy[k] = dy
+            k += 1
+        m = k
         counts[i] = m
         n_close[i] = nc
         if m == 0:
