@@ -232,6 +232,7 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
     nmac2 = (nmac_radius * nmac_radius * (1.0 - 1e-9), nmac_radius * nmac_radius * (1.0 + 1e-9))
     zone2 = (radius * radius * (1.0 - 1e-9), radius * radius * (1.0 + 1e-9))
     big2 = (r_big * r_big * (1.0 - 1e-9), r_big * r_big * (1.0 + 1e-9))
+    close2 = max(nmac2[1], zone2[1])   # beyond this squared range no pair is NMAC or LoS
     n_conf = n_kept = 0
     # the candidates of one ownship within `far`, in the order found: index into the cell
     # order, offset (m) and squared range (m^2)
@@ -240,6 +241,9 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
     cand_x = np.empty(n)
     cand_y = np.empty(n)
     cand_d2 = np.empty(n)
+    # the candidates in conflict, and those the memory may keep (-1 - p: also in conflict)
+    hit_p = np.empty(n, dtype=np.int64)
+    keep_p = np.empty(n, dtype=np.int64)
     for i in range(first, last):
         xi, yi, hi_, vo = xy[i, 0], xy[i, 1], heading[i], speed[i]
         n_close[i] = n_los[i] = 0
@@ -271,13 +275,16 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
                     m += d2 <= far
         # pass 2: the sensed intruders in the order found. A range test on the squared range
         # is sure but within 1e-9 of a radius, where the hypot decides (it is taken there,
-        # for the nearest's candidates and for a pair in conflict only)
+        # for the nearest's candidates and for a pair in conflict only). The pairs in
+        # conflict and those the memory may keep are only listed here (hit_p, keep_p) and
+        # handled after it, in the same order: the loop stays small enough to compile tight
+        # (with the memory's code inside it, a step cost 1.5 ms more even where it never ran)
         c = 0
         near = near_d2 = math.inf
-        sx = sy = 0.0
-        own_lo = own_hi = -1   # the ownship's keys in the memory, found when first needed
+        n_hit = n_keep = 0
         for p in range(m):
-            j = members[cand_t[p]]
+            t = cand_t[p]
+            j = members[t]
             if j == i:
                 continue
             wx, wy, d2 = cand_x[p], cand_y[p], cand_d2[p]
@@ -291,7 +298,8 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
                 if rho < near:
                     near, near_d2 = rho, d2
                     nearest[i] = j
-            if j > i:
+            # the NMAC and loss-of-separation pairs, i < j: the rare range test first
+            if d2 < close2 and j > i:
                 if _within(d2, wx, wy, nmac_radius, nmac2[0], nmac2[1]):
                     n_close[i] += 1
                 if _within(d2, wx, wy, radius, zone2[0], zone2[1]):
@@ -304,20 +312,10 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
             vjy = vj * (sin_h[j] * ch - cos_h[j] * sh)
             ux = vjx - vo
             uy = vjy
-            t_cpa, px, py, d_cpa, hit = _conflict(dx, dy, ux, uy, radius, lookahead)
+            hit = _conflict(dx, dy, ux, uy, radius, lookahead)[4]
             if hit:
-                active[i] = True
-                ax, ay = _push(dx, dy, math.hypot(wx, wy), t_cpa, px, py, d_cpa, r_big,
-                               headon_dcpa, tcpa_floor)
-                sx += ax
-                sy += ay
-                if n_conf == conf.shape[0]:
-                    grown = np.empty((2 * n_conf, 2), dtype=np.int64)
-                    grown[:n_conf] = conf
-                    conf = grown
-                conf[n_conf, 0] = i
-                conf[n_conf, 1] = j
-                n_conf += 1
+                hit_p[n_hit] = p
+                n_hit += 1
             if resume == ROUTE_CLEAR:
                 if not hold[i]:
                     hold[i] = _conflict(dx, dy, vjx - vo * co, vjy - vo * so, radius,
@@ -330,32 +328,62 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
                 if not keep and _within(d2, wx, wy, r_big, big2[0], big2[1]):
                     psi = wrap_2pi_diff(heading[j] - hi_)
                     keep = abs((psi + math.pi) % TWO_PI - math.pi) < bounce
-                if not keep:
+                if keep:
+                    keep_p[n_keep] = p if not hit else -1 - p
+                    n_keep += 1
+        # the pairs in conflict: MVP's push, summed in the order found
+        sx = sy = 0.0
+        for q in range(n_hit):
+            p = hit_p[q]
+            j = members[cand_t[p]]
+            wx, wy = cand_x[p], cand_y[p]
+            dx = wx * ch + wy * sh
+            dy = -wx * sh + wy * ch
+            vj = speed[j]
+            ux = vj * (cos_h[j] * ch + sin_h[j] * sh) - vo
+            uy = vj * (sin_h[j] * ch - cos_h[j] * sh)
+            t_cpa, px, py, d_cpa, _ = _conflict(dx, dy, ux, uy, radius, lookahead)
+            active[i] = True
+            ax, ay = _push(dx, dy, math.hypot(wx, wy), t_cpa, px, py, d_cpa, r_big,
+                           headon_dcpa, tcpa_floor)
+            sx += ax
+            sy += ay
+            if n_conf == conf.shape[0]:
+                grown = np.empty((2 * n_conf, 2), dtype=np.int64)
+                grown[:n_conf] = conf
+                conf = grown
+            conf[n_conf, 0] = i
+            conf[n_conf, 1] = j
+            n_conf += 1
+        # the pairs the memory keeps (past_cpa): in conflict, or remembered and flown by the
+        # same aircraft; the ownship's keys share its id's high bits
+        own_lo = own_hi = -1
+        for q in range(n_keep):
+            hit = keep_p[q] < 0
+            p = -1 - keep_p[q] if hit else keep_p[q]
+            j = members[cand_t[p]]
+            key = (ids[i] << 31) | ids[j]
+            if not hit:
+                if own_lo < 0:
+                    own_lo = _lower(mem_keys, ids[i] << 31, 0, mem_keys.shape[0])
+                    own_hi = _lower(mem_keys, (ids[i] + 1) << 31, own_lo, mem_keys.shape[0])
+                k = _find(mem_keys, key, own_lo, own_hi)
+                if k < 0 or not (
+                        math.hypot(abs(xi - mem_xy[k, 0]), abs(yi - mem_xy[k, 1])) <= step_tol
+                        and math.hypot(abs(xy[j, 0] - mem_xy[k, 2]),
+                                       abs(xy[j, 1] - mem_xy[k, 3])) <= step_tol):
                     continue
-                key = (ids[i] << 31) | ids[j]
-                if not hit:   # a remembered pair, flown by the same aircraft
-                    if own_lo < 0:   # the ownship's keys share its id's high bits
-                        own_lo = _lower(mem_keys, ids[i] << 31, 0, mem_keys.shape[0])
-                        own_hi = _lower(mem_keys, (ids[i] + 1) << 31, own_lo,
-                                        mem_keys.shape[0])
-                    k = _find(mem_keys, key, own_lo, own_hi)
-                    if k < 0 or not (
-                            math.hypot(abs(xi - mem_xy[k, 0]),
-                                       abs(yi - mem_xy[k, 1])) <= step_tol
-                            and math.hypot(abs(xy[j, 0] - mem_xy[k, 2]),
-                                           abs(xy[j, 1] - mem_xy[k, 3])) <= step_tol):
-                        continue
-                hold[i] = True
-                if n_kept == keys_out.shape[0]:
-                    k2 = np.empty(2 * n_kept, dtype=np.int64)
-                    x2 = np.empty((2 * n_kept, 4))
-                    k2[:n_kept] = keys_out
-                    x2[:n_kept] = xy_out
-                    keys_out, xy_out = k2, x2
-                keys_out[n_kept] = key
-                xy_out[n_kept, 0], xy_out[n_kept, 1] = xi, yi
-                xy_out[n_kept, 2], xy_out[n_kept, 3] = xy[j, 0], xy[j, 1]
-                n_kept += 1
+            hold[i] = True
+            if n_kept == keys_out.shape[0]:
+                k2 = np.empty(2 * n_kept, dtype=np.int64)
+                x2 = np.empty((2 * n_kept, 4))
+                k2[:n_kept] = keys_out
+                x2[:n_kept] = xy_out
+                keys_out, xy_out = k2, x2
+            keys_out[n_kept] = key
+            xy_out[n_kept, 0], xy_out[n_kept, 1] = xi, yi
+            xy_out[n_kept, 2], xy_out[n_kept, 3] = xy[j, 0], xy[j, 1]
+            n_kept += 1
         counts[i] = c
         dv[i, 0], dv[i, 1] = sx, sy
     return conf, n_conf, keys_out, xy_out, n_kept
