@@ -11,6 +11,7 @@ import pytest
 from dac.config import compose
 from dac.mvp import RESUMES, mvp_cas
 from dac.sim.airspace import Airspace
+from dac.sim.record import nearest_intruder
 from dac.sim.traffic import observe, sense_pairs
 
 pytest.importorskip("numba")
@@ -41,6 +42,7 @@ def reference_step(ref, xy, heading, speed, dest, ids):
 
 def assert_same(one, obs, adv, rate, conf, xy):
     np.testing.assert_array_equal(one.counts, obs.counts)
+    np.testing.assert_array_equal(one.nearest, nearest_intruder(obs))
     d = xy[obs.own] - xy[obs.intruder]
     close = np.hypot(d[:, 0], d[:, 1]) < NMAC
     assert pair_set(one.close) == pair_set(np.column_stack([obs.own, obs.intruder])[close
@@ -83,6 +85,20 @@ def test_compiled_mvp_matches_numpy_on_random_airspaces(resume, variant):
     assert n_conf > 100
     if resume != "no_conflict" and variant == "continuous":
         assert n_hold > 10          # the resume rule held some headings
+
+
+def test_nearest_is_the_least_hypot_among_near_ties():
+    """Intruders found in index order at 500 m, 500 (1 - 1e-11) m (the nearest, found
+    second) and 500 (1 + 1e-13) m: the kernel takes the hypot of every candidate whose squared
+    range could be the least, so it names the second; a far intruder is not the nearest."""
+    _, fast = cases("past_cpa")
+    r = 500.0
+    xy = np.array([[0.0, 0.0], [r, 0.0], [0.0, r * (1 - 1e-11)], [-r * (1 + 1e-13), 0.0],
+                   [900.0, 0.0]])
+    heading = np.array([0.0, np.pi, 1.0, 2.0, 3.0])
+    one = fast.airspace_step(xy, heading, np.full(5, 50.0), RANGE, NMAC)
+    assert one.nearest[0] == 2
+    assert one.nearest[4] == 1
 
 
 @pytest.mark.parametrize("resume", RESUMES)
