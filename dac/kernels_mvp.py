@@ -4,7 +4,9 @@
 `traffic.sense_pairs` (k-d tree) + `traffic.observe` + `MVP.detect` + `mvp_displacement` +
 the per-ownship sums + the `past_cpa` memory update (`MVP._resolving`) do together, on the
 uniform cell grid of `dac.kernels_airspace` (cells at least one sensing range wide, each
-ownship visits the 3 x 3 cells around its own).
+ownship visits the 3 x 3 cells around its own). Ownships are shared among numba's threads
+(`sim.threads`) in contiguous ranges whose conflicts and memory entries are joined in range
+order: every output is the same whatever the count.
 
 Against the numpy reference (tests/test_kernels_mvp.py): the sensed pairs, counts, NMAC pairs
 and conflict flags are the same; each intruder's relative position and velocity are rotated
