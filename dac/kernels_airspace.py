@@ -405,26 +405,37 @@ def _advise_ownships(first, last, xy, heading, speed, q, lo, hi, sp, nn, per, st
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members):
-    """The pairs (i, j), i < j, closer than nmac_radius (n_close[i] of them per i), by i, j."""
+    """The pairs (i, j), i < j, closer than nmac_radius (n_close[i] of them per i), by i, j
+    (a radius of the grid's cells: the NMAC radius, or MVP's zone for its losses of
+    separation)."""
     total = 0
     for i in range(n_close.shape[0]):
         total += n_close[i]
     out = np.empty((total, 2), dtype=np.int64)
     reach = int(math.ceil(nmac_radius / size))   # cells each side that can hold a pair
+    # the hypot decides only within 1e-9 of the radius; the squared offset elsewhere
+    r2_lo = nmac_radius * nmac_radius * (1.0 - 1e-9)
+    r2_hi = nmac_radius * nmac_radius * (1.0 + 1e-9)
     row = 0
     for i in range(n_close.shape[0]):
         if n_close[i] == 0:
             continue
         first = row
-        cx = min(int((xy[i, 0] - x0) / size), ncx - 1)
-        cy = min(int((xy[i, 1] - y0) / size), ncy - 1)
+        xi, yi = xy[i, 0], xy[i, 1]
+        cx = min(int((xi - x0) / size), ncx - 1)
+        cy = min(int((yi - y0) / size), ncy - 1)
         for gx in range(max(cx - reach, 0), min(cx + reach + 1, ncx)):
+            ex = cell_gap(x0, size, gx, xi)
             for gy in range(max(cy - reach, 0), min(cy + reach + 1, ncy)):
+                ey = cell_gap(y0, size, gy, yi)
+                if ex * ex + ey * ey > r2_hi:   # the whole cell is beyond the radius
+                    continue
                 g = gx * ncy + gy
                 for t in range(start[g], start[g + 1]):
                     j = members[t]
-                    if j > i and math.hypot(xy[j, 0] - xy[i, 0],
-                                            xy[j, 1] - xy[i, 1]) < nmac_radius:
+                    dx, dy = xy[j, 0] - xi, xy[j, 1] - yi
+                    d2 = dx * dx + dy * dy
+                    if j > i and d2 < r2_hi and (d2 < r2_lo or math.hypot(dx, dy) < nmac_radius):
                         out[row, 0] = i
                         out[row, 1] = j
                         row += 1
