@@ -436,6 +436,8 @@ def _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, member
                     dx, dy = xy[j, 0] - xi, xy[j, 1] - yi
                     d2 = dx * dx + dy * dy
                     if j > i and d2 < r2_hi and (d2 < r2_lo or math.hypot(dx, dy) < nmac_radius):
+                        if row == total:   # the count and this listing must test alike
+                            raise RuntimeError("close pairs: more found than counted")
                         out[row, 0] = i
                         out[row, 1] = j
                         row += 1
