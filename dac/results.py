@@ -55,7 +55,8 @@ WC_SELECTION_DIR = "wc_selection"
 # keys added after results had been made: at their default value (which flies exactly what
 # was flown before the key existed) they are left out of the result config, so those results
 # keep their result_key; any other value is part of it
-DEFAULT_FREE_KEYS = {"cas.q_dtype": "float64"}
+# (the chooser's default is also left out of the network key: correction.policy)
+DEFAULT_FREE_KEYS = {"cas.q_dtype": "float64", "correction.dqn.chooser": "joint"}
 # CAS options that fly no solved table (every other one is keyed by the table it reads)
 TABLE_FREE_CAS = ("nocas", "mvp")
 # what a cell flying no table still reads of `mdp`: the simulator's step and advisory turn
