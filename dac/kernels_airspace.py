@@ -91,6 +91,34 @@ def cell_gap(origin, size, g, p):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def scan_candidates(xi, yi, cx, cy, reach, ncx, ncy, size, x0, y0, far, start, cell_x, cell_y,
+                    cand_t, cand_x, cand_y, cand_d2):
+    """The candidates around (xi, yi) m, in cell (cx, cy) of a `cell_grid`: the cells within
+    `reach` of it whose gap is within the squared range `far` (m^2), their aircraft in cell
+    order. Each is written (cell-order index, offset m, squared range m^2) and kept when
+    within `far`, without a branch to mispredict on a test a third to a half of them pass.
+    Returns how many were kept, at the front of the arrays."""
+    m = 0
+    for gx in range(max(cx - reach, 0), min(cx + reach + 1, ncx)):
+        ex = cell_gap(x0, size, gx, xi)
+        for gy in range(max(cy - reach, 0), min(cy + reach + 1, ncy)):
+            ey = cell_gap(y0, size, gy, yi)
+            if ex * ex + ey * ey > far:   # the whole cell is out of range
+                continue
+            g = gx * ncy + gy
+            for t in range(start[g], start[g + 1]):
+                dx = cell_x[t] - xi
+                dy = cell_y[t] - yi
+                d2 = dx * dx + dy * dy
+                cand_t[m] = t
+                cand_x[m] = dx
+                cand_y[m] = dy
+                cand_d2[m] = d2
+                m += d2 <= far
+    return m
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _axis_nodes(xi, lo, hi, sp, n, per):
     """(node, upper node, fraction, one node only) of xi on one axis (`kernels.bracket`).
 
@@ -300,27 +328,10 @@ def _advise_ownships(first, last, xy, heading, speed, q, lo, hi, sp, nn, per, st
         xi, yi, hi_ = xy[i, 0], xy[i, 1], heading[i]
         cx = min(int((xi - x0) / size), ncx - 1)
         cy = min(int((yi - y0) / size), ncy - 1)
-        m = 0
         nc = 0
         near = math.inf
-        for gx in range(max(cx - reach, 0), min(cx + reach + 1, ncx)):
-            ex = cell_gap(x0, size, gx, xi)
-            for gy in range(max(cy - reach, 0), min(cy + reach + 1, ncy)):
-                ey = cell_gap(y0, size, gy, yi)
-                if ex * ex + ey * ey > far:   # the whole cell is out of range
-                    continue
-                g = gx * ncy + gy
-                # every candidate written, kept when surely not out of range (no branch to
-                # mispredict on a test about half of them pass)
-                for t in range(start[g], start[g + 1]):
-                    dx = cell_x[t] - xi
-                    dy = cell_y[t] - yi
-                    d2 = dx * dx + dy * dy
-                    cand_j[m] = t
-                    cand_d2[m] = d2
-                    cand_dx[m] = dx
-                    cand_dy[m] = dy
-                    m += d2 <= far
+        m = scan_candidates(xi, yi, cx, cy, reach, ncx, ncy, size, x0, y0, far, start, cell_x,
+                            cell_y, cand_j, cand_dx, cand_dy, cand_d2)
         # the sensed intruders among them, in place and in the order found
         k = 0
         for p in range(m):

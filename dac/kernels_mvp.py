@@ -34,9 +34,9 @@ from dac.kernels_airspace import (
     CHUNKS_PER_THREAD,
     PARALLEL_MIN_AIRCRAFT,
     _close_pairs,
-    cell_gap,
     cell_grid,
     cell_positions,
+    scan_candidates,
 )
 
 # resume rules, in the order of dac.mvp.RESUMES
@@ -256,25 +256,9 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
             co, so = math.cos(dest_off[i]), math.sin(dest_off[i])
         cx = min(int((xi - x0) / size), ncx - 1)
         cy = min(int((yi - y0) / size), ncy - 1)
-        # pass 1: every candidate of the 3 x 3 cells written, kept when within `far` (no
-        # branch to mispredict on a test a third of the candidates pass)
-        m = 0
-        for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
-            ex = cell_gap(x0, size, gx, xi)
-            for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-                ey = cell_gap(y0, size, gy, yi)
-                if ex * ex + ey * ey > far:   # the whole cell is out of range
-                    continue
-                g = gx * ncy + gy
-                for t in range(start[g], start[g + 1]):
-                    wx = cell_x[t] - xi
-                    wy = cell_y[t] - yi
-                    d2 = wx * wx + wy * wy
-                    cand_t[m] = t
-                    cand_x[m] = wx
-                    cand_y[m] = wy
-                    cand_d2[m] = d2
-                    m += d2 <= far
+        # pass 1: the candidates of the 3 x 3 cells within `far`, branch-free
+        m = scan_candidates(xi, yi, cx, cy, 1, ncx, ncy, size, x0, y0, far, start, cell_x,
+                            cell_y, cand_t, cand_x, cand_y, cand_d2)
         # pass 2: the sensed intruders in the order found. A range test on the squared range
         # is sure but within 1e-9 of a radius, where the hypot decides (it is taken there,
         # for the nearest's candidates and for a pair in conflict only). The pairs in
