@@ -17,8 +17,12 @@ and the advisories exactly (a conflict flag within rounding of its threshold cou
 none has in the tests' airspaces).
 
 The `past_cpa` memory is a set of directed (own id << 31 | intruder id) keys with both
-positions when last seen, sorted by key (a binary search per sensed pair finds a pair's
-entry); the kernel returns the kept entries in visiting order, the caller sorts them.
+positions when last seen, sorted by key. An ownship's pairs in conflict are kept by the
+resume test; its remembered pairs (a binary search finds its keys, an id table the
+intruder) are kept when still sensed, flown by the same aircraft and passing it: one
+look-up per remembered pair, not one per sensed pair. The kernel returns the kept entries
+by ownship, each ownship's sorted by key: sorted throughout where the ids increase with the
+index, as the airspace's do (else the caller sorts them).
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ from dac.kernels_airspace import (
 
 # resume rules, in the order of dac.mvp.RESUMES
 PAST_CPA, ROUTE_CLEAR, NO_CONFLICT = 0, 1, 2
+ID_MASK = (1 << 31) - 1   # a memory key's intruder id (its low 31 bits)
 
 # conflicts (and memory entries beyond its share) each ownship range of a parallel step holds
 CHUNK_SLOTS = 256
@@ -115,6 +120,138 @@ def _within(d2, wx, wy, r, r2_lo, r2_hi):
     return d2 < r2_lo or (d2 < r2_hi and math.hypot(wx, wy) < r)
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _body_frame(wx, wy, vj, cos_j, sin_j, ch, sh):
+    """(dx, dy, vjx, vjy): an intruder's offset (wx, wy) m and velocity (speed vj m/s, heading
+    cos/sin) in the ownship's body frame (x ahead; its heading's cos/sin ch, sh)."""
+    return (wx * ch + wy * sh, -wx * sh + wy * ch, vj * (cos_j * ch + sin_j * sh),
+            vj * (sin_j * ch - cos_j * sh))
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _hit(dx, dy, ux, uy, d2, radius, lookahead, zone2_hi):
+    """The pair is in conflict (`_conflict`). One diverging (d.u >= 0: t_cpa <= 0) and outside
+    the zone now (d2, the squared range, beyond zone2_hi: the squared radius plus 1e-9) has
+    had its intrusion, if any, end (t_out <= 0, far beyond rounding): no division for it."""
+    return (dx * ux + dy * uy < 0.0 or d2 < zone2_hi) and \
+        _conflict(dx, dy, ux, uy, radius, lookahead)[4]
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _keeps(dot, d2, wx, wy, dpsi, radius, zone2, r_big, big2, bounce):
+    """past_cpa keeps a remembered pair while not past CPA (d.u < 0), in a loss of separation
+    or bouncing (headings within `bounce`, dpsi their difference, rad, closer than r_big)."""
+    if dot < 0.0 or _within(d2, wx, wy, radius, zone2[0], zone2[1]):
+        return True
+    if not _within(d2, wx, wy, r_big, big2[0], big2[1]):
+        return False
+    psi = wrap_2pi_diff(dpsi)
+    return abs((psi + math.pi) % TWO_PI - math.pi) < bounce
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _moved_at_most(ax, ay, tol, tol2):
+    """hypot(ax, ay) <= tol (m), from the squared offset where it is sure (tol2: tol^2 (1 -+
+    1e-9)) and from the hypot between."""
+    a2 = ax * ax + ay * ay
+    return a2 < tol2[0] or (a2 <= tol2[1] and math.hypot(abs(ax), abs(ay)) <= tol)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _append_entry(keys, kxy, k, key, xi, yi, xj, yj):
+    """Write memory entry k (key, both positions m), growing the buffers when full."""
+    if k == keys.shape[0]:
+        k2 = np.empty(2 * k + 1, dtype=np.int64)
+        x2 = np.empty((2 * k + 1, 4))
+        k2[:k] = keys[:k]
+        x2[:k] = kxy[:k]
+        keys, kxy = k2, x2
+    keys[k] = key
+    kxy[k, 0], kxy[k, 1], kxy[k, 2], kxy[k, 3] = xi, yi, xj, yj
+    return keys, kxy
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _sort_entries(keys, kxy, lo, hi):
+    """Sort the memory entries lo..hi - 1 (one ownship's few) by key, in place (insertion)."""
+    for a in range(lo + 1, hi):
+        key = keys[a]
+        x0, x1, x2, x3 = kxy[a, 0], kxy[a, 1], kxy[a, 2], kxy[a, 3]
+        b = a
+        while b > lo and keys[b - 1] > key:
+            keys[b] = keys[b - 1]
+            kxy[b, 0], kxy[b, 1], kxy[b, 2], kxy[b, 3] = \
+                kxy[b - 1, 0], kxy[b - 1, 1], kxy[b - 1, 2], kxy[b - 1, 3]
+            b -= 1
+        keys[b] = key
+        kxy[b, 0], kxy[b, 1], kxy[b, 2], kxy[b, 3] = x0, x1, x2, x3
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def advisories(turn, active, hold, dt, max_turn, turn_rates, quantised, coc):
+    """`MVP._advisories` after its arctan2, compiled, bit for bit: (advisory (n,) int,
+    turn rate (n,) rad/s, NaN where COC) from the turn (n,) rad towards each aircraft's
+    new velocity, `active` (in a conflict) and `hold` (the resume rule keeps the heading)."""
+    n = turn.shape[0]
+    advisory = np.empty(n, dtype=np.int64)
+    rate = np.empty(n)
+    for i in range(n):
+        r = turn[i] / dt
+        if r < -max_turn:        # np.clip; a NaN passes through
+            r = -max_turn
+        elif r > max_turn:
+            r = max_turn
+        keep = hold[i] and not active[i]
+        if keep:
+            r = 0.0
+        best = 0                 # np.argmin: the first of equals (0 for a NaN rate)
+        best_d = abs(r - turn_rates[0])
+        for k in range(1, turn_rates.shape[0]):
+            d = abs(r - turn_rates[k])
+            if d < best_d:
+                best, best_d = k, d
+        if quantised:
+            r = turn_rates[best]
+        if active[i] or keep:
+            advisory[i] = best
+            rate[i] = r
+        else:
+            advisory[i] = coc
+            rate[i] = np.nan
+    return advisory, rate
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _id_index(ids):
+    """(lowest id, table, sorted ids, their indices): an aircraft's index by its id. The table
+    (index of id lo + k at k, -1: none) is built when the ids span at most 16 n + 1024, as
+    the airspace's do; else it is empty and a binary search in the sorted ids finds it."""
+    n = ids.shape[0]
+    lo = hi = ids[0] if n else 0
+    for i in range(n):
+        lo = min(lo, ids[i])
+        hi = max(hi, ids[i])
+    if hi - lo <= 16 * n + 1024:
+        table = np.full(hi - lo + 1, -1, dtype=np.int64)
+        for i in range(n):
+            table[ids[i] - lo] = i
+        e = np.empty(0, dtype=np.int64)
+        return lo, table, e, e
+    order = np.argsort(ids, kind="mergesort")
+    return lo, np.empty(0, dtype=np.int64), ids[order], order
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _index_of(id_, id_index):
+    """The index of the aircraft with id `id_` (-1: none) from `_id_index`'s tuple."""
+    lo, table, sorted_ids, order = id_index
+    if table.shape[0]:
+        k = id_ - lo
+        return table[k] if 0 <= k < table.shape[0] else -1
+    s = _find(sorted_ids, id_)
+    return order[s] if s >= 0 else -1
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radius,
              lookahead, factor, headon_dcpa, tcpa_floor, resume, bounce, step_tol,
@@ -149,6 +286,7 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
                 np.empty((0, 4)), e, e)
     cos_h = np.cos(heading)
     sin_h = np.sin(heading)
+    id_index = _id_index(ids)
     ncx, ncy, size, x0, y0, start, members = cell_grid(xy, sensing_range)
     cell_x, cell_y = cell_positions(xy, members)   # the scan reads them contiguously
     grid = (ncx, ncy, size, x0, y0)
@@ -157,13 +295,14 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
     outs = (counts, n_close, n_los, nearest, dv, active, hold)
     if threads > 1 and n >= PARALLEL_MIN_AIRCRAFT:
         conf, keys_out, xy_out = _mvp_chunks(threads * CHUNKS_PER_THREAD, xy, heading, speed,
-                                             ids, dest_off, cos_h, sin_h, grid, start, members,
-                                             cell_x, cell_y, zone, resume, mem_keys, mem_xy,
-                                             outs, conf_hint, slots)
+                                             ids, id_index, dest_off, cos_h, sin_h, grid,
+                                             start, members, cell_x, cell_y, zone, resume,
+                                             mem_keys, mem_xy, outs, conf_hint, slots)
     else:
         conf, n_conf, keys_out, xy_out, n_kept = _mvp_ownships(
-            0, n, xy, heading, speed, ids, dest_off, cos_h, sin_h, grid, start, members, cell_x,
-            cell_y, zone, resume, mem_keys, mem_xy, outs, np.empty((64, 2), dtype=np.int64),
+            0, n, xy, heading, speed, ids, id_index, dest_off, cos_h, sin_h, grid, start,
+            members, cell_x, cell_y, zone, resume, mem_keys, mem_xy, outs,
+            np.empty((64, 2), dtype=np.int64),
             np.empty(2 * mem_keys.shape[0] + 64, dtype=np.int64),
             np.empty((2 * mem_keys.shape[0] + 64, 4)))
         conf, keys_out, xy_out = conf[:n_conf], keys_out[:n_kept], xy_out[:n_kept]
@@ -173,9 +312,9 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
 
 
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def _mvp_chunks(n_chunks, xy, heading, speed, ids, dest_off, cos_h, sin_h, grid, start,
-                members, cell_x, cell_y, zone, resume, mem_keys, mem_xy, outs, conf_hint,
-                slots):
+def _mvp_chunks(n_chunks, xy, heading, speed, ids, id_index, dest_off, cos_h, sin_h, grid,
+                start, members, cell_x, cell_y, zone, resume, mem_keys, mem_xy, outs,
+                conf_hint, slots):
     """`_mvp_ownships` over n_chunks contiguous ranges of ownships in parallel: (conflicts,
     memory keys, their positions) in the order one thread would find them. Each range
     writes into its own slots (four times its share of `conf_hint` conflicts and of the old
@@ -192,9 +331,9 @@ def _mvp_chunks(n_chunks, xy, heading, speed, ids, dest_off, cos_h, sin_h, grid,
     n_kept = np.zeros(n_chunks, dtype=np.int64)
     for c in prange(n_chunks):
         _, n_conf[c], _, _, n_kept[c] = _mvp_ownships(
-            c * n // n_chunks, (c + 1) * n // n_chunks, xy, heading, speed, ids, dest_off,
-            cos_h, sin_h, grid, start, members, cell_x, cell_y, zone, resume, mem_keys, mem_xy,
-            outs, conf_all[c], keys_all[c], xy_all[c])
+            c * n // n_chunks, (c + 1) * n // n_chunks, xy, heading, speed, ids, id_index,
+            dest_off, cos_h, sin_h, grid, start, members, cell_x, cell_y, zone, resume,
+            mem_keys, mem_xy, outs, conf_all[c], keys_all[c], xy_all[c])
     conf = np.empty((n_conf.sum(), 2), dtype=np.int64)
     keys_out = np.empty(n_kept.sum(), dtype=np.int64)
     xy_out = np.empty((n_kept.sum(), 4))
@@ -202,9 +341,9 @@ def _mvp_chunks(n_chunks, xy, heading, speed, ids, dest_off, cos_h, sin_h, grid,
     for c in range(n_chunks):
         if n_conf[c] > cap_conf or n_kept[c] > cap_kept:
             cf, _, ko, xo, _ = _mvp_ownships(
-                c * n // n_chunks, (c + 1) * n // n_chunks, xy, heading, speed, ids, dest_off,
-                cos_h, sin_h, grid, start, members, cell_x, cell_y, zone, resume, mem_keys,
-                mem_xy, outs, np.empty((2 * cap_conf, 2), dtype=np.int64),
+                c * n // n_chunks, (c + 1) * n // n_chunks, xy, heading, speed, ids,
+                id_index, dest_off, cos_h, sin_h, grid, start, members, cell_x, cell_y, zone,
+                resume, mem_keys, mem_xy, outs, np.empty((2 * cap_conf, 2), dtype=np.int64),
                 np.empty(2 * cap_kept, dtype=np.int64), np.empty((2 * cap_kept, 4)))
         else:
             cf, ko, xo = conf_all[c], keys_all[c], xy_all[c]
@@ -217,9 +356,9 @@ def _mvp_chunks(n_chunks, xy, heading, speed, ids, dest_off, cos_h, sin_h, grid,
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, grid, start,
-                  members, cell_x, cell_y, zone, resume, mem_keys, mem_xy, outs, conf,
-                  keys_out, xy_out):
+def _mvp_ownships(first, last, xy, heading, speed, ids, id_index, dest_off, cos_h, sin_h,
+                  grid, start, members, cell_x, cell_y, zone, resume, mem_keys, mem_xy, outs,
+                  conf, keys_out, xy_out):
     """`mvp_step`'s scan, detection, resolution and memory for ownships first..last - 1:
     their rows of `outs` (counts, n_close, n_los, nearest, dv, active, hold) written, their
     conflicts and kept memory entries appended to `conf` and `keys_out` / `xy_out` (which
@@ -235,6 +374,7 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
     zone2 = (radius * radius * (1.0 - 1e-9), radius * radius * (1.0 + 1e-9))
     big2 = (r_big * r_big * (1.0 - 1e-9), r_big * r_big * (1.0 + 1e-9))
     close2 = max(nmac2[1], zone2[1])   # beyond this squared range no pair is NMAC or LoS
+    tol2 = (step_tol * step_tol * (1.0 - 1e-9), step_tol * step_tol * (1.0 + 1e-9))
     n_conf = n_kept = 0
     # the candidates of one ownship within `far`, in the order found: index into the cell
     # order, offset (m) and squared range (m^2)
@@ -243,9 +383,8 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
     cand_x = np.empty(n)
     cand_y = np.empty(n)
     cand_d2 = np.empty(n)
-    # the candidates in conflict, and those the memory may keep (-1 - p: also in conflict)
+    # the candidates in conflict
     hit_p = np.empty(n, dtype=np.int64)
-    keep_p = np.empty(n, dtype=np.int64)
     for i in range(first, last):
         xi, yi, hi_, vo = xy[i, 0], xy[i, 1], heading[i], speed[i]
         n_close[i] = n_los[i] = 0
@@ -262,12 +401,11 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
         # pass 2: the sensed intruders in the order found. A range test on the squared range
         # is sure but within 1e-9 of a radius, where the hypot decides (it is taken there,
         # for the nearest's candidates and for a pair in conflict only). The pairs in
-        # conflict and those the memory may keep are only listed here (hit_p, keep_p) and
-        # handled after it, in the same order: the loop stays small enough to compile tight
-        # (with the memory's code inside it, a step cost 1.5 ms more even where it never ran)
+        # conflict are only listed here (hit_p) and handled after it, in the same order: the
+        # loop stays small enough to compile tight
         c = 0
         near = near_d2 = math.inf
-        n_hit = n_keep = 0
+        n_hit = 0
         for p in range(m):
             t = cand_t[p]
             j = members[t]
@@ -290,44 +428,24 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
                     n_close[i] += 1
                 if _within(d2, wx, wy, radius, zone2[0], zone2[1]):
                     n_los[i] += 1
-            # body frame of the ownship (x ahead): position and velocity of j
-            dx = wx * ch + wy * sh
-            dy = -wx * sh + wy * ch
-            vj = speed[j]
-            vjx = vj * (cos_h[j] * ch + sin_h[j] * sh)
-            vjy = vj * (sin_h[j] * ch - cos_h[j] * sh)
-            ux = vjx - vo
-            uy = vjy
-            hit = _conflict(dx, dy, ux, uy, radius, lookahead)[4]
-            if hit:
+            dx, dy, vjx, vjy = _body_frame(wx, wy, speed[j], cos_h[j], sin_h[j], ch, sh)
+            if _hit(dx, dy, vjx - vo, vjy, d2, radius, lookahead, zone2[1]):
                 hit_p[n_hit] = p
                 n_hit += 1
             if resume == ROUTE_CLEAR:
                 if not hold[i]:
                     hold[i] = _conflict(dx, dy, vjx - vo * co, vjy - vo * so, radius,
                                         lookahead)[4]
-            elif resume == PAST_CPA:
-                # BlueSky keeps a pair while not past CPA, in a loss of separation, or
-                # bouncing; tested first: a pair that fails it needs no look-up
-                keep = dx * ux + dy * uy < 0.0 or _within(d2, wx, wy, radius, zone2[0],
-                                                           zone2[1])
-                if not keep and _within(d2, wx, wy, r_big, big2[0], big2[1]):
-                    psi = wrap_2pi_diff(heading[j] - hi_)
-                    keep = abs((psi + math.pi) % TWO_PI - math.pi) < bounce
-                if keep:
-                    keep_p[n_keep] = p if not hit else -1 - p
-                    n_keep += 1
-        # the pairs in conflict: MVP's push, summed in the order found
+        # the pairs in conflict: MVP's push, summed in the order found; past_cpa keeps each
+        # while not past CPA, in a loss of separation, or bouncing (BlueSky)
         sx = sy = 0.0
+        first_kept = n_kept
         for q in range(n_hit):
             p = hit_p[q]
             j = members[cand_t[p]]
-            wx, wy = cand_x[p], cand_y[p]
-            dx = wx * ch + wy * sh
-            dy = -wx * sh + wy * ch
-            vj = speed[j]
-            ux = vj * (cos_h[j] * ch + sin_h[j] * sh) - vo
-            uy = vj * (sin_h[j] * ch - cos_h[j] * sh)
+            wx, wy, d2 = cand_x[p], cand_y[p], cand_d2[p]
+            dx, dy, vjx, vjy = _body_frame(wx, wy, speed[j], cos_h[j], sin_h[j], ch, sh)
+            ux, uy = vjx - vo, vjy
             t_cpa, px, py, d_cpa, _ = _conflict(dx, dy, ux, uy, radius, lookahead)
             active[i] = True
             ax, ay = _push(dx, dy, math.hypot(wx, wy), t_cpa, px, py, d_cpa, r_big,
@@ -341,35 +459,42 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, dest_off, cos_h, sin_h, 
             conf[n_conf, 0] = i
             conf[n_conf, 1] = j
             n_conf += 1
-        # the pairs the memory keeps (past_cpa): in conflict, or remembered and flown by the
-        # same aircraft; the ownship's keys share its id's high bits
-        own_lo = own_hi = -1
-        for q in range(n_keep):
-            hit = keep_p[q] < 0
-            p = -1 - keep_p[q] if hit else keep_p[q]
-            j = members[cand_t[p]]
-            key = (ids[i] << 31) | ids[j]
-            if not hit:
-                if own_lo < 0:
-                    own_lo = _lower(mem_keys, ids[i] << 31, 0, mem_keys.shape[0])
-                    own_hi = _lower(mem_keys, (ids[i] + 1) << 31, own_lo, mem_keys.shape[0])
-                k = _find(mem_keys, key, own_lo, own_hi)
-                if k < 0 or not (
-                        math.hypot(abs(xi - mem_xy[k, 0]), abs(yi - mem_xy[k, 1])) <= step_tol
-                        and math.hypot(abs(xy[j, 0] - mem_xy[k, 2]),
-                                       abs(xy[j, 1] - mem_xy[k, 3])) <= step_tol):
+            if resume == PAST_CPA and _keeps(dx * ux + dy * uy, d2, wx, wy, heading[j] - hi_,
+                                             radius, zone2, r_big, big2, bounce):
+                hold[i] = True
+                keys_out, xy_out = _append_entry(keys_out, xy_out, n_kept,
+                                                 (ids[i] << 31) | ids[j], xi, yi, xy[j, 0],
+                                                 xy[j, 1])
+                n_kept += 1
+        # past_cpa: the ownship's remembered pairs (its keys share its id's high bits) not in
+        # conflict, kept when still sensed, flown by the same aircraft (each moved at most
+        # `step_tol`) and passing the same test
+        if resume == PAST_CPA and mem_keys.shape[0]:
+            own_lo = _lower(mem_keys, ids[i] << 31, 0, mem_keys.shape[0])
+            own_hi = _lower(mem_keys, (ids[i] + 1) << 31, own_lo, mem_keys.shape[0])
+            for k in range(own_lo, own_hi):
+                j = _index_of(mem_keys[k] & ID_MASK, id_index)
+                if j < 0:
+                    continue                     # landed
+                wx, wy = xy[j, 0] - xi, xy[j, 1] - yi
+                d2 = wx * wx + wy * wy
+                if d2 > far or (d2 > inner and math.hypot(wx, wy) > sensing_range):
+                    continue                     # no longer sensed
+                if not (_moved_at_most(xi - mem_xy[k, 0], yi - mem_xy[k, 1], step_tol, tol2)
+                        and _moved_at_most(xy[j, 0] - mem_xy[k, 2], xy[j, 1] - mem_xy[k, 3],
+                                           step_tol, tol2)):
                     continue
-            hold[i] = True
-            if n_kept == keys_out.shape[0]:
-                k2 = np.empty(2 * n_kept, dtype=np.int64)
-                x2 = np.empty((2 * n_kept, 4))
-                k2[:n_kept] = keys_out
-                x2[:n_kept] = xy_out
-                keys_out, xy_out = k2, x2
-            keys_out[n_kept] = key
-            xy_out[n_kept, 0], xy_out[n_kept, 1] = xi, yi
-            xy_out[n_kept, 2], xy_out[n_kept, 3] = xy[j, 0], xy[j, 1]
-            n_kept += 1
+                dx, dy, vjx, vjy = _body_frame(wx, wy, speed[j], cos_h[j], sin_h[j], ch, sh)
+                ux, uy = vjx - vo, vjy
+                if _hit(dx, dy, ux, uy, d2, radius, lookahead, zone2[1]):
+                    continue                     # kept or not above
+                if _keeps(dx * ux + dy * uy, d2, wx, wy, heading[j] - hi_, radius, zone2,
+                          r_big, big2, bounce):
+                    hold[i] = True
+                    keys_out, xy_out = _append_entry(keys_out, xy_out, n_kept, mem_keys[k],
+                                                     xi, yi, xy[j, 0], xy[j, 1])
+                    n_kept += 1
+        _sort_entries(keys_out, xy_out, first_kept, n_kept)
         counts[i] = c
         dv[i, 0], dv[i, 1] = sx, sy
     return conf, n_conf, keys_out, xy_out, n_kept

@@ -228,7 +228,7 @@ class MVP:
             return None
         import numba
 
-        from dac.kernels_mvp import mvp_step
+        from dac.kernels_mvp import advisories, mvp_step
 
         rule = self.resume if resume is None else resume
         n = xy.shape[0]
@@ -241,18 +241,24 @@ class MVP:
             off = wrap_pi(np.arctan2(d[:, 1], d[:, 0]) - heading)  # Observations'
         else:
             off = np.zeros(n)
-        order = np.argsort(self._keys, kind="stable")      # the kernel bisects the keys
+        keys, kxy = self._keys, self._xy                # the kernel bisects the keys
+        if keys.size > 1 and not (keys[1:] > keys[:-1]).all():   # ids not by index
+            order = np.argsort(keys, kind="stable")
+            keys, kxy = keys[order], kxy[order]
         step = float(np.max(speed)) * self.dt * self.continuity if n else 0.0
         (counts, close, nearest, dv, active, hold, keys, kxy, conflicts,
          los) = mvp_step(xy, heading, speed, ids, off, float(sensing_range),
                          float(nmac_radius), self.radius, self.lookahead_s, self.factor,
                          self.headon_dcpa, self.tcpa_floor, RESUMES.index(rule), self.bounce,
-                         step, self._keys[order], np.ascontiguousarray(self._xy[order]),
+                         step, keys, np.ascontiguousarray(kxy),
                          numba.get_num_threads(), self._conflicts_seen)
         self._conflicts_seen = len(conflicts)
         if rule == "past_cpa":
             self._keys, self._xy = keys, kxy
-        advisory, rate = self._advisories(speed, dv[:, 0], dv[:, 1], active, hold)
+        # `_advisories` compiled after numpy's arctan2 (libm's atan2 differs in the last bits)
+        advisory, rate = advisories(np.arctan2(dv[:, 1], speed + dv[:, 0]), active, hold,
+                                    self.dt, self.max_turn, self.turn_rates,
+                                    self.variant == "quantised", COC)
         return MvpStep(counts, close, advisory, nearest, rate, conflicts, los)
 
     def advise(self, obs) -> np.ndarray:

@@ -56,9 +56,13 @@ def assert_same(one, obs, adv, rate, conf, xy):
 
 @pytest.mark.parametrize("resume", RESUMES)
 @pytest.mark.parametrize("variant", ["continuous", "quantised"])
-def test_compiled_mvp_matches_numpy_on_random_airspaces(resume, variant):
+@pytest.mark.parametrize("id_kind", ["spaced", "scattered"])
+def test_compiled_mvp_matches_numpy_on_random_airspaces(resume, variant, id_kind):
     """Several steps of the same random airspace (flown on by the reference's rates), so the
-    past_cpa memory is exercised: its key set stays the reference's."""
+    past_cpa memory is exercised: its key set stays the reference's. The ids increase with
+    the index, 3 apart (the kernel's id table), or are shuffled over 1e9 (its sorted-id
+    search); each step the lowest and the highest id and a few others land, so remembered
+    intruders go missing (at both ends of the table)."""
     rng = np.random.default_rng(7)
     ref, fast = cases(resume, variant)
     n = 500
@@ -70,18 +74,27 @@ def test_compiled_mvp_matches_numpy_on_random_airspaces(resume, variant):
     heading[84:88] = np.pi
     speed = np.full(n, 50.0)
     dest = rng.uniform(0, 5000.0, (n, 2))
-    ids = np.arange(n) * 3 + 5
-    n_conf = n_hold = 0
+    ids = np.arange(n) * 3 + 5 if id_kind == "spaced" else \
+        rng.permutation(n) * 2_000_000 + rng.integers(0, 1000, n)
+    n_conf = n_hold = n_lost = 0
     for _ in range(6):
         obs, adv, rate, conf = reference_step(ref, xy, heading, speed, dest, ids)
         one = fast.airspace_step(xy, heading, speed, RANGE, NMAC, ids=ids, dest=dest)
         assert_same(one, obs, adv, rate, conf, xy)
         assert set(fast._keys.tolist()) == set(ref._keys.tolist())
+        assert fast._keys.size == ref._keys.size        # and no entry twice
         n_conf += len(conf)
         n_hold += int(np.sum(rate == 0.0))
         rate = np.where(np.isnan(rate), 0.0, rate)
         heading = np.mod(heading + rate * 1.0, 2 * np.pi)
         xy = xy + 50.0 * np.column_stack([np.cos(heading), np.sin(heading)])
+        # landings: the lowest and highest ids, and three of the close pairs
+        land = np.zeros(ids.size, bool)
+        land[[np.argmin(ids), np.argmax(ids), *rng.choice(40, 3, replace=False)]] = True
+        n_lost += int(np.isin(fast._keys & ((1 << 31) - 1), ids[land]).sum())
+        xy, heading, speed, dest, ids = (a[~land] for a in (xy, heading, speed, dest, ids))
+    if resume == "past_cpa":
+        assert n_lost > 0           # remembered intruders went missing
     assert n_conf > 100
     if resume != "no_conflict" and variant == "continuous":
         assert n_hold > 10          # the resume rule held some headings
@@ -128,8 +141,9 @@ def test_threads_share_the_ownships_and_change_no_output(resume, monkeypatch):
                     many = km.mvp_step(*args, threads, len(one[8]) // 4, slots)
                     for a, b in zip(one, many, strict=True):
                         assert a.shape == b.shape and a.tobytes() == b.tobytes()
-                order = np.argsort(one[6], kind="stable")
-                keys, kxy = one[6][order], np.ascontiguousarray(one[7][order])
+                # ids increasing with the index: the kept entries come sorted by key
+                assert (np.diff(one[6]) > 0).all()
+                keys, kxy = one[6], one[7]
                 heading = np.mod(heading + rng.normal(0, 0.05, n), 2 * np.pi)
                 xy = xy + 50.0 * np.column_stack([np.cos(heading), np.sin(heading)])
             if resume == "past_cpa":
@@ -236,3 +250,72 @@ def test_step_version_is_checked_and_keys_the_result():
     new = compose(["sim=airspace", "cas=mvp"])
     old = compose(["sim=airspace", "cas=mvp", "~cas.step_version"])
     assert result_keys(new)["result_key"] != result_keys(old)["result_key"]
+
+
+def test_compiled_advisories_equal_the_reference_bit_for_bit():
+    """`kernels_mvp.advisories` against `MVP._advisories` on turns at the clip, exactly
+    halfway between two advisories' rates (argmin's first of equals), zero, -0.0 and NaN,
+    with every active / hold combination, both variants: the same bytes."""
+    from dac.kernels_mvp import advisories
+    from dac.mdp import COC
+
+    rng = np.random.default_rng(3)
+    for variant in ("continuous", "quantised"):
+        cas = cases("past_cpa", variant)[1]
+        tr, dt = cas.turn_rates, cas.dt
+        mid = (tr[:-1] + tr[1:]) / 2 * dt
+        turn = np.concatenate([rng.uniform(-1, 1, 400), mid, tr * dt, [0.0, -0.0, np.nan],
+                               cas.max_turn * dt * np.array([3, -3, 1 - 1e-3, -1 + 1e-3])])
+        k = turn.size
+        active, hold = rng.random(k) < 0.4, rng.random(k) < 0.5
+        active[400:400 + mid.size] = active[-4:] = True   # the ties and the clip alert
+        speed = np.full(k, 50.0)
+        dvx = np.zeros(k)
+        dvy = np.tan(turn) * speed        # arctan2(dvy, speed) gives the turn back: nudged
+        for m in range(400, 400 + mid.size):   # an ulp at a time until exactly, for the ties
+            for _ in range(100):
+                got = np.arctan2(dvy[m], speed[m])
+                if got == turn[m]:
+                    break
+                dvy[m] = np.nextafter(dvy[m], np.inf if got < turn[m] else -np.inf)
+        rates = np.arctan2(dvy, speed) / dt
+        d = np.abs(rates[:, None] - tr[None, :])
+        tie = np.sort(d, axis=1)[:, 0] == np.sort(d, axis=1)[:, 1]
+        assert (tie & active).sum() >= 2
+        want = cas._advisories(speed, dvx, dvy, active, hold)
+        got = advisories(np.arctan2(dvy, speed + dvx), active, hold, dt, cas.max_turn, tr,
+                         variant == "quantised", COC)
+        for a, b in zip(want, got, strict=True):
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+        assert (want[0] == COC).any() and (want[0] != COC).any()
+        assert np.isnan(want[1]).any() and (want[1] == 0.0).any()
+
+
+def test_id_index_finds_every_id_and_no_other():
+    """`_index_of` on `_id_index` by the table (ids spanning little) and by the sorted search
+    (spanning more than 16 n + 1024, shuffled): each id's index, -1 for ids absent, below the
+    lowest and beyond the highest."""
+    from dac.kernels_mvp import _id_index, _index_of
+
+    rng = np.random.default_rng(4)
+    for ids in (np.arange(50) * 3 + 5, rng.permutation(50) * 10**7 + 11):
+        index = _id_index(ids.astype(np.int64))
+        assert (index[1].size > 0) == (np.ptp(ids) <= 16 * ids.size + 1024)
+        for i, x in enumerate(ids):
+            assert _index_of(int(x), index) == i
+        for x in (ids.min() - 1, ids.max() + 1, ids.max() + 10**6, ids[3] + 1, 0):
+            assert _index_of(int(x), index) == -1
+
+
+def test_memory_moves_at_the_tolerance_are_decided_by_the_hypot():
+    """`_moved_at_most` is hypot(ax, ay) <= tol: at the tolerance, and an ulp either side,
+    where the squared test alone rounds either way."""
+    from dac.kernels_mvp import _moved_at_most
+
+    rng = np.random.default_rng(5)
+    tol = 75.0
+    tol2 = (tol * tol * (1 - 1e-9), tol * tol * (1 + 1e-9))
+    for a in rng.uniform(0, 2 * np.pi, 2000):
+        for r in (tol, np.nextafter(tol, 0), np.nextafter(tol, 100), tol * 0.5, tol * 1.5):
+            ax, ay = r * np.cos(a), r * np.sin(a)
+            assert _moved_at_most(ax, ay, tol, tol2) == (np.hypot(ax, ay) <= tol)
