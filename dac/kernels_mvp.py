@@ -104,6 +104,25 @@ def _lower(keys, key, lo, hi):
     return lo
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _own_keys(keys, own, after=-1):
+    """(lo, hi): the sorted `keys` of ownship id `own` (its id in the high bits) are
+    keys[lo:hi]. `after` >= 0: no key before it is own's or beyond (the previous ownship's
+    hi, ids increasing): found by walking from there, not by two binary searches."""
+    m = keys.shape[0]
+    first, last = own << 31, (own + 1) << 31
+    if after < 0:
+        lo = _lower(keys, first, 0, m)
+        return lo, _lower(keys, last, lo, m)
+    lo = after
+    while lo < m and keys[lo] < first:
+        lo += 1
+    hi = lo
+    while hi < m and keys[hi] < last:
+        hi += 1
+    return lo, hi
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _find(keys, key, lo=0, hi=-1):
     """Index of `key` in the sorted `keys` (searched within lo..hi, hi -1: the end), -1 if
@@ -137,7 +156,7 @@ def _hit(dx, dy, ux, uy, d2, radius, lookahead, zone2_hi):
         _conflict(dx, dy, ux, uy, radius, lookahead)[4]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _keeps(dot, d2, wx, wy, dpsi, radius, zone2, r_big, big2, bounce):
     """past_cpa keeps a remembered pair while not past CPA (d.u < 0), in a loss of separation
     or bouncing (headings within `bounce`, dpsi their difference, rad, closer than r_big)."""
@@ -157,18 +176,22 @@ def _moved_at_most(ax, ay, tol, tol2):
     return a2 < tol2[0] or (a2 <= tol2[1] and math.hypot(abs(ax), abs(ay)) <= tol)
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _grown(keys, kxy):
+    """The memory buffers (keys, positions) copied into twice their room."""
+    k = keys.shape[0]
+    k2 = np.empty(2 * k + 1, dtype=np.int64)
+    x2 = np.empty((2 * k + 1, 4))
+    k2[:k] = keys
+    x2[:k] = kxy
+    return k2, x2
+
+
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _append_entry(keys, kxy, k, key, xi, yi, xj, yj):
-    """Write memory entry k (key, both positions m), growing the buffers when full."""
-    if k == keys.shape[0]:
-        k2 = np.empty(2 * k + 1, dtype=np.int64)
-        x2 = np.empty((2 * k + 1, 4))
-        k2[:k] = keys[:k]
-        x2[:k] = kxy[:k]
-        keys, kxy = k2, x2
+def _put_entry(keys, kxy, k, key, xi, yi, xj, yj):
+    """Write memory entry k: its key and both positions, m."""
     keys[k] = key
     kxy[k, 0], kxy[k, 1], kxy[k, 2], kxy[k, 3] = xi, yi, xj, yj
-    return keys, kxy
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -223,28 +246,32 @@ def advisories(turn, active, hold, dt, max_turn, turn_rates, quantised, coc):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _id_index(ids):
-    """(lowest id, table, sorted ids, their indices): an aircraft's index by its id. The table
-    (index of id lo + k at k, -1: none) is built when the ids span at most 16 n + 1024, as
-    the airspace's do; else it is empty and a binary search in the sorted ids finds it."""
+    """(lowest id, table, sorted ids, their indices, increasing): an aircraft's index by its
+    id. The table (index of id lo + k at k, -1: none) is built when the ids span at most
+    16 n + 1024, as the airspace's do; else it is empty and a binary search in the sorted ids
+    finds it. `increasing`: the ids increase with the index (the airspace's do)."""
     n = ids.shape[0]
     lo = hi = ids[0] if n else 0
+    increasing = True
     for i in range(n):
         lo = min(lo, ids[i])
         hi = max(hi, ids[i])
+        if i and ids[i] <= ids[i - 1]:
+            increasing = False
     if hi - lo <= 16 * n + 1024:
         table = np.full(hi - lo + 1, -1, dtype=np.int64)
         for i in range(n):
             table[ids[i] - lo] = i
         e = np.empty(0, dtype=np.int64)
-        return lo, table, e, e
+        return lo, table, e, e, increasing
     order = np.argsort(ids, kind="mergesort")
-    return lo, np.empty(0, dtype=np.int64), ids[order], order
+    return lo, np.empty(0, dtype=np.int64), ids[order], order, increasing
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _index_of(id_, id_index):
     """The index of the aircraft with id `id_` (-1: none) from `_id_index`'s tuple."""
-    lo, table, sorted_ids, order = id_index
+    lo, table, sorted_ids, order, _ = id_index
     if table.shape[0]:
         k = id_ - lo
         return table[k] if 0 <= k < table.shape[0] else -1
@@ -385,6 +412,9 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, id_index, dest_off, cos_
     cand_d2 = np.empty(n)
     # the candidates in conflict
     hit_p = np.empty(n, dtype=np.int64)
+    hit_by = np.full(n, -1, dtype=np.int64)   # the last ownship each aircraft conflicted with
+    increasing = id_index[4]
+    mem_next = -1   # increasing ids: where the next ownship's keys may start (-1: search)
     for i in range(first, last):
         xi, yi, hi_, vo = xy[i, 0], xy[i, 1], heading[i], speed[i]
         n_close[i] = n_los[i] = 0
@@ -443,6 +473,7 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, id_index, dest_off, cos_
         for q in range(n_hit):
             p = hit_p[q]
             j = members[cand_t[p]]
+            hit_by[j] = i
             wx, wy, d2 = cand_x[p], cand_y[p], cand_d2[p]
             dx, dy, vjx, vjy = _body_frame(wx, wy, speed[j], cos_h[j], sin_h[j], ch, sh)
             ux, uy = vjx - vo, vjy
@@ -462,20 +493,22 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, id_index, dest_off, cos_
             if resume == PAST_CPA and _keeps(dx * ux + dy * uy, d2, wx, wy, heading[j] - hi_,
                                              radius, zone2, r_big, big2, bounce):
                 hold[i] = True
-                keys_out, xy_out = _append_entry(keys_out, xy_out, n_kept,
-                                                 (ids[i] << 31) | ids[j], xi, yi, xy[j, 0],
-                                                 xy[j, 1])
+                if n_kept == keys_out.shape[0]:
+                    keys_out, xy_out = _grown(keys_out, xy_out)
+                _put_entry(keys_out, xy_out, n_kept, (ids[i] << 31) | ids[j], xi, yi, xy[j, 0],
+                           xy[j, 1])
                 n_kept += 1
         # past_cpa: the ownship's remembered pairs (its keys share its id's high bits) not in
-        # conflict, kept when still sensed, flown by the same aircraft (each moved at most
+        # conflict (a sensed pair not marked in hit_by is not: pass 2 tested the same
+        # numbers), kept when still sensed, flown by the same aircraft (each moved at most
         # `step_tol`) and passing the same test
         if resume == PAST_CPA and mem_keys.shape[0]:
-            own_lo = _lower(mem_keys, ids[i] << 31, 0, mem_keys.shape[0])
-            own_hi = _lower(mem_keys, (ids[i] + 1) << 31, own_lo, mem_keys.shape[0])
+            own_lo, own_hi = _own_keys(mem_keys, ids[i], mem_next if increasing else -1)
+            mem_next = own_hi
             for k in range(own_lo, own_hi):
                 j = _index_of(mem_keys[k] & ID_MASK, id_index)
-                if j < 0:
-                    continue                     # landed
+                if j < 0 or hit_by[j] == i:
+                    continue                     # landed, or in conflict: kept or not above
                 wx, wy = xy[j, 0] - xi, xy[j, 1] - yi
                 d2 = wx * wx + wy * wy
                 if d2 > far or (d2 > inner and math.hypot(wx, wy) > sensing_range):
@@ -486,13 +519,13 @@ def _mvp_ownships(first, last, xy, heading, speed, ids, id_index, dest_off, cos_
                     continue
                 dx, dy, vjx, vjy = _body_frame(wx, wy, speed[j], cos_h[j], sin_h[j], ch, sh)
                 ux, uy = vjx - vo, vjy
-                if _hit(dx, dy, ux, uy, d2, radius, lookahead, zone2[1]):
-                    continue                     # kept or not above
                 if _keeps(dx * ux + dy * uy, d2, wx, wy, heading[j] - hi_, radius, zone2,
                           r_big, big2, bounce):
                     hold[i] = True
-                    keys_out, xy_out = _append_entry(keys_out, xy_out, n_kept, mem_keys[k],
-                                                     xi, yi, xy[j, 0], xy[j, 1])
+                    if n_kept == keys_out.shape[0]:
+                        keys_out, xy_out = _grown(keys_out, xy_out)
+                    _put_entry(keys_out, xy_out, n_kept, mem_keys[k], xi, yi, xy[j, 0],
+                               xy[j, 1])
                     n_kept += 1
         _sort_entries(keys_out, xy_out, first_kept, n_kept)
         counts[i] = c
