@@ -151,7 +151,9 @@ def _body_frame(wx, wy, vj, cos_j, sin_j, ch, sh):
 def _hit(dx, dy, ux, uy, d2, radius, lookahead, zone2_hi):
     """The pair is in conflict (`_conflict`). One diverging (d.u >= 0: t_cpa <= 0) and outside
     the zone now (d2, the squared range, beyond zone2_hi: the squared radius plus 1e-9) has
-    had its intrusion, if any, end (t_out <= 0, far beyond rounding): no division for it."""
+    had its intrusion, if any, end: t_out < 0 by at least ~1e-10 of the radius over |u|,
+    against _conflict's rounding of ~1e-12 at worst (a past d_cpa at the radius): no division
+    for it."""
     return (dx * ux + dy * uy < 0.0 or d2 < zone2_hi) and \
         _conflict(dx, dy, ux, uy, radius, lookahead)[4]
 
