@@ -14,15 +14,18 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 from tqdm.auto import tqdm
 
 from dac.artifacts import artifact_path, get_or_build
 from dac.config import NAME_KEYS, NON_RESULT_KEYS, ConfigError, compose, require, subtree, without
 from dac.grid import Grid
 from dac.mdp import COC, N_ACTIONS, PairwiseModel
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 # bump when a change to the model's code changes the solved table, so old caches are not reused
 MODEL_VERSION = 2
@@ -65,6 +68,8 @@ def build_transition(grid: Grid, model: PairwiseModel, chunk_states: int = 16384
     backend "numba": the compiled `dac.kernels.transition_rows` (successors, weights and the
     merged rows in one pass per state; chunks on `threads` threads); "numpy": the reference.
     """
+    import scipy.sparse as sp  # here: a simulation job without a solve skips it
+
     check_backend(backend)
     if backend == "numpy":
         return _build_transition_numpy(grid, model, chunk_states, progress)
@@ -118,6 +123,8 @@ def build_transition(grid: Grid, model: PairwiseModel, chunk_states: int = 16384
 def _build_transition_numpy(grid: Grid, model: PairwiseModel, chunk_states: int,
                             progress: bool) -> sp.csr_matrix:
     """The reference build: numpy successors and `Grid.interpolants`, scipy merges rows."""
+    import scipy.sparse as sp  # here: a simulation job without a solve skips it
+
     n = grid.n_states
     states = grid.states()
     starts = range(0, n, chunk_states)
@@ -156,6 +163,8 @@ def _build_transition_numpy(grid: Grid, model: PairwiseModel, chunk_states: int,
 
 def row_block(T: sp.csr_matrix, lo: int, hi: int) -> sp.csr_matrix:
     """Rows lo:hi of a CSR matrix as a view on its arrays (no copy)."""
+    import scipy.sparse as sp  # here: a simulation job without a solve skips it
+
     start, stop = T.indptr[lo], T.indptr[hi]
     return sp.csr_matrix((T.data[start:stop], T.indices[start:stop], T.indptr[lo:hi + 1] - start),
                          shape=(hi - lo, T.shape[1]), copy=False)

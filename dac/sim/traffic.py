@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from dac.config import check_tree
 from dac.geometry import relative_state, wrap_2pi, wrap_pi
@@ -84,6 +83,8 @@ def decide(cas, obs) -> tuple[np.ndarray, np.ndarray | None]:
 
 def sense_pairs(xy: np.ndarray, sensing_range: float) -> np.ndarray:
     """Unordered pairs (k, 2), i < j, of aircraft within `sensing_range`, via a k-d tree."""
+    from scipy.spatial import cKDTree  # here: a compiled airspace step never needs it
+
     if xy.shape[0] < 2:
         return np.empty((0, 2), dtype=np.int64)
     tree = cKDTree(xy)
