@@ -50,7 +50,10 @@ class NmacEventCounter:
 
     def update(self, keys: np.ndarray) -> int:
         """Feed the pair keys inside the radius at this step; returns the new events."""
-        keys = np.unique(np.asarray(keys, dtype=np.int64))
+        keys = np.asarray(keys, dtype=np.int64)
+        if keys.size == 0 and self.previous.size == 0:   # most steps: nothing, before or now
+            return 0
+        keys = np.unique(keys)
         new = int(np.count_nonzero(~np.isin(keys, self.previous, assume_unique=True)))
         self.events += new
         self.pair_steps += keys.size

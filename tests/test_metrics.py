@@ -17,6 +17,13 @@ def test_nmac_events_count_entries_of_each_pair():
     assert metrics.count_nmac(trace) == (5, 3)
 
 
+def test_a_pair_back_after_a_step_with_no_nmac_is_a_new_event():
+    # the empty step in between must forget (1, 2): an empty step is skipped only when the
+    # step before was empty too
+    assert metrics.count_nmac([[(1, 2)], [], [(1, 2)], [], []]) == (2, 2)
+    assert metrics.count_nmac([[], [], [(4, 9)], [(4, 9)]]) == (2, 1)
+
+
 def test_pair_keys_are_order_free_and_distinct():
     k = metrics.pair_keys(np.array([1, 2, 0]), np.array([2, 1, 2]))
     assert k[0] == k[1] and k[0] != k[2]

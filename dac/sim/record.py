@@ -91,6 +91,8 @@ class LockTracker:
         """Feed step `t`'s candidate pairs (unique keys) and their route excess (m); `t`
         defaults to the step after the last one fed."""
         self.t = self.t + 1 if t is None else int(t)
+        if keys.size == 0 and self.keys.size == 0:   # no candidate and no open run
+            return
         order = np.argsort(keys)
         keys, excess = keys[order], excess[order].astype(float)
         pos = np.searchsorted(self.keys, keys)
