@@ -288,7 +288,8 @@ def airspace_advice(xy, heading, speed, sensing_range, nmac_radius, q, lo, hi, s
                          fusion, floor2, floor3, use_floor, three, grid_n, grid_m, start,
                          members, cell_x, cell_y, radii, counts, n_close, fused, adv, nearest,
                          rows)
-    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
+    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members,
+                         cell_x, cell_y)
     return counts, close, fused, adv, nearest, rows
 
 
@@ -415,43 +416,44 @@ def _advise_ownships(first, last, xy, heading, speed, q, lo, hi, sp, nn, per, st
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members):
+def _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members, cell_x,
+                 cell_y):
     """The pairs (i, j), i < j, closer than nmac_radius (n_close[i] of them per i), by i, j
     (a radius of the grid's cells: the NMAC radius, or MVP's zone for its losses of
-    separation)."""
+    separation); the cells are walked by `scan_candidates`, as the step's scan does."""
+    n = n_close.shape[0]
     total = 0
-    for i in range(n_close.shape[0]):
+    for i in range(n):
         total += n_close[i]
     out = np.empty((total, 2), dtype=np.int64)
     reach = int(math.ceil(nmac_radius / size))   # cells each side that can hold a pair
     # the hypot decides only within 1e-9 of the radius; the squared offset elsewhere
     r2_lo = nmac_radius * nmac_radius * (1.0 - 1e-9)
     r2_hi = nmac_radius * nmac_radius * (1.0 + 1e-9)
+    cand_t = np.empty(n, dtype=np.int64)
+    cand_x = np.empty(n)
+    cand_y = np.empty(n)
+    cand_d2 = np.empty(n)
     row = 0
-    for i in range(n_close.shape[0]):
+    for i in range(n):
         if n_close[i] == 0:
             continue
         first = row
         xi, yi = xy[i, 0], xy[i, 1]
         cx = min(int((xi - x0) / size), ncx - 1)
         cy = min(int((yi - y0) / size), ncy - 1)
-        for gx in range(max(cx - reach, 0), min(cx + reach + 1, ncx)):
-            ex = cell_gap(x0, size, gx, xi)
-            for gy in range(max(cy - reach, 0), min(cy + reach + 1, ncy)):
-                ey = cell_gap(y0, size, gy, yi)
-                if ex * ex + ey * ey > r2_hi:   # the whole cell is beyond the radius
-                    continue
-                g = gx * ncy + gy
-                for t in range(start[g], start[g + 1]):
-                    j = members[t]
-                    dx, dy = xy[j, 0] - xi, xy[j, 1] - yi
-                    d2 = dx * dx + dy * dy
-                    if j > i and d2 < r2_hi and (d2 < r2_lo or math.hypot(dx, dy) < nmac_radius):
-                        if row == total:   # the count and this listing must test alike
-                            raise RuntimeError("close pairs: more found than counted")
-                        out[row, 0] = i
-                        out[row, 1] = j
-                        row += 1
+        m = scan_candidates(xi, yi, cx, cy, reach, ncx, ncy, size, x0, y0, r2_hi, start,
+                            cell_x, cell_y, cand_t, cand_x, cand_y, cand_d2)
+        for p in range(m):
+            j = members[cand_t[p]]
+            d2 = cand_d2[p]
+            if j > i and d2 < r2_hi and (d2 < r2_lo
+                                         or math.hypot(cand_x[p], cand_y[p]) < nmac_radius):
+                if row == total:   # the count and this listing must test alike
+                    raise RuntimeError("close pairs: more found than counted")
+                out[row, 0] = i
+                out[row, 1] = j
+                row += 1
         # by j within i (a short insertion sort)
         for a in range(first + 1, row):
             v = out[a, 1]

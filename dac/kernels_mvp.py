@@ -335,8 +335,10 @@ def mvp_step(xy, heading, speed, ids, dest_off, sensing_range, nmac_radius, radi
             np.empty(2 * mem_keys.shape[0] + 64, dtype=np.int64),
             np.empty((2 * mem_keys.shape[0] + 64, 4)))
         conf, keys_out, xy_out = conf[:n_conf], keys_out[:n_kept], xy_out[:n_kept]
-    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members)
-    los = _close_pairs(xy, n_los, radius, ncx, ncy, size, x0, y0, start, members)
+    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members,
+                         cell_x, cell_y)
+    los = _close_pairs(xy, n_los, radius, ncx, ncy, size, x0, y0, start, members, cell_x,
+                       cell_y)
     return counts, close, nearest, dv, active, hold, keys_out, xy_out, conf, los
 
 
