@@ -30,6 +30,9 @@ from dac.geometry import TWO_PI
 from dac.grid import SNAP
 from dac.mdp import N_ACTIONS
 
+if N_ACTIONS != 6:   # bellman_sweep sums the six rows of a state side by side
+    raise ImportError(f"dac.kernels.bellman_sweep is written for 6 actions, not {N_ACTIONS}")
+
 FUSION_CODES = {"min": 0, "sum": 1, "closest": 2}
 MAX_DIMS = 5
 MAX_CORNERS = 1 << MAX_DIMS
@@ -303,17 +306,37 @@ def bellman_sweep(indptr, indices, data, reward, q, v, discount, q_out, v_out, l
     bits are those of `reward + discount * (T @ v)`), then `v_out[s] = max_a q_out[a, s]`.
     Returns max |q_out - q| over the block (the sweep's residual there). Reading T once per
     sweep with no (6, n) temporaries is what makes it faster than the scipy path.
+
+    The six rows of a state are summed side by side, one accumulator each, over their common
+    length, then each row's tail alone: every row still adds its products in stored order
+    (the same bits), but six independent chains of adds overlap where one row's chain waits
+    on the latency of each add (benchmarks/bench_vi.py, docs/benchmarks-speed.md).
     """
     n = v.shape[0]
     residual = 0.0
+    acc = np.empty(N_ACTIONS)
     for s in range(lo, hi):
+        b0, b1, b2 = indptr[s], indptr[n + s], indptr[2 * n + s]
+        b3, b4, b5 = indptr[3 * n + s], indptr[4 * n + s], indptr[5 * n + s]
+        common = min(indptr[s + 1] - b0, indptr[n + s + 1] - b1, indptr[2 * n + s + 1] - b2,
+                     indptr[3 * n + s + 1] - b3, indptr[4 * n + s + 1] - b4,
+                     indptr[5 * n + s + 1] - b5)
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for j in range(common):
+            a0 += data[b0 + j] * v[indices[b0 + j]]
+            a1 += data[b1 + j] * v[indices[b1 + j]]
+            a2 += data[b2 + j] * v[indices[b2 + j]]
+            a3 += data[b3 + j] * v[indices[b3 + j]]
+            a4 += data[b4 + j] * v[indices[b4 + j]]
+            a5 += data[b5 + j] * v[indices[b5 + j]]
+        acc[0], acc[1], acc[2], acc[3], acc[4], acc[5] = a0, a1, a2, a3, a4, a5
         best = -np.inf
         for a in range(N_ACTIONS):
             row = a * n + s
-            acc = 0.0
-            for j in range(indptr[row], indptr[row + 1]):
-                acc += data[j] * v[indices[j]]
-            value = reward[a, s] + discount * acc
+            total = acc[a]
+            for j in range(indptr[row] + common, indptr[row + 1]):   # the row's tail
+                total += data[j] * v[indices[j]]
+            value = reward[a, s] + discount * total
             change = abs(value - q[a, s])
             if change > residual:
                 residual = change
