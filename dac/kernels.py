@@ -244,20 +244,34 @@ def transition_rows(states, turn, offsets, sigma_w, dt, rho_max, lo, hi, sp, nn,
     w = np.empty(MAX_CORNERS)
     x = np.empty(5)
     limit = rho_max * (1.0 + 1e-9)
+    # each sine and cosine once per distinct angle, the same libm call on the same input (so
+    # the same bits): the own turn's once per call, theta's and psi's again only when the
+    # sigma point changes them (4 times each of 11 per state)
+    cos_ta = np.empty(n_sigma)
+    sin_ta = np.empty(n_sigma)
+    for k in range(n_sigma):
+        cos_ta[k] = math.cos(turn[k] * dt)
+        sin_ta[k] = math.sin(turn[k] * dt)
     ptr = 0
     for r in range(m):
         row_start = ptr
         rho = states[r, 0]
+        last_theta = last_psi = np.nan
+        cos_theta = sin_theta = cos_psi = sin_psi = 0.0
         for k in range(n_sigma):
             theta = states[r, 1] + offsets[k, 1]
             psi = states[r, 2] + offsets[k, 2]
+            if theta != last_theta:
+                cos_theta, sin_theta, last_theta = math.cos(theta), math.sin(theta), theta
+            if psi != last_psi:
+                cos_psi, sin_psi, last_psi = math.cos(psi), math.sin(psi), psi
             v_own = states[r, 3] + offsets[k, 3]
             v_int = states[r, 4] + offsets[k, 4]
             ta = turn[k] * dt
             step_own = v_own * dt
             step_int = v_int * dt
-            dx = rho * math.cos(theta) + step_int * math.cos(psi) - step_own * math.cos(ta)
-            dy = rho * math.sin(theta) + step_int * math.sin(psi) - step_own * math.sin(ta)
+            dx = rho * cos_theta + step_int * cos_psi - step_own * cos_ta[k]
+            dy = rho * sin_theta + step_int * sin_psi - step_own * sin_ta[k]
             nrho = math.hypot(dx, dy)
             if nrho > limit:
                 continue
