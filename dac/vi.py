@@ -10,6 +10,7 @@ sub-stochastic. A sweep is then one sparse matrix-vector product for all actions
 from __future__ import annotations
 
 import json
+import mmap
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -106,8 +107,8 @@ def build_transition(grid: Grid, model: PairwiseModel, chunk_states: int = 16384
                             + [offsets[-1:]])
     # the pieces are copied into the matrix's arrays on the pool's threads (a copy is mostly
     # first-touch page faults here, which threads take side by side)
-    indices = np.empty(offsets[-1], dtype=np.int32)
-    data = np.empty(offsets[-1], dtype=np.float64)
+    indices = mapped_empty(offsets[-1], np.int32)
+    data = mapped_empty(offsets[-1], np.float64)
 
     def place(k):
         lo, hi = offsets[k], offsets[k + 1]
@@ -118,6 +119,24 @@ def build_transition(grid: Grid, model: PairwiseModel, chunk_states: int = 16384
     with ThreadPoolExecutor(max(1, threads)) as pool:
         list(pool.map(place, range(len(parts))))
     return sp.csr_matrix((data, indices, indptr), shape=(N_ACTIONS * n, n), copy=False)
+
+
+def mapped_empty(n: int, dtype) -> np.ndarray:
+    """An uninitialised (n,) array in an anonymous private mapping of its own (where the
+    platform has MAP_ANONYMOUS; elsewhere `np.empty`): ordinary pages, faulted in at first
+    touch, without the transparent huge pages numpy asks for on large arrays.
+
+    Why: where the kernel compacts memory for a huge page at its first touch (THP `defrag`
+    = madvise, the common default), filling the transition's 800 MB in numpy's arrays took
+    0.15-11 s on the project machine against 0.3 s in a plain mapping, and the sweeps over
+    them ran no faster (docs/benchmarks-speed.md). The array keeps its mapping alive.
+    """
+    anonymous = getattr(mmap, "MAP_ANONYMOUS", None)
+    nbytes = int(n) * np.dtype(dtype).itemsize
+    if anonymous is None or nbytes == 0:
+        return np.empty(n, dtype=dtype)
+    mapping = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | anonymous)
+    return np.frombuffer(mapping, dtype=dtype, count=n)
 
 
 def _build_transition_numpy(grid: Grid, model: PairwiseModel, chunk_states: int,
@@ -197,7 +216,10 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
         from dac.kernels import bellman_sweep
 
         R = np.ascontiguousarray(R, dtype=np.float64)
-        edges = np.linspace(0, n, max(1, threads) + 1).astype(np.int64)
+        # blocks of about equal nonzeros (the sweep's work), not of equal state counts
+        work = np.cumsum(np.diff(T.indptr).reshape(N_ACTIONS, n).sum(axis=0))
+        targets = work[-1] * np.arange(1, max(1, threads)) / max(1, threads)
+        edges = np.concatenate([[0], np.searchsorted(work, targets), [n]]).astype(np.int64)
         spans = list(zip(edges[:-1], edges[1:], strict=True))
         buffers = [np.zeros_like(R), np.zeros(n)], [np.empty_like(R), np.empty(n)]
 

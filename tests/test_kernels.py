@@ -441,3 +441,25 @@ def test_bad_q_dtype_names_the_key_and_the_choices():
         QTable(grid, model, np.zeros((grid.n_states, 6)), q_dtype="float16")
     for name in ("vicas_multi", "vicas_closest", "vicas_sum"):
         validate(compose([f"cas={name}", "cas.q_dtype=float32"]))
+
+
+@pytest.mark.parametrize("linux_mapping", [True, False])
+def test_mapped_empty_gives_a_writable_array_of_its_own(monkeypatch, linux_mapping):
+    """`vi.mapped_empty` (the transition's arrays): the asked size and dtype, writable, its
+    memory its own (two arrays do not alias), in a mapping and without one (np.empty)."""
+    import mmap
+
+    from dac import vi
+
+    if not linux_mapping:
+        monkeypatch.delattr(mmap, "MAP_ANONYMOUS", raising=False)
+    elif not hasattr(mmap, "MAP_ANONYMOUS"):
+        pytest.skip("no anonymous mappings on this platform")
+    a = vi.mapped_empty(1000, np.int32)
+    b = vi.mapped_empty(1000, np.int32)
+    assert a.shape == (1000,) and a.dtype == np.int32 and a.flags.writeable
+    a[:] = np.arange(1000)
+    b[:] = -1
+    np.testing.assert_array_equal(a, np.arange(1000))
+    assert isinstance(getattr(a.base, "obj", None), mmap.mmap) == linux_mapping
+    assert vi.mapped_empty(0, np.float64).shape == (0,)
