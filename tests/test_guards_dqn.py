@@ -294,3 +294,46 @@ def test_separate_chooser_gives_the_joint_loss_and_gradients_to_rounding():
     bad = compose([*LOOP, "correction.dqn.chooser=both"])
     with pytest.raises(Exception, match="correction.dqn.chooser"):
         dqn_mod.train(bad, FlatTable(), progress=False)
+
+
+@pytest.mark.parametrize("grad_clip", [1e-3, 1e3])   # clipping every step / never
+def test_fused_adam_step_is_the_optimizer_step_bit_for_bit(grad_clip):
+    """`FusedAdamStep` (the training loop's clip + Adam step) against the public
+    `clip_grad_norm_` + `Adam.step()`: 6 updates of two copies of one network on the same
+    batches give the same weights and Adam state, bit for bit; an Adam that is not fused
+    takes the public calls."""
+    from dac.correction.network import CorrectionNet
+
+    def batch(rng, n=64):
+        return {"obs": torch.from_numpy(rng.random((n, OBS_DIM), dtype=np.float32)),
+                "next_obs": torch.from_numpy(rng.random((n, OBS_DIM), dtype=np.float32)),
+                "q_lo": -torch.from_numpy(rng.random((n, N_ACTIONS), dtype=np.float32)),
+                "next_q_lo": -torch.from_numpy(rng.random((n, N_ACTIONS), dtype=np.float32)),
+                "action": torch.from_numpy(rng.integers(0, N_ACTIONS, n)),
+                "reward": torch.from_numpy(rng.random(n, dtype=np.float32)),
+                "terminated": torch.zeros(n), "weight": torch.ones(n)}
+
+    torch.manual_seed(5)
+    nets = [CorrectionNet(hidden=(16, 8)) for _ in range(2)]
+    nets[1].load_state_dict(nets[0].state_dict())
+    target = CorrectionNet(hidden=(16, 8))
+    opts = [torch.optim.Adam(n.parameters(), lr=1e-2, fused=True) for n in nets]
+    stepper = dqn_mod.FusedAdamStep(opts[1], nets[1].parameters())
+    for k in range(6):
+        b = batch(np.random.default_rng(k))
+        dqn_mod.gradient_step(b, nets[0], target, opts[0], 0.25, 0.9, True, 1.0, grad_clip)
+        dqn_mod.gradient_step(b, nets[1], target, opts[1], 0.25, 0.9, True, 1.0, grad_clip,
+                              "weighted", "joint", stepper)
+    assert stepper._state is not None        # the direct kernels ran (steps 2-6)
+    for a, b in zip(nets[0].parameters(), nets[1].parameters(), strict=True):
+        assert torch.equal(a, b)
+        sa, sb = opts[0].state[a], opts[1].state[b]
+        assert all(torch.equal(sa[key], sb[key]) for key in ("exp_avg", "exp_avg_sq", "step"))
+    assert float(opts[1].state[next(nets[1].parameters())]["step"]) == 6.0
+    # a non-fused Adam: the public calls, every step
+    plain = torch.optim.Adam(nets[1].parameters(), lr=1e-2)
+    fallback = dqn_mod.FusedAdamStep(plain, nets[1].parameters())
+    for k in range(2):
+        dqn_mod.gradient_step(batch(np.random.default_rng(k)), nets[1], target, plain, 0.25,
+                              0.9, True, 1.0, grad_clip, "weighted", "joint", fallback)
+    assert fallback._state is None

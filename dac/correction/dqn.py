@@ -107,16 +107,82 @@ def td_loss(batch: dict, q_net, target_net, w_c: float, gamma: float, double_q: 
     return loss, td.detach(), q_sa.detach()
 
 
+class FusedAdamStep:
+    """Global gradient-norm clipping and one step of a fused Adam, by the kernels that
+    `clip_grad_norm_(foreach=True)` and `Adam(fused=True).step()` call, in the same order on
+    the optimizer's own state tensors (and `zero_grad`): the same bits, without their per-call
+    Python (device grouping, hooks, state checks), 0.2 of a 2.1 ms update here
+    (tests/test_guards_dqn.py::test_fused_adam_step_is_the_optimizer_step_bit_for_bit).
+
+    Any other case (a second parameter group, amsgrad, a non-fused Adam, a torch without
+    `_fused_adam_`, a parameter without a gradient) takes the public calls. The first step
+    always does: Adam builds its state there. Build it after loading a checkpoint (the
+    state's tensors are replaced then); it reads them again at its first call.
+    """
+
+    def __init__(self, optimizer: torch.optim.Optimizer, params):
+        self.optimizer = optimizer
+        self.params = list(params)
+        self._state = None
+
+    def _direct(self) -> bool:
+        groups = self.optimizer.param_groups
+        if (not hasattr(torch, "_fused_adam_") or not isinstance(self.optimizer, torch.optim.Adam)
+                or len(groups) != 1):
+            return False
+        g = groups[0]
+        return (bool(g.get("fused")) and not g["amsgrad"] and not g["maximize"]
+                and not g.get("capturable") and not g.get("differentiable")
+                and not g.get("decoupled_weight_decay")
+                and all(p in self.optimizer.state for p in self.params))
+
+    def zero_grad(self) -> None:
+        """`optimizer.zero_grad(set_to_none=True)` without its profiling wrapper."""
+        for p in self.params:
+            p.grad = None
+
+    def __call__(self, grad_clip: float) -> None:
+        grads = [p.grad for p in self.params]
+        if self._state is None or any(g is None for g in grads):
+            torch.nn.utils.clip_grad_norm_(self.params, grad_clip, foreach=True)
+            self.optimizer.step()
+            if self._direct():
+                state = [self.optimizer.state[p] for p in self.params]
+                self._state = ([s["exp_avg"] for s in state], [s["exp_avg_sq"] for s in state],
+                               [s["step"] for s in state])
+            return
+        norms = torch._foreach_norm(grads, 2.0)
+        total = torch.linalg.vector_norm(torch.stack(norms), 2.0)
+        torch._foreach_mul_(grads, torch.clamp(grad_clip / (total + 1e-6), max=1.0))
+        exp_avgs, exp_avg_sqs, steps = self._state
+        g = self.optimizer.param_groups[0]
+        torch._foreach_add_(steps, 1)
+        torch._fused_adam_(self.params, grads, exp_avgs, exp_avg_sqs, [], steps,
+                           amsgrad=False, lr=g["lr"], beta1=g["betas"][0], beta2=g["betas"][1],
+                           weight_decay=g["weight_decay"], eps=g["eps"], maximize=False,
+                           grad_scale=None, found_inf=None)
+
+
 def gradient_step(batch, q_net, target_net, optimizer, w_c: float, gamma: float,
                   double_q: bool, huber_delta: float, grad_clip: float,
-                  target: str = "weighted", chooser: str = "joint"):
-    """One optimiser step on a batch; returns (loss, mean Q(s, a), td errors as numpy)."""
+                  target: str = "weighted", chooser: str = "joint",
+                  stepper: FusedAdamStep | None = None):
+    """One optimiser step on a batch; returns (loss, mean Q(s, a), td errors as numpy).
+
+    `stepper` (a `FusedAdamStep` of `optimizer`) clips and steps; without one, the public
+    `clip_grad_norm_` and `optimizer.step()` do (the same bits)."""
     loss, td, q_sa = td_loss(batch, q_net, target_net, w_c, gamma, double_q, huber_delta,
                              target, chooser)
-    optimizer.zero_grad(set_to_none=True)
+    if stepper is None:
+        optimizer.zero_grad(set_to_none=True)
+    else:
+        stepper.zero_grad()
     loss.backward()
-    torch.nn.utils.clip_grad_norm_(q_net.parameters(), grad_clip, foreach=True)
-    optimizer.step()
+    if stepper is None:
+        torch.nn.utils.clip_grad_norm_(q_net.parameters(), grad_clip, foreach=True)
+        optimizer.step()
+    else:
+        stepper(grad_clip)
     return loss.item(), q_sa.mean().item(), td.cpu().numpy()
 
 
@@ -254,6 +320,7 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
         it0, updates, update_credit = state.iteration, state.updates, state.credit
     resumed_from = it0 * n_envs
     log = TrainLog(log_path, resumed_from)
+    stepper = FusedAdamStep(optimizer, q_net.parameters())   # after the resume: its state
 
     t0 = t_log = time.perf_counter()
     step_log, upd_log = resumed_from, updates
@@ -288,7 +355,7 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                     batch = buffer.sample(batch_size)
                     loss, q_mean, td = gradient_step(batch, q_net, target_net, optimizer, w_c,
                                                      gamma, double_q, huber, grad_clip,
-                                                     target, chooser)
+                                                     target, chooser, stepper)
                     buffer.update_priorities(batch["index"], td)
                     log.update(loss, q_mean)
                     updates += 1
