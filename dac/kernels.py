@@ -247,11 +247,9 @@ def transition_rows(states, turn, offsets, sigma_w, dt, rho_max, lo, hi, sp, nn,
     # each sine and cosine once per distinct angle, the same libm call on the same input (so
     # the same bits): the own turn's once per call, theta's and psi's again only when the
     # sigma point changes them (4 times each of 11 per state)
-    cos_ta = np.empty(n_sigma)
-    sin_ta = np.empty(n_sigma)
-    for k in range(n_sigma):
-        cos_ta[k] = math.cos(turn[k] * dt)
-        sin_ta[k] = math.sin(turn[k] * dt)
+    turn_angle = turn * dt          # the own turn of each sigma point over the step (rad)
+    cos_ta = np.cos(turn_angle)
+    sin_ta = np.sin(turn_angle)
     ptr = 0
     for r in range(m):
         row_start = ptr
@@ -267,7 +265,7 @@ def transition_rows(states, turn, offsets, sigma_w, dt, rho_max, lo, hi, sp, nn,
                 cos_psi, sin_psi, last_psi = math.cos(psi), math.sin(psi), psi
             v_own = states[r, 3] + offsets[k, 3]
             v_int = states[r, 4] + offsets[k, 4]
-            ta = turn[k] * dt
+            ta = turn_angle[k]
             step_own = v_own * dt
             step_int = v_int * dt
             dx = rho * cos_theta + step_int * cos_psi - step_own * cos_ta[k]

@@ -217,8 +217,9 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
 
         R = np.ascontiguousarray(R, dtype=np.float64)
         # blocks of about equal nonzeros (the sweep's work), not of equal state counts
+        blocks = max(1, threads)
         work = np.cumsum(np.diff(T.indptr).reshape(N_ACTIONS, n).sum(axis=0))
-        targets = work[-1] * np.arange(1, max(1, threads)) / max(1, threads)
+        targets = work[-1] * np.arange(1, blocks) / blocks
         edges = np.concatenate([[0], np.searchsorted(work, targets), [n]]).astype(np.int64)
         spans = list(zip(edges[:-1], edges[1:], strict=True))
         buffers = [np.zeros_like(R), np.zeros(n)], [np.empty_like(R), np.empty(n)]
