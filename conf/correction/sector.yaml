@@ -68,10 +68,10 @@ dqn:
   hidden: [64, 32, 32, 32, 32]
   dueling: true
   double_q: true
-  # how the online network values s' for double Q: joint (s and s' in one pass, as every
-  # network trained so far) | separate (s' alone, no gradient: ~7 % less per update, other
-  # networks; dac.correction.dqn.CHOOSERS)
-  chooser: joint
+  # how the online network values s' for double Q: separate (s' alone, no gradient: the
+  # backward sums half the rows) | joint (s and s' in one pass: the networks trained before
+  # the 10-seed study's second run, with batch 512 every 16; dac.correction.dqn.CHOOSERS)
+  chooser: separate
   lr: 1.0e-4
   adam_eps: 1.0e-8
   grad_clip: 10.0          # global gradient-norm clip
@@ -85,11 +85,12 @@ dqn:
   total_steps: 2000000     # environment steps (summed over the n_envs environments)
   learning_starts: 100000
   # SPEC/authors: batch 64 every 2 steps. On 2 CPU cores an update is mostly per-op
-  # overhead (3.5-3.9 ms CPU at 512 vs 2.6-3.0 ms at 256, under load), so the default replays
-  # the same 32 samples per environment step as 512 every 16 steps; the learning curve is the
-  # same as 256 every 8 and the old code's (docs/figures/training_speed.png)
-  batch_size: 512
-  train_freq: 16           # one gradient update per this many environment steps
+  # overhead, so the default replays the same 32 samples per environment step as 64 every 2
+  # in fewer, larger updates: 1024 every 32 steps (the learning curves of 512 every 16, 256
+  # every 8 and 64 every 2 lie within the same spread: docs/figures/training_speed.png,
+  # docs/figures/training_chooser.png)
+  batch_size: 1024
+  train_freq: 32           # one gradient update per this many environment steps
   target_update: 5000      # environment steps between target-network copies
   eps_start: 1.0
   eps_end: 0.01
