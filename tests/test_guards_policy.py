@@ -266,19 +266,24 @@ def test_bad_w_c_string_is_refused_naming_cas_w_c():
 
 def test_default_networks_keep_their_artifact_names():
     """The trained networks on disk stay found: the default closest network's key hashes
-    to 51ec3237cf1b4a4a (docs/casim-corrected.md names that artifact; a key that added the
-    default correction.target or renamed a field would orphan hours of training), and
-    correction.target=sum's to 4a2ee202cb700c1c (keyed apart)."""
+    to 5a18b4e65195094b, correction.target=sum's to 0037c9e731588a0b; the networks of the
+    joint chooser at batch 512 every 16 (every network before the default changed, named by
+    the pages that fly them: docs/casim-corrected.md) keep 51ec3237cf1b4a4a and
+    4a2ee202cb700c1c. A key that added a default field or renamed one would orphan hours of
+    training."""
     from dac.artifacts import config_hash
 
     def h(*over):
         return config_hash(network_key(compose(["correction=closest", *over])))
 
-    assert h() == "51ec3237cf1b4a4a"
-    assert h("correction.target=sum") == "4a2ee202cb700c1c"
-    # the double-Q chooser: its default keeps the key, the other is keyed apart
-    assert h("correction.dqn.chooser=joint") == "51ec3237cf1b4a4a"
-    assert h("correction.dqn.chooser=separate") not in ("51ec3237cf1b4a4a", "4a2ee202cb700c1c")
+    legacy = ("correction.dqn.chooser=joint", "correction.dqn.batch_size=512",
+              "correction.dqn.train_freq=16")
+    assert h() == "5a18b4e65195094b"
+    assert h("correction.target=sum") == "0037c9e731588a0b"
+    assert h(*legacy) == "51ec3237cf1b4a4a"
+    assert h(*legacy, "correction.target=sum") == "4a2ee202cb700c1c"
+    # the chooser is keyed: the other one at the same batch is another network
+    assert h("correction.dqn.chooser=joint") not in ("5a18b4e65195094b", "51ec3237cf1b4a4a")
 
 
 # -- survivors of the second sampled mutmut run (seed 1; docs/testing.md) ---------------------

@@ -189,10 +189,10 @@ def test_q_dtype_at_its_default_leaves_every_result_key_as_before_the_key():
         assert f32["table_key"] == keys["table_key"]
 
 
-def test_chooser_at_its_default_leaves_every_corrected_result_key_as_before_the_key():
-    """Results (and networks) made before `correction.dqn.chooser` existed keep their keys at
-    its default (joint): the 10-seed study's corrected cells resume as complete. `separate`
-    trains other networks, so it changes both keys."""
+def test_joint_chooser_leaves_every_corrected_result_key_as_before_the_key():
+    """Results (and networks) made before `correction.dqn.chooser` existed keep their keys
+    with the joint chooser (the key leaves `joint` out): the legacy networks' cells resume as
+    complete. `separate`, the default, trains other networks, so it changes both keys."""
     from omegaconf import open_dict
 
     from dac.config import compose
@@ -200,14 +200,13 @@ def test_chooser_at_its_default_leaves_every_corrected_result_key_as_before_the_
 
     assert results.DEFAULT_FREE_KEYS["correction.dqn.chooser"] == _DQN_KEY_DEFAULTS["chooser"]
     for cas in ("corrected_closest", "corrected_sector"):
-        cfg = compose([f"cas={cas}", "rate=40"])
+        cfg = compose([f"cas={cas}", "rate=40", "correction.dqn.chooser=joint"])
         keys = results.result_keys(cfg)
         before = cfg.copy()
         with open_dict(before):
             del before.correction.dqn["chooser"]
         assert results.result_keys(before) == keys
-        other = results.result_keys(compose([f"cas={cas}", "rate=40",
-                                             "correction.dqn.chooser=separate"]))
+        other = results.result_keys(compose([f"cas={cas}", "rate=40"]))
         assert other["result_key"] != keys["result_key"]
         assert other["network_key"] != keys["network_key"]
 
