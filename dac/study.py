@@ -8,7 +8,8 @@ solve the table (`dac.solve`), train each correction network (`dac.train`, one p
 encoding and training seed 0..study.train_seeds-1, in parallel when `study.jobs` > 1),
 choose each corrected CAS's evaluation w_c by an airspace sweep on traffic seeds held out
 from the reported ones (`study.wc_selection`; the choice is written to
-`outputs/multirun/<study.name>/wc_selection.json`), sweep every experiment (the corrected CAS
+`outputs/multirun/<study.name>/wc_selection.json`; the reported sweeps' cells of an earlier,
+different choice move to `<study.name>.superseded/`), sweep every experiment (the corrected CAS
 with every training seed as the `cas.train_seed` axis; `dac.run -m ...`, joblib launcher) into
 `<paths.multirun>/<study.name>/<sim>`, render the figures (`dac.report`) into
 `<paths.figures>/<study.name>`. The study's own `study.*` settings configure this command
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import json
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -157,6 +159,52 @@ def choose_wc(root, metric: str) -> dict[str, float]:
     means = df.groupby(["cas", "w_c"])[metric].mean().reset_index()
     means = means.sort_values(["cas", metric, "w_c"], kind="stable")
     return {c: float(g["w_c"].iloc[0]) for c, g in means.groupby("cas")}
+
+
+def set_aside_superseded(cfg, choice: dict[str, float]) -> list[Path]:
+    """Move the cells of the reported sweeps that a corrected CAS of `choice` flew at another
+    w_c (an earlier selection's, with the networks of then) out of the study's folder, to
+    `<paths.multirun>/<study.name>.superseded/<sweep>/<cell>`; returns their new folders.
+
+    The report reads every result under the study's folder, so a selection that changed
+    (other networks, other values) would otherwise leave a second, stale row per CAS. Only
+    the modes that fly the selected weight are looked at (casim's cas.w_c=training is its own).
+    """
+    from dac.results import read_config
+
+    study = cfg.study
+    root = Path(cfg.paths.multirun) / str(study.name)
+    aside = root.with_name(f"{study.name}.superseded")
+    moved = []
+    for mode in study.modes:
+        if any(str(o).startswith("cas.w_c=") for o in study.mode_overrides[mode]):
+            continue
+        folder = "" if mode == "default" else f"_{mode}"
+        for sim in study.sims:
+            sweep = root / f"{sim}{folder}"
+            for cell in sorted(sweep.iterdir()) if sweep.is_dir() else []:
+                files = sorted(cell.glob("*.parquet"))
+                if not files:
+                    continue
+                try:
+                    flown = read_config(files[0])
+                except Exception:
+                    continue          # unreadable: the sweep's own check deals with it
+                if flown is None:
+                    continue
+                name, w_c = flown.cas.get("name"), flown.cas.get("w_c")
+                if name not in choice or isinstance(w_c, str) or float(w_c) == choice[name]:
+                    continue
+                target = aside / sweep.name / cell.name
+                target.parent.mkdir(parents=True, exist_ok=True)
+                if target.exists():
+                    shutil.rmtree(target)
+                cell.rename(target)
+                moved.append(target)
+    if moved:
+        print(f"=== select_wc: {len(moved)} cell(s) flown at an earlier choice moved to {aside}",
+              flush=True)
+    return moved
 
 
 def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = None
@@ -323,6 +371,7 @@ def main(argv: list[str]) -> dict:
                 with atomic_write(out) as tmp:
                     tmp.write_text(text)
             print(f"=== select_wc: chose {choice} (written to {out})", flush=True)
+            set_aside_superseded(cfg, choice)
             commands["sweep"] = stage_commands(argv, choice)["sweep"]
         # training runs one process per network, each single-threaded: run them side by side
         parallel = int(cfg.study.jobs) if stage == "train" else 1

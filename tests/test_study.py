@@ -235,3 +235,34 @@ def test_study_starts_no_sweep_command_whose_cells_are_all_done(tmp_path, capsys
     assert all_done(cmd) == ""                    # a lost cell: the command runs again
     run_stage("sweep", [cmd], 1)
     assert files[0].exists() and files[1].stat().st_mtime_ns == stamps[1]
+
+
+def test_a_changed_w_c_choice_sets_the_earlier_choice_cells_aside(tmp_path, capsys):
+    """After a selection that changed (retrained networks), the reported sweeps' corrected
+    cells flown at another w_c leave the study's folder for `<name>.superseded/`, so the
+    report reads one row per CAS; cells at the chosen weight, table CAS cells and the casim
+    mode's `training` cells stay where they are."""
+    import pandas as pd
+
+    from dac.results import write_parquet
+    from dac.study import set_aside_superseded
+
+    cfg = compose(["experiment=paper", f"paths.outputs={tmp_path}"])
+    root = tmp_path / "multirun" / "paper"
+    cells = {"airspace/old": ["cas=corrected_closest", "cas.w_c=0.02"],
+             "airspace/chosen": ["cas=corrected_closest", "cas.w_c=0.05"],
+             "airspace/table": ["cas=vicas_multi"],
+             "airspace_casim/training": ["cas=corrected_closest", "cas.w_c=training"],
+             "stress/old_sector": ["cas=corrected_sector", "cas.w_c=0.05"]}
+    for cell, over in cells.items():
+        write_parquet(pd.DataFrame({"x": [1.0]}), root / cell / "airspace.parquet",
+                      compose(over))
+    moved = set_aside_superseded(cfg, {"corrected_closest": 0.05, "corrected_sector": 0.02})
+    aside = tmp_path / "multirun" / "paper.superseded"
+    assert sorted(moved) == [aside / "airspace" / "old", aside / "stress" / "old_sector"]
+    assert all((p / "airspace.parquet").exists() for p in moved)
+    left = sorted(str(p.parent.relative_to(root)) for p in root.rglob("*.parquet"))
+    assert left == ["airspace/chosen", "airspace/table", "airspace_casim/training"]
+    assert "2 cell(s) flown at an earlier choice" in capsys.readouterr().out
+    assert set_aside_superseded(cfg, {"corrected_closest": 0.05,
+                                      "corrected_sector": 0.02}) == []    # nothing left
