@@ -382,13 +382,13 @@ def test_trained_network_records_its_key_for_the_training_weight(tmp_path, monke
 
 def test_networks_live_under_artifacts_correction():
     """The documented artifact location `<paths.artifacts>/correction/<hash>.pt`
-    (docs/outputs-and-resume.md; docs/casim-corrected.md names
-    artifacts/correction/51ec3237cf1b4a4a.pt for the default closest network): a renamed
-    folder would orphan every trained network."""
+    (docs/outputs-and-resume.md; the default closest network is
+    artifacts/correction/5a18b4e65195094b.pt): a renamed folder would orphan every trained
+    network."""
     from pathlib import Path
 
     cfg = compose(["correction=closest", "paths.artifacts=/data/art"])
-    assert network_path(cfg) == Path("/data/art/correction/51ec3237cf1b4a4a.pt")
+    assert network_path(cfg) == Path("/data/art/correction/5a18b4e65195094b.pt")
 
 
 def test_train_command_names_a_config_that_builds_the_same_network():
