@@ -174,7 +174,7 @@ def set_aside_superseded(cfg, choice: dict[str, float]) -> list[Path]:
 
     study = cfg.study
     root = Path(cfg.paths.multirun) / str(study.name)
-    aside = root.with_name(f"{study.name}.superseded")
+    aside = root.with_name(f"{root.name}.superseded")   # study.name may be nested (a/b)
     moved = []
     for mode in study.modes:
         if any(str(o).startswith("cas.w_c=") for o in study.mode_overrides[mode]):

@@ -266,3 +266,22 @@ def test_a_changed_w_c_choice_sets_the_earlier_choice_cells_aside(tmp_path, caps
     assert "2 cell(s) flown at an earlier choice" in capsys.readouterr().out
     assert set_aside_superseded(cfg, {"corrected_closest": 0.05,
                                       "corrected_sector": 0.02}) == []    # nothing left
+
+
+def test_a_nested_study_name_sets_its_cells_aside_beside_its_own_folder(tmp_path):
+    """The frontier's tuned-table study is named `frontier/tuned_table`: its superseded cells
+    go to `frontier/tuned_table.superseded/`, beside its folder and inside the frontier's."""
+    import pandas as pd
+
+    from dac.results import write_parquet
+    from dac.study import set_aside_superseded
+
+    cfg = compose(["experiment=paper", f"paths.outputs={tmp_path}",
+                   "study.name=frontier/tuned_table"])
+    root = tmp_path / "multirun" / "frontier" / "tuned_table"
+    write_parquet(pd.DataFrame({"x": [1.0]}), root / "airspace" / "old" / "airspace.parquet",
+                  compose(["cas=corrected_closest", "cas.w_c=0.05"]))
+    moved = set_aside_superseded(cfg, {"corrected_closest": 0.02})
+    assert moved == [tmp_path / "multirun" / "frontier" / "tuned_table.superseded"
+                     / "airspace" / "old"]
+    assert (moved[0] / "airspace.parquet").exists()
