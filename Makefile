@@ -45,7 +45,7 @@ lab: venv
 	JUPYTER_CONFIG_DIR=$(LAB_CONFIG) $(BIN)/jupyter lab $(LAB_ROOT) notebooks
 
 # mutation testing (mutmut, [tool.mutmut] in pyproject.toml; docs/testing.md): every mutant
-# of the headline modules against the fast tests that cover it. MUTANTS='dac.metrics*'
+# of the headline modules against the fast tests that cover it. MUTANTS='dac.sim.metrics*'
 # restricts the run to one module; `$(BIN)/mutmut browse` lists the survivors.
 MUTANTS ?=
 mutate: venv
@@ -55,10 +55,10 @@ mutate: venv
 # a seeded sample of each module's mutants (docs/testing.md): the per-module kill rates in
 # well under an hour here, instead of the many hours of every mutant
 mutate-sample: venv
-	$(BIN)/python -m benchmarks.mutation_sample run --per-module $(or $(PER_MODULE),40)
+	$(BIN)/python -m benchmarks.diagnostics.mutation_sample run --per-module $(or $(PER_MODULE),40)
 
 bench: venv
-	$(BIN)/python benchmarks/bench_vi.py
+	$(BIN)/python benchmarks/speed/bench_vi.py
 
 lint: venv
 	$(BIN)/ruff check dac tests benchmarks hydra_plugins

@@ -18,7 +18,7 @@ seed: 0
 # Compute backend of the Q-table lookups (airspace, stress, training environments), of the
 # pairs' relative states in the airspace and stress runs (dac.sim.traffic.observe, the same
 # arrays bit for bit either way) and of the table build: "numba" (compiled kernels in
-# dac.kernels) or "numpy" (the plain reference path; both give the same advisories and tables
+# dac.table.kernels) or "numpy" (the plain reference path; both give the same advisories and tables
 # up to float rounding).
 backend: numba
 # torch device for networks: "cpu" or "cuda" (or "cuda:0"); CPU is the default.
@@ -94,7 +94,7 @@ hydra:
     config:
       override_dirname:
         # settings that do not change a result stay out of the cell folder names: the
-        # non-result keys of dac.config.NON_RESULT_KEYS (a test checks the two agree)
+        # non-result keys of dac.core.config.NON_RESULT_KEYS (a test checks the two agree)
         exclude_keys: [sweep_id, experiment, hydra/launcher, hydra.launcher.n_jobs,
                        paths.outputs, paths.artifacts, paths.multirun, paths.figures,
                        device, sim.progress, sim.threads, mdp.solver.threads, correction.dqn.threads,

@@ -17,7 +17,7 @@ Stages, each the command a user would type (`dac.run -m`, `dac.study`), run rate
          on the VICASMulti table at the weights chosen there (networks trained on it, w_c
          chosen on held-out seeds), flown at every rate (<study.name>/tuned_table);
   analysis     frontiers, dominance, the tuned choice and the comparison table
-         (`dac.pareto.report`, also notebook 08_frontiers), written with a figure to
+         (`dac.analysis.pareto.report`, also notebook 08_frontiers), written with a figure to
          <paths.figures>/<study.name>.
 The run's settings (grids, rule, each CAS's default setting) are written first to
 <paths.multirun>/<study.name>/frontier.json, which the analysis reads.
@@ -33,10 +33,11 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from dac import entry, pareto
-from dac.artifacts import atomic_write
-from dac.checks import check_jobs
-from dac.config import ConfigError, compose, require
+from dac.analysis import pareto
+from dac.cli import entry
+from dac.cli.checks import check_jobs
+from dac.core.artifacts import atomic_write
+from dac.core.config import ConfigError, compose, require
 from dac.study import child_overrides, run_stage, train_seeds
 
 PY = [sys.executable, "-m"]
@@ -237,7 +238,7 @@ def default_settings(grids: dict) -> dict:
 
 def write_settings(cfg) -> Path:
     """`<root>/frontier.json`: the run's grids, rule and each CAS's default setting, so the
-    analysis (dac.pareto.report, notebook 08) reads what was flown, not today's config."""
+    analysis (dac.analysis.pareto.report, notebook 08) reads what was flown, not today's config."""
     fr = settings(cfg)
     root = Path(cfg.paths.multirun) / str(cfg.study.name)
     out = root / "frontier.json"

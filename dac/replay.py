@@ -4,7 +4,7 @@ airspace run (or of several CAS side by side on the same traffic).
     python -m dac.replay cas=vicas_multi rate=60 seed=0 replay.start_s=1000 replay.end_s=1300
     python -m dac.replay rate=40 "replay.cas=[vicas_multi,corrected_closest]" replay.out=x.mp4
 
-The run's overrides are validated like every command's (`dac.entry`); the replay settings
+The run's overrides are validated like every command's (`dac.cli.entry`); the replay settings
 (conf/replay.yaml) choose the window, the frame stride, trails, circles and the file. The run
 is simulated from t = 0 to the window's end; inside the window every step's aircraft
 (positions, headings, advisories) and NMAC pairs are kept (`capture`), then drawn with
@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from dac import entry
-from dac.artifacts import atomic_write
-from dac.config import CONF_DIR, ConfigError, compose, require
-from dac.mdp import COC
+from dac.cli import entry
+from dac.core.artifacts import atomic_write
+from dac.core.config import CONF_DIR, ConfigError, compose, require
 from dac.sim.record import Recorder
+from dac.table.mdp import COC
 
 REPLAY_CONF = Path(CONF_DIR) / "replay.yaml"
 PREFIX = "replay."
@@ -110,7 +110,7 @@ def settings(replay_overrides: list[str] = ()):
 
 def capture(cfg, rp) -> Capture:
     """Simulate `cfg`'s run to the window's end, keeping the window's steps."""
-    from dac.cas import make_cas
+    from dac.cas.base import make_cas
     from dac.sim.airspace import Airspace
 
     dt = float(cfg.sim.dt)
@@ -170,7 +170,7 @@ def render(captures: list[Capture], cfg, rp, out: Path, titles=None) -> dict:
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection, PolyCollection
 
-    from dac.plotting import cas_label
+    from dac.analysis.plotting import cas_label
 
     t0, c0 = time.perf_counter(), time.process_time()
     dt = float(cfg.sim.dt)
@@ -320,8 +320,8 @@ def default_out(cfg, rp, cas_names) -> Path:
 def missing_artifacts(overrides: list[str]) -> str:
     """Why the run of `overrides` cannot fly without building something first (its Q table
     or correction network is not in the artifact cache); "" when it can."""
-    from dac import results
-    from dac.vi import table_path
+    from dac.analysis import results
+    from dac.table.vi import table_path
 
     cfg = compose(list(overrides))
     if results.flies_table(cfg):
@@ -329,7 +329,7 @@ def missing_artifacts(overrides: list[str]) -> str:
         if not path.exists():
             return f"no solved table at {path} (python -m dac.solve)"
     if results.flies_network(cfg):
-        from dac.cas import make_cas
+        from dac.cas.base import make_cas
 
         try:
             make_cas(compose(list(overrides) + ["cas.train_if_missing=false"]))
@@ -348,7 +348,7 @@ def replay(overrides: list[str], replay_overrides: list[str] = ()) -> dict:
     caps, cfgs = [], []
     for name in names:
         cfg = compose(list(overrides) + [f"cas={name}"]) if rp.cas else base
-        from dac.checks import validate as validate_cfg
+        from dac.cli.checks import validate as validate_cfg
 
         validate_cfg(cfg)
         caps.append(capture(cfg, rp))

@@ -18,8 +18,8 @@ environment variables DAC_RESULTS, DAC_FIGURES, DAC_TRAINING_LOGS and DAC_QUERY;
 injects a cell after it with the values given here, as papermill does. A notebook whose kind of
 result is absent says so (a `[skip]` line) and writes nothing for it.
 
-The notebooks' shared helpers live in `dac.analysis` (loading, variants, repeats, D_TV,
-summaries) and `dac.plotting` (names, colours, saving); this module is the command only.
+The notebooks' shared helpers live in `dac.analysis.summary` (loading, variants, repeats, D_TV,
+summaries) and `dac.analysis.plotting` (names, colours, saving); this module is the command only.
 Default folders come from the config (`paths.multirun`, `paths.figures`,
 `paths.artifacts`/correction, honouring DAC_OUTPUTS), relative ones resolve against the
 project root. Before any notebook runs, every result file is read once: a missing or empty
@@ -44,10 +44,10 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
-from dac.artifacts import atomic_write
-from dac.config import PROJECT_ROOT as ROOT
-from dac.config import project_path
-from dac.results import ResultsError, read_results
+from dac.analysis.results import ResultsError, read_results
+from dac.core.artifacts import atomic_write
+from dac.core.config import PROJECT_ROOT as ROOT
+from dac.core.config import project_path
 
 NOTEBOOKS = ROOT / "notebooks"
 FINGERPRINTS = "report-inputs.json"
@@ -59,7 +59,7 @@ NOT_INPUTS = {"timings.json"}
 
 def default_folders() -> dict[str, Path]:
     """results and figures folders of the config (honouring DAC_OUTPUTS)."""
-    from dac.config import paths
+    from dac.core.config import paths
 
     p = paths()
     return {"results": p["multirun"], "figures": p["figures"]}
@@ -188,7 +188,7 @@ def shared_fingerprint(results: Path, training_logs: Path | None, query: str | N
     """The inputs every notebook shares: dac's code and configs (contents), the DAC_* variables,
     the result files, training logs, artifacts and frontier runs a notebook can read (path,
     size, mtime), the query."""
-    from dac.config import paths
+    from dac.core.config import paths
 
     h = hashlib.sha256()
     for folder, pattern in CODE_INPUTS:
@@ -274,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err} (run the study first: python -m dac.study experiment=smoke, or "
               "name the folder with --results / DAC_RESULTS)", file=sys.stderr, flush=True)
         return 2
-    from dac.entry import writable_problem
+    from dac.cli.entry import writable_problem
 
     problem = writable_problem(figures)
     if problem:

@@ -14,7 +14,7 @@ multirun's is `<paths.multirun>/<sweep_id>/<overrides>`, and a cell whose parque
 same result key is skipped (resume). `cas=all` expands to every option of the `cas` group
 (and turns on multirun). SIGINT/SIGTERM end the launcher's workers too. A job with a
 `search` block (`experiment=reward_search`) runs each of its `search.seeds` and returns
-the objective means to the sweeper (`dac.search`).
+the objective means to the sweeper (`dac.analysis.search`).
 """
 
 from __future__ import annotations
@@ -27,8 +27,10 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, open_dict
 
-from dac import entry, results, search
-from dac.checks import validate
+from dac.analysis import results, search
+from dac.analysis.results import cell_name
+from dac.cli import entry
+from dac.cli.checks import validate
 
 SUMMARY = {
     "airspace": ("nmac_paper", "nmac_events_per_fh", "route_len_norm", "alert_frac",
@@ -36,13 +38,6 @@ SUMMARY = {
     "stress": ("n_aircraft", "p_nmac", "severity_mean", "v_closing_ratio", "wall_s"),
     "alerts": ("n_intruders", "alert_freq"),
 }
-
-
-def cell_name(cfg) -> str:
-    head = f"{cfg.sim.name} cas={cfg.cas.name} seed={cfg.seed}"
-    if str(cfg.sim.name) == "airspace":
-        head += f" rate={cfg.rate:g}"
-    return head
 
 
 def summary_line(cfg, df: pd.DataFrame, path: Path) -> str:

@@ -14,12 +14,12 @@ import sys
 
 from omegaconf import DictConfig
 
-from dac import entry
+from dac.cli import entry
 
 
 def run(cfg: DictConfig, progress: bool | None = None) -> dict:
     """Solve (or find) the table of `cfg.mdp`; returns its summary dict."""
-    from dac.vi import table_from_config
+    from dac.table.vi import table_from_config
 
     if progress is None:
         progress = sys.stderr.isatty()

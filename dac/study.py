@@ -35,10 +35,10 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from dac import entry
-from dac.artifacts import atomic_write
-from dac.checks import check_jobs
-from dac.config import ConfigError, compose, group_options, require, rule_for
+from dac.cli import entry
+from dac.cli.checks import check_jobs
+from dac.core.artifacts import atomic_write
+from dac.core.config import ConfigError, compose, group_options, require, rule_for
 
 # experiments that depend on the take-off rate (the others run once per CAS and seed)
 RATE_SIMS = ("airspace",)
@@ -102,8 +102,8 @@ def _nonempty_list(study, key: str) -> list:
 def check_study_keys(study) -> None:
     """The study's own keys (not part of any cell), checked before the first stage: seeds,
     rates, encodings and the w_c selection's values, seeds, rates and metric."""
-    from dac.encoding import ENCODINGS
-    from dac.results import AIRSPACE_COLUMNS
+    from dac.analysis.results import AIRSPACE_COLUMNS
+    from dac.cas.encoding import ENCODINGS
 
     _nonempty_list(study, "seeds")
     report = study.get("report", True)
@@ -141,7 +141,7 @@ def _csv(values) -> str:
 
 
 def wc_selection_root(cfg) -> Path:
-    from dac.results import WC_SELECTION_DIR
+    from dac.analysis.results import WC_SELECTION_DIR
 
     return Path(cfg.paths.multirun) / str(cfg.study.name) / WC_SELECTION_DIR
 
@@ -149,7 +149,7 @@ def wc_selection_root(cfg) -> Path:
 def choose_wc(root, metric: str) -> dict[str, float]:
     """{cas: w_c} with the lowest mean `metric` over the selection sweep's rows under `root`
     (rates, held-out seeds and networks pooled; ties go to the smaller w_c)."""
-    from dac.results import load_results
+    from dac.analysis.results import load_results
 
     df = load_results(root)
     require(not df.empty and "w_c" in df, "study.wc_selection",
@@ -170,7 +170,7 @@ def set_aside_superseded(cfg, choice: dict[str, float]) -> list[Path]:
     (other networks, other values) would otherwise leave a second, stale row per CAS. Only
     the modes that fly the selected weight are looked at (casim's cas.w_c=training is its own).
     """
-    from dac.results import read_config
+    from dac.analysis.results import read_config
 
     study = cfg.study
     root = Path(cfg.paths.multirun) / str(study.name)
@@ -214,7 +214,7 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
     The corrected CAS fly every training seed (`cas.train_seed` a sweep axis) at the w_c of
     `wc_choice` (the selection stage's result; the config's cas.w_c where absent).
     """
-    from dac.results import WC_SELECTION_DIR
+    from dac.analysis.results import WC_SELECTION_DIR
 
     cfg = compose(overrides)
     study = cfg.study
@@ -289,13 +289,13 @@ def stage_commands(overrides: list[str], wc_choice: dict[str, float] | None = No
 def _artifact_cached(cmd: list[str]) -> bool:
     """Whether a `dac.solve` or `dac.train` command would only find its artifact cached
     (composed and validated as the command would be; any doubt: False, it runs)."""
-    from dac.checks import validate
+    from dac.cli.checks import validate
 
     try:
         cfg = compose(entry.expand_all(cmd[3:]))
         validate(cfg)
         if cmd[2] == "dac.solve":
-            from dac.vi import table_is_cached
+            from dac.table.vi import table_is_cached
             return table_is_cached(cfg)
         from dac.correction.policy import network_is_cached
         return network_is_cached(cfg)

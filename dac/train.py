@@ -15,7 +15,7 @@ import sys
 
 from omegaconf import DictConfig
 
-from dac import entry
+from dac.cli import entry
 
 
 def run(cfg: DictConfig, progress: bool | None = None) -> dict:

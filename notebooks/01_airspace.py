@@ -28,7 +28,7 @@
 # %% tags=["parameters"]
 import os
 
-from dac.config import paths
+from dac.core.config import paths
 
 # DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
 # DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
@@ -49,8 +49,10 @@ from IPython.display import Markdown, display
 from matplotlib.lines import Line2D
 from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
-from dac import analysis, paper, plotting
-from dac.results import ResultsError
+from dac.analysis import plotting
+from dac.analysis import summary as analysis
+from dac.analysis.results import ResultsError
+from dac.core import paper
 
 plotting.setup_plots()
 raw = analysis.load_kind(RESULTS, "airspace", QUERY)
@@ -164,7 +166,7 @@ if not summary.empty:
 # Table "network_spread": per simulator mode, CAS and rate, the NMAC rate's mean ± s.e. over
 # all networks x seeds, the s.e. of the network means and of the traffic-seed means, and
 # which variance component dominates (a two-way random-effects ANOVA,
-# `dac.analysis.network_spread`). Table "wc_selection": the evaluation weight's sweep on
+# `dac.analysis.summary.network_spread`). Table "wc_selection": the evaluation weight's sweep on
 # held-out traffic seeds (the study's `wc_selection/` runs, kept out of every other table),
 # mean ± s.e. over those seeds x networks, pooled over its rates; the chosen w_c is the lowest
 # pooled mean of `study.wc_selection.metric` (`wc_selection.json`).

@@ -22,7 +22,7 @@
 # %% tags=["parameters"]
 import os
 
-from dac.config import paths
+from dac.core.config import paths
 
 # DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
 # DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
@@ -38,7 +38,9 @@ import pandas as pd
 from IPython.display import Markdown, display
 from matplotlib.lines import Line2D
 
-from dac import analysis, paper, plotting
+from dac.analysis import plotting
+from dac.analysis import summary as analysis
+from dac.core import paper
 
 plotting.setup_plots()
 raw = analysis.load_kind(RESULTS, "stress", QUERY)

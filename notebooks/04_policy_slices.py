@@ -22,7 +22,7 @@
 # %% tags=["parameters"]
 import os
 
-from dac.config import paths
+from dac.core.config import paths
 
 # DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
 # DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
@@ -37,7 +37,8 @@ import numpy as np
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.patches import Circle, Patch
 
-from dac import analysis, plotting, results
+from dac.analysis import plotting, results
+from dac.analysis import summary as analysis
 
 plotting.setup_plots()
 raw = analysis.load_kind(RESULTS, "slices", QUERY)

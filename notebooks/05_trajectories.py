@@ -22,7 +22,7 @@
 # %% tags=["parameters"]
 import os
 
-from dac.config import paths
+from dac.core.config import paths
 
 # DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
 # DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
@@ -36,7 +36,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from dac import analysis, plotting
+from dac.analysis import plotting
+from dac.analysis import summary as analysis
 
 plotting.setup_plots()
 raw = analysis.load_kind(RESULTS, "trajectories", QUERY)

@@ -23,7 +23,7 @@
 # %% tags=["parameters"]
 import os
 
-from dac.config import paths
+from dac.core.config import paths
 
 # DAC_RESULTS / DAC_FIGURES, else the config's paths.multirun / paths.figures (under
 # DAC_OUTPUTS or the project's outputs/, whatever folder the notebook is opened from)
@@ -39,7 +39,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import EngFormatter
 
-from dac import analysis, plotting
+from dac.analysis import plotting
+from dac.analysis import summary as analysis
 
 plotting.setup_plots()
 if TRAINING_LOGS:

@@ -58,7 +58,8 @@ from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from dac import analysis, plotting, results
+from dac.analysis import plotting, results
+from dac.analysis import summary as analysis
 
 plotting.setup_plots()
 WEIGHTS = ("w_a", "w_conflict", "w_rho", "w_nmac")

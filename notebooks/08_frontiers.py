@@ -28,7 +28,7 @@
 import os
 from pathlib import Path
 
-from dac.config import paths
+from dac.core.config import paths
 
 RESULTS = os.environ.get("DAC_RESULTS") or str(paths()["multirun"])
 FIGURES = os.environ.get("DAC_FIGURES") or str(paths()["figures"])
@@ -37,7 +37,7 @@ FRONTIER = os.environ.get("DAC_FRONTIER") or str(Path(RESULTS) / "frontier")
 
 # %%
 # ruff: noqa: E402 (the imports follow the parameters cell)
-from dac import pareto, plotting
+from dac.analysis import pareto, plotting
 
 if not (Path(FRONTIER) / "frontier.json").exists():
     plotting.skip(f"no frontier run under {FRONTIER}: figure 'frontier' skipped (run: python "

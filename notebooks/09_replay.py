@@ -30,7 +30,7 @@
 # %% tags=["parameters"]
 import os
 
-from dac.config import paths
+from dac.core.config import paths
 
 RESULTS = os.environ.get("DAC_RESULTS") or str(paths()["multirun"])   # not read here
 FIGURES = os.environ.get("DAC_FIGURES") or str(paths()["figures"])
@@ -49,7 +49,8 @@ from pathlib import Path
 
 from IPython.display import Image, Video, display
 
-from dac import plotting, replay
+from dac import replay
+from dac.analysis import plotting
 
 overrides = ["sim=airspace", f"rate={RATE}", f"seed={SEED}", "sim.progress=false",
              f"paths.artifacts={ARTIFACTS}"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from dac.config import compose
+from dac.core.config import compose
 
 
 @pytest.fixture(scope="session")
@@ -20,6 +20,6 @@ def small_cfg(small_outputs):
 
 @pytest.fixture(scope="session")
 def small_table(small_cfg):
-    from dac.vi import table_from_config
+    from dac.table.vi import table_from_config
 
     return table_from_config(small_cfg, progress=False)

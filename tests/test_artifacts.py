@@ -7,9 +7,9 @@ import threading
 
 import pytest
 
-from dac.artifacts import artifact_path, config_hash, get_or_build
-from dac.config import ConfigError, compose
-from dac.vi import load_table, table_key
+from dac.core.artifacts import artifact_path, config_hash, get_or_build
+from dac.core.config import ConfigError, compose
+from dac.table.vi import load_table, table_key
 
 
 def test_hash_is_order_independent_and_sensitive():
@@ -83,7 +83,7 @@ def test_solve_command_reports_json_and_caches(tmp_path):
 def test_bad_inputs_name_the_key():
     with pytest.raises(ConfigError, match="mid3.*small|valid mdp options"):
         compose(["mdp=nope"])
-    from dac.vi import solve
+    from dac.table.vi import solve
 
     for override, key in [("mdp.grid.rho.n=0", "mdp.grid.rho.n"),
                           ("mdp.solver.discount=1.5", "mdp.solver.discount"),

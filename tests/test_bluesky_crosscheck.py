@@ -25,7 +25,7 @@ pytestmark = [
                        "(pip install -e '.[peers]')"),
 ]
 
-SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "bluesky_crosscheck.py"
+SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "peers" / "bluesky_crosscheck.py"
 
 
 @pytest.fixture(scope="module")

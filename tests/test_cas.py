@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from dac.cas import NoCAS, TableCAS, cas_factory, make_cas
-from dac.config import ConfigError, compose, group_options
-from dac.mdp import ACTION_NAMES, COC
+from dac.cas.base import NoCAS, TableCAS, cas_factory, make_cas
+from dac.core.config import ConfigError, compose, group_options
 from dac.sim.traffic import observe
+from dac.table.mdp import ACTION_NAMES, COC
 
 
 class StubTable:

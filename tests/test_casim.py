@@ -8,12 +8,12 @@ grid with pi and pi/2 on its angle nodes, and a 24-node table still mirror-symme
 import numpy as np
 import pytest
 
-from dac.config import compose
-from dac.geometry import wrap_2pi
-from dac.grid import Grid
-from dac.mdp import ACTION_NAMES, COC
+from dac.core.config import compose
+from dac.core.geometry import wrap_2pi
 from dac.sim.airspace import Airspace, Traffic
 from dac.sim.traffic import Kinematics
+from dac.table.grid import Grid
+from dac.table.mdp import ACTION_NAMES, COC
 
 SR, WR, MAINTAIN, WL, SL = range(5)
 
@@ -139,7 +139,7 @@ def test_airspace_passes_the_flag_to_the_steering():
 
 
 def test_casim_flags_must_be_booleans():
-    from dac.config import ConfigError
+    from dac.core.config import ConfigError
     from dac.sim.airspace import validate
 
     cfg = airspace_cfg(False)
@@ -165,7 +165,7 @@ def test_mid3_angle_axes_have_pi_and_half_pi_on_nodes():
 
 @pytest.fixture(scope="module")
 def table24(small_outputs):
-    from dac.vi import table_from_config
+    from dac.table.vi import table_from_config
 
     cfg = compose(["mdp=small", "mdp.grid.theta.n=24", "mdp.grid.psi.n=24",
                    f"paths.outputs={small_outputs}"])
@@ -215,7 +215,7 @@ def test_paper_study_sweeps_the_airspace_in_both_modes_into_separate_folders():
 
 
 def test_paper_casim_preset_turns_both_flags_on_in_its_own_folder():
-    from dac.config import ConfigError
+    from dac.core.config import ConfigError
     from dac.study import stage_commands
 
     cfg = compose(["experiment=paper_casim"])
@@ -231,7 +231,8 @@ def test_paper_casim_preset_turns_both_flags_on_in_its_own_folder():
 def test_report_keeps_the_two_modes_apart():
     import pandas as pd
 
-    from dac import analysis, plotting
+    from dac.analysis import plotting
+    from dac.analysis import summary as analysis
 
     rows = []
     for flag in (False, True):
@@ -257,7 +258,8 @@ def test_report_keeps_the_two_modes_apart():
 def test_results_table_keeps_the_two_modes_apart():
     import pandas as pd
 
-    from dac import analysis, metrics
+    from dac.analysis import summary as analysis
+    from dac.sim import metrics
 
     rows = []
     for flag in (False, True):

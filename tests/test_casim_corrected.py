@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import torch
 
-from dac.checks import validate
-from dac.config import ConfigError, compose
+from dac.cli.checks import validate
+from dac.core.config import ConfigError, compose
 from dac.correction.dqn import td_loss
 from dac.correction.network import CorrectionNet, corrected_q, save_network
 from dac.correction.policy import (

@@ -1,11 +1,11 @@
-"""`dac.config.memoize_config_files`: each config file's YAML parsed once per process, with
+"""`dac.core.config.memoize_config_files`: each config file's YAML parsed once per process, with
 the same compositions as Hydra's own loading, fresh objects per load, and edits picked up."""
 
 import os
 
 from omegaconf import OmegaConf
 
-from dac.config import compose, memoize_config_files
+from dac.core.config import compose, memoize_config_files
 
 
 def test_memoized_loads_are_fresh_and_follow_edits(tmp_path):
@@ -41,7 +41,7 @@ def test_compositions_equal_hydras_own_file_loading(monkeypatch):
     memo = [OmegaConf.to_container(compose(o), resolve=False) for o in overrides]
     original = fcs.FileConfigSource.load_config.__wrapped_original__
     monkeypatch.setattr(fcs.FileConfigSource, "load_config", original)
-    monkeypatch.setattr("dac.config.memoize_config_files", lambda: None)   # stay unmemoized
+    monkeypatch.setattr("dac.core.config.memoize_config_files", lambda: None)   # stay unmemoized
     plain = [OmegaConf.to_container(compose(o), resolve=False) for o in overrides]
     assert fcs.FileConfigSource.load_config is original
     assert memo == plain

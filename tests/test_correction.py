@@ -7,15 +7,15 @@ import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
 
-from dac.config import ConfigError, compose
+from dac.cas.encoding import Encoder
+from dac.core.config import ConfigError, compose
+from dac.core.geometry import relative_state
 from dac.correction.dqn import gradient_step, make_networks, td_loss
 from dac.correction.env import EnvParams, TrafficBatch, make_env
 from dac.correction.network import CorrectionNet, load_network, save_network
 from dac.correction.policy import CorrectedCAS, corrected_cas, load_or_train, network_path
 from dac.correction.replay import PrioritizedReplayBuffer, ReplayBuffer
-from dac.encoding import Encoder
-from dac.geometry import relative_state
-from dac.mdp import COC
+from dac.table.mdp import COC
 
 
 @pytest.fixture(scope="module")
@@ -435,7 +435,7 @@ def test_q_lo_all_at_zero_weight_is_vicas_multi(small_table, encoding):
     """With cas.q_lo = all and w_c = 0 the corrected CAS issues VICASMulti's advisories,
     with many random intruders per aircraft (some beyond the sensing range); with the
     authors' slots (4 intruders) some advisories differ."""
-    from dac.cas import TableCAS
+    from dac.cas.base import TableCAS
     from dac.sim.traffic import observe, sense_pairs
 
     rng = np.random.default_rng(5)

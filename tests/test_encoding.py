@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from dac.encoding import OBS_DIM, Encoder, destination_features, fuse_max_min, select_slots
-from dac.geometry import relative_state
+from dac.cas.encoding import OBS_DIM, Encoder, destination_features, fuse_max_min, select_slots
+from dac.core.geometry import relative_state
 
 
 def place(own_heading, intruders, own_xy=(0.0, 0.0), v=50.0):
@@ -99,7 +99,7 @@ def test_max_min_fusion_over_present_slots():
 
 
 def test_unknown_encoding_names_the_key():
-    from dac.config import ConfigError
+    from dac.core.config import ConfigError
 
     with pytest.raises(ConfigError, match="correction.encoding"):
         select_slots(np.zeros((1, 5)), np.zeros(1, int), 1, "quadrant", 1000.0)

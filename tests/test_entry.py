@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from dac import results
+from dac.analysis import results
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ["sim.duration_s=20", "sim.n_initial=5", "sim.progress=false"]
@@ -137,7 +137,7 @@ def test_resume_ignores_paths_and_notices_a_changed_model_version(tmp_path):
     # a new MODEL_VERSION changes the table key: the table-flying cell runs again, No CAS not
     # (in-process jobs: the bump is made in the launching process only)
     bumped = sweep(["hydra/launcher=basic"], tmp_path / "p4",
-                   python_prefix="import dac.vi as v; v.MODEL_VERSION += 1")
+                   python_prefix="import dac.table.vi as v; v.MODEL_VERSION += 1")
     assert bumped.returncode == 0, bumped.stderr
     assert bumped.stdout.count("complete, skipped") == 1, bumped.stdout
     assert "airspace cas=nocas seed=0 rate=20: complete, skipped" in bumped.stdout

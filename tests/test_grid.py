@@ -4,8 +4,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dac.config import compose
-from dac.grid import Axis, Grid
+from dac.core.config import compose
+from dac.table.grid import Axis, Grid
 
 TWO_PI = 2 * np.pi
 

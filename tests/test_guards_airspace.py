@@ -8,8 +8,8 @@ import time
 import numpy as np
 import pytest
 
-from dac.cas import NoCAS
-from dac.config import ConfigError, compose
+from dac.cas.base import NoCAS
+from dac.core.config import ConfigError, compose
 from dac.sim.airspace import Airspace, StageTimer, Traffic, validate
 
 
@@ -90,7 +90,7 @@ def test_missing_backend_key_defaults_to_numba():
 
 def test_step_charges_the_named_stages():
     """One reference-path step with a StageTimer charges exactly the documented stages
-    (the names benchmarks/profile_multi.py reports)."""
+    (the names benchmarks/speed/profile_multi.py reports)."""
     cfg = compose(["cas=nocas", "backend=numpy", "sim.duration_s=4"])
     sim = Airspace(cfg, AlwaysTurn(), traffic=TRAFFIC)
     sim.timer = StageTimer()

@@ -1,13 +1,13 @@
-"""Guards of dac.cas found unguarded by the mutation sample: the table CAS factory's name and
+"""Guards of dac.cas.base found unguarded by the mutation sample: the table CAS factory's name and
 q_dtype default, the config errors' keys and values, and a duck-typed table's airspace step."""
 
 import numpy as np
 import pytest
 
-from dac.cas import TableCAS, check_cas, make_cas
-from dac.config import ConfigError, compose
+from dac.cas.base import TableCAS, check_cas, make_cas
+from dac.core.config import ConfigError, compose
 from dac.sim.airspace import Airspace
-from dac.vi import QTable
+from dac.table.vi import QTable
 
 
 @pytest.fixture(scope="module")
@@ -94,8 +94,8 @@ def test_missing_factory_error_reports_the_bad_target(cfg_of):
 def test_numba_table_with_no_sensed_pair_advises_coc_to_every_aircraft(small_table, fusion):
     """Three aircraft 5 km apart sense nothing: on the compiled (numba) table each of them
     gets COC, one int advisory per aircraft, as the numpy-backend table gives."""
-    from dac.mdp import COC
     from dac.sim.traffic import observe
+    from dac.table.mdp import COC
 
     assert small_table.backend == "numba"
     xy = np.array([[0.0, 0.0], [5000.0, 0.0], [0.0, 5000.0]])

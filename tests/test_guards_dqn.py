@@ -9,11 +9,11 @@ import torch
 from scipy import stats
 
 import dac.correction.dqn as dqn_mod
-from dac.config import compose
+from dac.cas.encoding import OBS_DIM
+from dac.core.config import compose
 from dac.correction.env import TrafficBatch
 from dac.correction.replay import PrioritizedReplayBuffer, ReplayBuffer
-from dac.encoding import OBS_DIM
-from dac.mdp import N_ACTIONS
+from dac.table.mdp import N_ACTIONS
 
 
 class FlatTable:

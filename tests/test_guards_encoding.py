@@ -1,11 +1,11 @@
-"""Guards of dac.encoding found unguarded by the mutation sample: the sensing range's closed
+"""Guards of dac.cas.encoding found unguarded by the mutation sample: the sensing range's closed
 bound, sectors of float32 input computed in float64, and the encoding error's key."""
 
 import numpy as np
 import pytest
 
-from dac.config import ConfigError, compose
-from dac.encoding import Encoder, select_slots
+from dac.cas.encoding import Encoder, select_slots
+from dac.core.config import ConfigError, compose
 
 
 @pytest.mark.parametrize("scheme", ["sector", "closest"])

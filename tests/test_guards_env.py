@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from dac.config import compose
+from dac.core.config import compose
+from dac.core.geometry import relative_state
 from dac.correction.env import EnvParams, TrafficBatch
-from dac.geometry import relative_state
-from dac.mdp import COC
+from dac.table.mdp import COC
 
 
 class BearingTable:
@@ -116,8 +116,8 @@ def test_reward_of_an_environment_ignores_the_other_environments_intruders():
     """Environments are independent: the reward of a clear environment is the same alone
     and batched beside one whose intruder sits inside the NMAC radius (whose own reward
     carries that closeness)."""
+    from dac.cas.encoding import N_SLOTS, SLOT_DIM
     from dac.correction.env import correction_reward
-    from dac.encoding import N_SLOTS, SLOT_DIM
 
     p = EnvParams.from_config(compose(["experiment=correction_smoke"]))
     slots = np.zeros((2, N_SLOTS, SLOT_DIM))
@@ -149,7 +149,7 @@ def test_observations_stay_inside_the_observation_space():
 
 
 def test_bad_intruder_policy_is_refused_naming_the_key():
-    from dac.config import ConfigError
+    from dac.core.config import ConfigError
 
     cfg = compose(["experiment=correction_smoke", "correction.env.intruder_policy=random"])
     with pytest.raises(ConfigError, match=r"^correction\.env\.intruder_policy='random'"):
@@ -205,7 +205,7 @@ def test_short_episode_observations_stay_inside_the_observation_space():
 def test_bad_env_setting_is_refused_naming_the_key_and_the_requirement(override, pattern):
     """A ring inside the sensing range (1000 m) and n_intruders min > max are refused with a
     ConfigError naming the key and what it must satisfy."""
-    from dac.config import ConfigError
+    from dac.core.config import ConfigError
 
     with pytest.raises(ConfigError, match=pattern):
         EnvParams.from_config(compose(["experiment=correction_smoke"] + override))

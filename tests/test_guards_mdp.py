@@ -1,4 +1,4 @@
-"""Guards of dac.mdp found unguarded by the mutation sample: the config errors' keys and the
+"""Guards of dac.table.mdp found unguarded by the mutation sample: the config errors' keys and the
 required count, and the closeness penalty's float64 arithmetic on float32 input."""
 
 import math
@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from dac.config import ConfigError, compose
-from dac.mdp import PairwiseModel
+from dac.core.config import ConfigError, compose
+from dac.table.mdp import PairwiseModel
 
 
 @pytest.fixture
@@ -67,7 +67,7 @@ def test_nominal_successor_scales_with_the_time_step(mdp_cfg, dt):
     """With `mdp.dt` other than 1 s the ownship turns turn_rate * dt and both aircraft fly
     v * dt: head-on at 1000 m, 50 m/s each, MAINTAIN closes 200 m in 2 s (50 m in 0.5 s);
     every advisory's nominal successor matches the world-frame reference."""
-    from dac.mdp import ACTION_NAMES
+    from dac.table.mdp import ACTION_NAMES
 
     mdp_cfg.dt = dt
     m = PairwiseModel.from_config(mdp_cfg, 1800.0)

@@ -1,4 +1,4 @@
-"""Edge cases of the metrics (killing the mutmut survivors of dac/metrics.py; docs/testing.md):
+"""Edge cases of the metrics (killing the mutmut survivors of dac/sim/metrics.py; docs/testing.md):
 each boundary of a guard, and the exact NaN of an undefined rate."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from dac import metrics
+from dac.sim import metrics
 
 
 @pytest.mark.parametrize("fn", [metrics.nmac_paper, metrics.nmac_events_per_fh])

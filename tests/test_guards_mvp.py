@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dac.config import compose
-from dac.mdp import ACTION_NAMES, COC
-from dac.mvp import closest_approach, mvp_cas, mvp_displacement
+from dac.cas.mvp import closest_approach, mvp_cas, mvp_displacement
+from dac.core.config import compose
 from dac.sim.traffic import observe, sense_pairs
+from dac.table.mdp import ACTION_NAMES, COC
 
 RANGE, NMAC = 1000.0, 150.0
 
@@ -121,7 +121,7 @@ def test_backend_key_is_honoured(backend):
 def test_bad_cas_key_names_the_key_the_value_and_the_choices(key, value, expected):
     """`mvp_cas` rejects a bad `cas.variant`, `cas.resume` or `cas.step_version` with a
     ConfigError naming the dotted key, the value given and what is allowed."""
-    from dac.config import ConfigError
+    from dac.core.config import ConfigError
 
     with pytest.raises(ConfigError, match=expected):
         mvp_cas(compose(["cas=mvp", f"cas.{key}={value}"]))

@@ -8,7 +8,8 @@ import pytest
 import torch
 from torch import nn
 
-from dac.config import compose
+from dac.cas.encoding import Encoder
+from dac.core.config import compose
 from dac.correction.network import corrected_q
 from dac.correction.policy import (
     CorrectedCAS,
@@ -17,7 +18,6 @@ from dac.correction.policy import (
     network_key,
     network_path,
 )
-from dac.encoding import Encoder
 
 
 class KnownDelta(nn.Module):
@@ -149,7 +149,7 @@ def test_all_q_lo_is_the_min_over_sensed_intruders_brute_force():
 
 @pytest.mark.parametrize("extra", [{}, {"key": {"correction": {}}}, {"key": None}])
 def test_a_network_without_its_training_weight_is_refused_naming_the_key(tmp_path, extra):
-    from dac.config import ConfigError
+    from dac.core.config import ConfigError
     from dac.correction.network import CorrectionNet, save_network
     from dac.correction.policy import stored_training_weight
 
@@ -206,7 +206,7 @@ def test_route_dest_scale_divides_by_each_route_length():
     """dest_scale "route": the network's distance inputs are distance / the flight's route
     length (2500 / 5000, 3000 / 5000; 1000 / 2000, 1500 / 2000), not / 10 km; without route
     lengths it is refused naming sim.casim.dest_scale."""
-    from dac.config import ConfigError
+    from dac.core.config import ConfigError
 
     net = InputRecorder()
     cas = CorrectedCAS("c", RhoTable(), Encoder("closest", sensing_range=1000.0), net, 0.5,
@@ -225,10 +225,10 @@ def test_corrected_cas_factory_honours_threads_and_dest_scale(monkeypatch):
     sim.casim.dest_scale (route: the network sees distance / route length); the table and
     the network are stand-ins, nothing is built."""
     import dac.correction.policy as policy
-    import dac.vi
+    import dac.table.vi
 
     net = InputRecorder()
-    monkeypatch.setattr(dac.vi, "table_from_config", lambda cfg, progress=False: RhoTable())
+    monkeypatch.setattr(dac.table.vi, "table_from_config", lambda cfg, progress=False: RhoTable())
     monkeypatch.setattr(policy, "load_or_train",
                         lambda cfg, table, progress=True, allow_train=True: (net, None, True))
     cfg = compose(["sim=airspace", "cas=corrected_closest", "cas.w_c=0.5", "cas.threads=2",
@@ -257,7 +257,7 @@ def test_flown_seed_falls_back_to_the_traffic_seed_without_train_seed():
 def test_bad_w_c_string_is_refused_naming_cas_w_c():
     """A cas.w_c string other than `training` is a ConfigError whose message starts with the
     key (what a user greps for)."""
-    from dac.config import ConfigError
+    from dac.core.config import ConfigError
     from dac.correction.policy import flown_w_c
 
     with pytest.raises(ConfigError, match=r"^cas\.w_c='trained': .*'training'"):
@@ -271,7 +271,7 @@ def test_default_networks_keep_their_artifact_names():
     the pages that fly them: docs/casim-corrected.md) keep 51ec3237cf1b4a4a and
     4a2ee202cb700c1c. A key that added a default field or renamed one would orphan hours of
     training."""
-    from dac.artifacts import config_hash
+    from dac.core.artifacts import config_hash
 
     def h(*over):
         return config_hash(network_key(compose(["correction=closest", *over])))
@@ -317,7 +317,7 @@ def test_zero_weight_flies_q_lo_without_evaluating_the_network():
 def test_bad_dest_scale_is_refused_naming_its_key():
     """An unknown dest_scale is a ConfigError whose message names sim.casim.dest_scale (the
     key a user sets) and the valid choices."""
-    from dac.config import ConfigError
+    from dac.core.config import ConfigError
 
     with pytest.raises(ConfigError) as err:
         CorrectedCAS("c", RhoTable(), Encoder("closest", sensing_range=1000.0),
@@ -341,10 +341,10 @@ def test_factory_flies_coc_when_clear_by_default(monkeypatch, over, clear_is_coc
     aircraft that senses no intruder gets COC, index 5), and with false flies the corrected
     argmax: MAINTAIN (index 2), where the stand-in network puts its largest correction."""
     import dac.correction.policy as policy
-    import dac.vi
-    from dac.mdp import ACTION_NAMES
+    import dac.table.vi
+    from dac.table.mdp import ACTION_NAMES
 
-    monkeypatch.setattr(dac.vi, "table_from_config", lambda cfg, progress=False: RhoTable())
+    monkeypatch.setattr(dac.table.vi, "table_from_config", lambda cfg, progress=False: RhoTable())
     monkeypatch.setattr(policy, "load_or_train",
                         lambda cfg, table, progress=True, allow_train=True:
                         (KnownDelta(DELTA), None, True))

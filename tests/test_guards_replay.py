@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 import torch
 
-from dac.config import compose
+from dac.cas.encoding import OBS_DIM
+from dac.core.config import compose
 from dac.correction.dqn import td_loss
 from dac.correction.network import CorrectionNet
 from dac.correction.replay import PrioritizedReplayBuffer, ReplayBuffer, make_buffer
-from dac.encoding import OBS_DIM
-from dac.mdp import N_ACTIONS
+from dac.table.mdp import N_ACTIONS
 
 
 def add_random(buf, m, rng):

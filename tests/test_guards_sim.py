@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dac.cas import make_cas
-from dac.config import compose
+from dac.cas.base import make_cas
+from dac.core.config import compose
 from dac.sim.airspace import Airspace
 from dac.sim.traffic import decide, observe
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from dac.config import compose
-from dac.mdp import N_ACTIONS
-from dac.vi import QTable, table_from_config, value_iteration
+from dac.core.config import compose
+from dac.table.mdp import N_ACTIONS
+from dac.table.vi import QTable, table_from_config, value_iteration
 
 GAMMA = 0.9
 
@@ -186,9 +186,9 @@ def test_compiled_transition_keeps_the_reference_int32_indices():
     """The compiled build stores T's column indices and row pointers in the same 4-byte ints
     as the numpy reference build (half the index bytes of int64: the transition's memory,
     `transition_bytes` in the solve info)."""
-    from dac.grid import Grid
-    from dac.mdp import PairwiseModel
-    from dac.vi import build_transition
+    from dac.table.grid import Grid
+    from dac.table.mdp import PairwiseModel
+    from dac.table.vi import build_transition
 
     cfg = compose(["mdp=small", *TINY_GRID])
     grid = Grid.from_config(cfg.mdp.grid)

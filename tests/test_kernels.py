@@ -1,4 +1,4 @@
-"""The compiled kernels (dac.kernels) against the plain numpy reference path.
+"""The compiled kernels (dac.table.kernels) against the plain numpy reference path.
 
 Both backends must give the same Q rows up to float rounding, the same advisories wherever
 the reference's best two actions are not tied (gap above 1e-9 of the row's scale), and the
@@ -8,13 +8,13 @@ same sparse transition.
 import numpy as np
 import pytest
 
-from dac.cas import TableCAS, closest_rows
-from dac.config import ConfigError, compose
-from dac.grid import Grid
-from dac.mdp import COC, PairwiseModel
+from dac.cas.base import TableCAS, closest_rows
+from dac.core.config import ConfigError, compose
 from dac.sim.airspace import Airspace
 from dac.sim.traffic import observe, sense_pairs
-from dac.vi import QTable, build_transition, check_backend, value_iteration
+from dac.table.grid import Grid
+from dac.table.mdp import COC, PairwiseModel
+from dac.table.vi import QTable, build_transition, check_backend, value_iteration
 
 pytest.importorskip("numba")
 
@@ -181,7 +181,7 @@ def test_ties_go_to_the_lowest_action_like_argmax(fusion):
         assert adv[0] == expect == int(np.argmax(ref.q_values(states[:1])[0]))
 
 
-# --- the compiled observe (dac.kernels.pair_states / pair_theta) against the numpy path ---
+# --- the compiled observe (dac.table.kernels.pair_states / pair_theta) against the numpy path ---
 
 OBS_FIELDS = ("own", "intruder", "states", "counts", "starts")
 
@@ -426,8 +426,8 @@ def test_float32_q_on_the_solved_table_changes_no_advisory(small_table):
 
 
 def test_bad_q_dtype_names_the_key_and_the_choices():
-    from dac.checks import validate
-    from dac.vi import check_q_dtype
+    from dac.cli.checks import validate
+    from dac.table.vi import check_q_dtype
 
     with pytest.raises(ConfigError, match=r"cas\.q_dtype='float16': must be one of float64, "
                                           r"float32"):
@@ -449,7 +449,7 @@ def test_mapped_empty_gives_a_writable_array_of_its_own(monkeypatch, linux_mappi
     memory its own (two arrays do not alias), in a mapping and without one (np.empty)."""
     import mmap
 
-    from dac import vi
+    from dac.table import vi
 
     if not linux_mapping:
         monkeypatch.delattr(mmap, "MAP_ANONYMOUS", raising=False)

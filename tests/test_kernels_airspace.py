@@ -1,4 +1,4 @@
-"""The one-kernel airspace step (dac.kernels_airspace) against the sense -> observe ->
+"""The one-kernel airspace step (dac.table.kernels_airspace) against the sense -> observe ->
 lookup -> fuse reference: the same sensed counts and NMAC pairs, fused Q rows within 1e-9
 relative (theta takes libm's atan2, the reference numpy's), the same advisories wherever
 the reference's best two actions are not tied at that level."""
@@ -6,13 +6,13 @@ the reference's best two actions are not tied at that level."""
 import numpy as np
 import pytest
 
-from dac.cas import TableCAS
-from dac.config import compose
-from dac.kernels import q_rows
-from dac.mdp import COC
+from dac.cas.base import TableCAS
+from dac.core.config import compose
 from dac.sim.airspace import Airspace
 from dac.sim.traffic import observe, sense_pairs
-from dac.vi import QTable
+from dac.table.kernels import q_rows
+from dac.table.mdp import COC
+from dac.table.vi import QTable
 
 pytest.importorskip("numba")
 
@@ -38,7 +38,7 @@ def not_tied(q, rel=1e-9):
 
 def test_interp3_is_bitwise_q_rows(small_table):
     # states on nodes (fraction 0), between, clamped beyond either end of rho, wrapped angles
-    from dac.kernels_airspace import _interp3
+    from dac.table.kernels_airspace import _interp3
 
     probe = np.array([[0.0, 0.0, 0.0, 50.0, 50.0]])
     grid, q = small_table._speed_slice(probe)
@@ -160,7 +160,7 @@ def test_threads_share_the_ownships_and_change_no_output(small_table, fusion):
     PARALLEL_MIN_AIRCRAFT, which stays on one thread."""
     import numba
 
-    from dac.kernels_airspace import PARALLEL_MIN_AIRCRAFT
+    from dac.table.kernels_airspace import PARALLEL_MIN_AIRCRAFT
 
     rng = np.random.default_rng(12)
     before = numba.get_num_threads()
@@ -185,7 +185,7 @@ def test_row_floors_bound_every_interpolated_row_of_their_cell(small_table):
     floor of the cell `_floor_cell` picks lies below every action's interpolated value
     (floor3), and floor2 below floor3; each floor is the least corner value of its cell,
     so some state of the cell (a corner) attains it."""
-    from dac.kernels_airspace import _floor_cell, row_floors
+    from dac.table.kernels_airspace import _floor_cell, row_floors
 
     probe = np.array([[0.0, 0.0, 0.0, 50.0, 50.0]])
     grid, q = small_table._speed_slice(probe)

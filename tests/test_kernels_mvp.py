@@ -1,4 +1,4 @@
-"""The compiled MVP step (dac.kernels_mvp via MVP.airspace_step) against the numpy reference
+"""The compiled MVP step (dac.cas.kernels_mvp via MVP.airspace_step) against the numpy reference
 (sense_pairs -> observe -> MVP.command): the same sensed counts, NMAC pairs, nearest
 intruders, conflict pairs, past_cpa memory and advisories; turn rates within 1e-9 rad/s (the
 kernel rotates world-frame vectors by the ownship's heading where the reference goes through
@@ -8,8 +8,8 @@ import numba
 import numpy as np
 import pytest
 
-from dac.config import compose
-from dac.mvp import RESUMES, mvp_cas
+from dac.cas.mvp import RESUMES, mvp_cas
+from dac.core.config import compose
 from dac.sim.airspace import Airspace
 from dac.sim.record import nearest_intruder
 from dac.sim.traffic import observe, sense_pairs
@@ -120,7 +120,7 @@ def test_threads_share_the_ownships_and_change_no_output(resume, monkeypatch):
     one thread byte for byte, conflicts and memory in the same order; so it does when ranges
     outgrow their slots (8: flown again on one thread) and below PARALLEL_MIN_AIRCRAFT (one
     thread). Several steps, so the memory is exercised."""
-    import dac.kernels_mvp as km
+    import dac.cas.kernels_mvp as km
 
     rng = np.random.default_rng(8)
     before = numba.get_num_threads()
@@ -241,8 +241,8 @@ def test_airspace_flies_the_compiled_turn_rate():
 
 
 def test_step_version_is_checked_and_keys_the_result():
-    from dac.config import ConfigError
-    from dac.results import result_keys
+    from dac.analysis.results import result_keys
+    from dac.core.config import ConfigError
 
     with pytest.raises(ConfigError, match="cas.step_version"):
         mvp_cas(compose(["cas=mvp", "cas.step_version=0"]))
@@ -256,8 +256,8 @@ def test_compiled_advisories_equal_the_reference_bit_for_bit():
     """`kernels_mvp.advisories` against `MVP._advisories` on turns at the clip, exactly
     halfway between two advisories' rates (argmin's first of equals), zero, -0.0 and NaN,
     with every active / hold combination, both variants: the same bytes."""
-    from dac.kernels_mvp import advisories
-    from dac.mdp import COC
+    from dac.cas.kernels_mvp import advisories
+    from dac.table.mdp import COC
 
     rng = np.random.default_rng(3)
     for variant in ("continuous", "quantised"):
@@ -295,7 +295,7 @@ def test_id_index_finds_every_id_and_no_other():
     """`_index_of` on `_id_index` by the table (ids spanning little) and by the sorted search
     (spanning more than 16 n + 1024, shuffled): each id's index, -1 for ids absent, below the
     lowest and beyond the highest."""
-    from dac.kernels_mvp import _id_index, _index_of
+    from dac.cas.kernels_mvp import _id_index, _index_of
 
     rng = np.random.default_rng(4)
     for ids in (np.arange(50) * 3 + 5, rng.permutation(50) * 10**7 + 11):
@@ -310,7 +310,7 @@ def test_id_index_finds_every_id_and_no_other():
 def test_memory_moves_at_the_tolerance_are_decided_by_the_hypot():
     """`_moved_at_most` is hypot(ax, ay) <= tol: at the tolerance, and an ulp either side,
     where the squared test alone rounds either way."""
-    from dac.kernels_mvp import _moved_at_most
+    from dac.cas.kernels_mvp import _moved_at_most
 
     rng = np.random.default_rng(5)
     tol = 75.0

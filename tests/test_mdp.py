@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from dac.config import compose
-from dac.grid import Grid
-from dac.mdp import ACTION_NAMES, COC, PairwiseModel
-from dac.vi import build_transition
+from dac.core.config import compose
+from dac.table.grid import Grid
+from dac.table.mdp import ACTION_NAMES, COC, PairwiseModel
+from dac.table.vi import build_transition
 
 
 @pytest.fixture(scope="module")

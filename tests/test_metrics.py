@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dac import metrics
+from dac.sim import metrics
 
 
 def test_nmac_lasting_three_steps_is_three_pair_steps_and_one_event():

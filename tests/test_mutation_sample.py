@@ -1,11 +1,11 @@
-"""benchmarks/mutation_sample.py: the seeded draw, the counting of mutmut's exit codes and
-the Wilson interval, on a hand-made mutants/ folder."""
+"""benchmarks/diagnostics/mutation_sample.py: the seeded draw, the counting of mutmut's exit
+codes and the Wilson interval, on a hand-made mutants/ folder."""
 
 import json
 
 import pytest
 
-from benchmarks.mutation_sample import draw, load_meta, summarise, wilson
+from benchmarks.diagnostics.mutation_sample import draw, load_meta, summarise, wilson
 
 
 def write_meta(root, source, codes):
@@ -55,7 +55,7 @@ def test_wilson_interval_matches_the_textbook_value():
 def test_report_of_one_seed_counts_only_that_draw(meta, tmp_path, monkeypatch, capsys):
     """`report --seed`: the summary restricted to the mutants that seed draws, the mutants
     column still the file's total."""
-    from benchmarks import mutation_sample as ms
+    from benchmarks.diagnostics import mutation_sample as ms
 
     monkeypatch.setattr(ms, "MUTANTS", tmp_path)
     names = draw(meta, 2, seed=3)

@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dac.cas import make_cas
-from dac.config import ConfigError, compose
-from dac.mdp import COC
-from dac.mvp import closest_approach, in_conflict, mvp_cas
+from dac.cas.base import make_cas
+from dac.cas.mvp import closest_approach, in_conflict, mvp_cas
+from dac.core.config import ConfigError, compose
 from dac.sim import run_experiment
 from dac.sim.episodes import EpisodeBatch
 from dac.sim.traffic import Kinematics, decide, observe
+from dac.table.mdp import COC
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +25,7 @@ def cpa_of(own_xy, own_hdg_deg, int_xy, int_hdg_deg, v=50.0, radius=180.0):
     xy = np.array([own_xy, int_xy], dtype=float)
     hdg = np.deg2rad([own_hdg_deg, int_hdg_deg])
     obs = observe(xy, hdg, np.full(2, v), xy + 1.0, [[0, 1]], both_directions=False)
-    from dac.mvp import relative_vectors
+    from dac.cas.mvp import relative_vectors
     return closest_approach(*relative_vectors(obs.states), radius)
 
 

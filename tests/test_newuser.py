@@ -49,7 +49,7 @@ def test_resume_reruns_only_the_cells_that_fly_a_change(tmp_path):
 
 
 def test_damaged_checkpoint_prints_that_training_restarts(tmp_path, small_outputs, small_table):
-    from dac.config import compose
+    from dac.core.config import compose
     from dac.correction.policy import network_path, partial_path_of
 
     args = ["experiment=correction_smoke", "correction.dqn.total_steps=200",
@@ -115,7 +115,7 @@ def test_unwritable_outputs_are_one_line_naming_the_folder(tmp_path, outputs):
 def test_report_to_unwritable_figures_is_one_line(tmp_path):
     import pandas as pd
 
-    from dac.results import write_parquet
+    from dac.analysis.results import write_parquet
 
     write_parquet(pd.DataFrame([{"cas": "nocas", "rate": 5.0, "seed": 0, "nmac_paper": 1.0}]),
                   tmp_path / "res" / "x" / "airspace.parquet")

@@ -19,7 +19,8 @@ import pytest
 pytest.importorskip("nbclient")
 pytest.importorskip("jupytext")
 
-from dac import analysis, report  # noqa: E402
+from dac import report  # noqa: E402
+from dac.analysis import summary as analysis
 
 CAS = ("nocas", "vicas_multi", "vicas_closest", "corrected_sector", "corrected_closest")
 ACTIONS = ("SR", "WR", "MAINTAIN", "WL", "SL", "COC")
@@ -402,7 +403,7 @@ def test_variants_and_repeats(tmp_path):
 def test_route_ticks_stay_in_range_and_spaced(lo, hi):
     """Log route-length ticks: inside [lo, hi], and on a log axis never closer than ~4 %
     of its span (1.1, 1.2, 1.3 overlap on a 10x axis; they are the ticks of a narrow one)."""
-    from dac.plotting import route_ticks
+    from dac.analysis.plotting import route_ticks
 
     ticks = route_ticks(lo, hi)
     assert ticks and all(lo <= t <= hi for t in ticks)

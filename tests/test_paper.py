@@ -1,4 +1,4 @@
-"""dac.paper: the paper's numbers are typed and tidy, and agree with the LaTeX source.
+"""dac.core.paper: the paper's numbers are typed and tidy, and agree with the LaTeX source.
 
 The comparison with the source parses ../shared/paper/paper.tex (beside the repository)
 when it is there, and is skipped otherwise.
@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dac import paper
+from dac.core import paper
 
 TEX = Path(__file__).resolve().parents[1].parent / "shared" / "paper" / "paper.tex"
 LABEL_TO_CAS = {v.lower(): k for k, v in paper.CAS_LABELS.items()}
@@ -210,7 +210,7 @@ def test_pareto_figure_matches_source(tex):
 def test_comparison_caveat_names_what_differs_from_the_papers_settings():
     import pandas as pd
 
-    from dac.paper import comparison_caveat
+    from dac.core.paper import comparison_caveat
 
     full = pd.DataFrame({"duration_s": [5000.0, 5000.0], "choice_mdp": ["mid3", "mid3"]})
     assert comparison_caveat(full) == ""

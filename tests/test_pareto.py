@@ -1,4 +1,4 @@
-"""Frontiers, dominance and the tuning rule (dac.pareto) on points worked out by hand, and
+"""Frontiers, dominance and the tuning rule (dac.analysis.pareto) on points worked out by hand, and
 the frontier experiment's plan (dac.frontier) counted by hand."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import math
 import pandas as pd
 import pytest
 
-from dac import pareto
-from dac.config import ConfigError, compose
+from dac.analysis import pareto
+from dac.core.config import ConfigError, compose
 
 
 def _summary(cas, rate, points, se_nmac=0.5, se_route=0.01):

@@ -20,7 +20,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from dac import results
+from dac.analysis import results
 
 ROOT = Path(__file__).resolve().parent.parent
 CAS = ["nocas", "vicas_closest", "vicas_multi", "vicas_sum"]

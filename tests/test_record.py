@@ -5,13 +5,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dac import analysis, results
-from dac.config import compose
-from dac.mdp import ACTION_NAMES
+from dac.analysis import results
+from dac.analysis import summary as analysis
+from dac.core.config import compose
 from dac.run import run_cell
 from dac.sim.airspace import Airspace, Traffic
 from dac.sim.record import SERIES_COLUMNS, mutual_nearest, nearest_intruder
 from dac.sim.traffic import observe, sense_pairs
+from dac.table.mdp import ACTION_NAMES
 
 MAINTAIN = ACTION_NAMES.index("MAINTAIN")
 
@@ -140,8 +141,8 @@ def test_run_cell_writes_the_series_beside_the_row_and_loaders_keep_them_apart(t
 
 
 def test_bad_series_and_lock_settings_name_the_key():
-    from dac.checks import validate
-    from dac.config import ConfigError
+    from dac.cli.checks import validate
+    from dac.core.config import ConfigError
 
     with pytest.raises(ConfigError, match="sim.timeseries.every_s"):
         validate(compose(["sim=airspace", "cas=nocas", "sim.timeseries.every_s=0.5"]))

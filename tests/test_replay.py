@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from dac.cas import NoCAS
-from dac.config import ConfigError, compose
+from dac.cas.base import NoCAS
+from dac.core.config import ConfigError, compose
 from dac.replay import Capture, _trails, capture, replay, settings
 from dac.sim.airspace import Airspace
 

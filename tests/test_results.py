@@ -13,8 +13,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dac import analysis, results
-from dac.metrics import ENCOUNTER_BINS
+from dac.analysis import results
+from dac.analysis import summary as analysis
+from dac.sim.metrics import ENCOUNTER_BINS
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -59,7 +60,7 @@ def test_truncated_parquet_is_reported_and_fails_by_default(sweep_dir, tmp_path)
     bad = files[0]
     bad.write_bytes(bad.read_bytes()[: bad.stat().st_size // 2])
     # the library: raises naming the file; strict=False skips it with a warning
-    code = ("from dac.results import load_results\nimport sys\n"
+    code = ("from dac.analysis.results import load_results\nimport sys\n"
             f"try:\n    load_results({str(root)!r})\nexcept Exception as e:\n"
             "    print(type(e).__name__, e)\n"
             f"df = load_results({str(root)!r}, strict=False)\nprint('rows', len(df))")
@@ -136,7 +137,7 @@ def test_airspace_table_keeps_durations_apart_and_counts_a_repeat_once(tmp_path)
 
 
 def test_paths_resolve_against_the_project_not_the_current_folder(tmp_path):
-    code = ["-c", "from dac.config import paths; import json; "
+    code = ["-c", "from dac.core.config import paths; import json; "
                   "print(json.dumps({k: str(v) for k, v in paths().items()}))"]
     here = py(code, cwd=ROOT / "notebooks")
     assert here.returncode == 0, here.stderr
@@ -162,7 +163,8 @@ def test_report_and_load_table_honour_dac_outputs_from_notebooks_folder(sweep_di
              cwd=ROOT / "notebooks")
     assert rep.returncode == 0, rep.stdout + rep.stderr
     assert (out / "figures" / "performance.md").exists()
-    code = ["-c", "from dac.vi import load_table; t = load_table(['mdp=small'], progress=False);"
+    code = ["-c", "from dac.table.vi import load_table;"
+                  " t = load_table(['mdp=small'], progress=False);"
                   " print(t.meta['path'])"]
     lt = py(code, outputs=out, cwd=ROOT / "notebooks")
     assert lt.returncode == 0, lt.stderr
@@ -175,7 +177,7 @@ def test_q_dtype_at_its_default_leaves_every_result_key_as_before_the_key():
     float32 flies a different table storage, so it is part of the key."""
     from omegaconf import open_dict
 
-    from dac.config import compose
+    from dac.core.config import compose
 
     for cas in ("vicas_multi", "vicas_closest", "vicas_sum"):
         cfg = compose([f"cas={cas}", "rate=60"])
@@ -195,7 +197,7 @@ def test_joint_chooser_leaves_every_corrected_result_key_as_before_the_key():
     complete. `separate`, the default, trains other networks, so it changes both keys."""
     from omegaconf import open_dict
 
-    from dac.config import compose
+    from dac.core.config import compose
     from dac.correction.policy import _DQN_KEY_DEFAULTS
 
     assert results.DEFAULT_FREE_KEYS["correction.dqn.chooser"] == _DQN_KEY_DEFAULTS["chooser"]
@@ -221,12 +223,12 @@ def _leaf_keys(node, prefix=""):
 
 def test_folder_names_leave_out_exactly_the_non_result_keys():
     """conf/config.yaml's override_dirname.exclude_keys (Hydra reads it as a list, it cannot
-    derive from code) against dac.config.NON_RESULT_KEYS: every excluded key changes no
+    derive from code) against dac.core.config.NON_RESULT_KEYS: every excluded key changes no
     result (but `experiment`, whose sweep has its own folder), and every non-result key a
     command line can override is excluded (so overriding it never moves a cell's folder)."""
     from omegaconf import OmegaConf
 
-    from dac.config import CONF_DIR, NON_RESULT_KEYS, compose, is_non_result
+    from dac.core.config import CONF_DIR, NON_RESULT_KEYS, compose, is_non_result
 
     root = OmegaConf.load(CONF_DIR / "config.yaml")
     excluded = set(root.hydra.job.config.override_dirname.exclude_keys)

@@ -1,5 +1,5 @@
 """Reward weights as a research knob: the `reward_grid` preset, the Optuna search
-(`reward_search`), and the helpers of `dac.search`.
+(`reward_search`), and the helpers of `dac.analysis.search`.
 
 The end-to-end checks run the real commands on the coarse table (`mdp=small`) with short
 airspace runs; what they compare against is independent of the code under test: the default
@@ -19,9 +19,9 @@ import pandas as pd
 import pytest
 from omegaconf import OmegaConf
 
-from dac import results, search
-from dac.artifacts import config_hash, get_or_build
-from dac.config import CONF_DIR, ConfigError, compose
+from dac.analysis import results, search
+from dac.core.artifacts import config_hash, get_or_build
+from dac.core.config import CONF_DIR, ConfigError, compose
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = ["mdp=small", "sim.duration_s=60", "sim.n_initial=15"]
@@ -60,8 +60,8 @@ def test_grid_preset_spans_the_papers_weights():
     assert sorted(int(s) for s in params["seed"]) == [0, 1, 2]
     assert cfg.sweep_id == "reward_grid"
     # the grid's paper point is keyed like the default config: it shares the paper's table
-    from dac.config import subtree
-    from dac.vi import table_key
+    from dac.core.config import subtree
+    from dac.table.vi import table_key
 
     centre = [f"mdp.reward.{k}={sorted(params[f'mdp.reward.{k}'], key=float)[1]}"
               for k in ("w_rho", "w_conflict")]
@@ -126,7 +126,7 @@ def test_parallel_joblib_jobs_build_a_shared_table_once(tmp_path):
     assert sorted(cached) == [False, True, True, True]
 
 
-# ---------------------------------------------------------------- dac.search -------------
+# ---------------------------------------------------------------- dac.analysis.search -------------
 
 def test_run_seeds_runs_each_seed_and_objectives_are_their_means():
     cfg = compose(["experiment=reward_search", "search.seeds=[3,1,4]"])

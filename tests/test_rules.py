@@ -1,4 +1,4 @@
-"""Each range is stated once, in the rule table (dac.config.RULES): a module's own checks
+"""Each range is stated once, in the rule table (dac.core.config.RULES): a module's own checks
 keep only what the table cannot express, and the direct entry points (run_experiment, train)
 still refuse an out-of-range value, naming the key."""
 
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from dac.config import ConfigError, check_values, compose
+from dac.core.config import ConfigError, check_values, compose
 from dac.sim import validate
 
 

@@ -10,9 +10,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dac import analysis, results
-from dac.config import ConfigError, compose, group_options
-from dac.entry import expand_all
+from dac.analysis import results
+from dac.analysis import summary as analysis
+from dac.cli.entry import expand_all
+from dac.core.config import ConfigError, compose, group_options
 from dac.sim import run_experiment
 
 ROOT = Path(__file__).resolve().parent.parent

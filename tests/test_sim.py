@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from dac.cas import NoCAS
-from dac.config import compose
-from dac.geometry import wrap_pi
-from dac.grid import Grid
-from dac.mdp import ACTION_NAMES, COC, PairwiseModel
+from dac.cas.base import NoCAS
+from dac.core.config import compose
+from dac.core.geometry import wrap_pi
 from dac.sim.airspace import Airspace, Traffic, draw_traffic, takeoff_mean
 from dac.sim.traffic import Kinematics, observe, sense_pairs
+from dac.table.grid import Grid
+from dac.table.mdp import ACTION_NAMES, COC, PairwiseModel
 
 
 @pytest.fixture(scope="module")
@@ -269,8 +269,8 @@ def test_common_random_numbers_traffic_ignores_the_cas(cfg):
 @pytest.mark.parametrize("rate, paper_mean, paper_se", [(5, 12.07, 0.82), (60, 85.52, 0.85)])
 def test_nocas_full_runs_reproduce_the_papers_no_cas_row(rate, paper_mean, paper_se):
     """Full 5000 s runs, 3 seeds: the paper's No CAS NMAC rate ("geometry alone")."""
-    from dac.metrics import mean_se
     from dac.sim import run_experiment
+    from dac.sim.metrics import mean_se
 
     vals = [run_experiment(compose(["cas=nocas", f"rate={rate}", f"seed={s}"]))
             ["nmac_paper"].iloc[0] for s in range(3)]

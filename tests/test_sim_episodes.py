@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from dac.cas import NoCAS
-from dac.config import ConfigError, compose
-from dac.mdp import COC
+from dac.cas.base import NoCAS
+from dac.core.config import ConfigError, compose
 from dac.sim import run_experiment
 from dac.sim.episodes import EpisodeBatch
 from dac.sim.stress import draw_episodes
 from dac.sim.traffic import Kinematics
+from dac.table.mdp import COC
 
 
 class AlertWithin:

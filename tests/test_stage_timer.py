@@ -1,11 +1,11 @@
-"""The stage-timing hook of `Airspace.step` (benchmarks/profile_multi.py uses it)."""
+"""The stage-timing hook of `Airspace.step` (benchmarks/speed/profile_multi.py uses it)."""
 
 from __future__ import annotations
 
 import time
 
-from dac.cas import NoCAS
-from dac.config import compose
+from dac.cas.base import NoCAS
+from dac.core.config import compose
 from dac.sim.airspace import Airspace, StageTimer
 
 STAGES = {"take-off", "pair search", "relative states", "metrics", "decide",

@@ -7,9 +7,9 @@ import sys
 
 import pytest
 
-from dac.checks import check_overrides
-from dac.config import ConfigError, compose, group_options
-from dac.results import load_results
+from dac.analysis.results import load_results
+from dac.cli.checks import check_overrides
+from dac.core.config import ConfigError, compose, group_options
 
 GROUPS = ("mdp", "cas", "sim", "correction", "experiment")
 TINY = ["experiment=smoke", "sim.duration_s=60", "sim.n_initial=10"]
@@ -71,7 +71,7 @@ def test_cas_all_multirun_one_parquet_per_cell_and_resume(tmp_path):
 # test_reward::test_grid_runs_on_the_small_table_shares_tables_and_resumes (real tables, once each)
 @pytest.mark.slow
 def test_racing_jobs_build_the_table_once(tmp_path):
-    code = ("import json; from dac.vi import load_table; "
+    code = ("import json; from dac.table.vi import load_table; "
             f"t = load_table(['mdp=small', 'paths.outputs={tmp_path}'], progress=False); "
             "print(json.dumps(t.meta['cached']))")
     procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
@@ -147,7 +147,7 @@ def test_sweep_runs_under_hydra_launchers(launcher, tmp_path):
     if launcher is None:
         assert used.n_jobs == -1  # every core
     # the jobs' compiled steps: one thread each beside other jobs, the basic launcher's null
-    from dac.results import parquet_files, read_config
+    from dac.analysis.results import parquet_files, read_config
 
     threads = {read_config(p).sim.threads for p in parquet_files(tmp_path / "multirun" / "l")}
     assert threads == ({None} if launcher == "basic" else {1})
@@ -244,7 +244,7 @@ def test_a_changed_w_c_choice_sets_the_earlier_choice_cells_aside(tmp_path, caps
     mode's `training` cells stay where they are."""
     import pandas as pd
 
-    from dac.results import write_parquet
+    from dac.analysis.results import write_parquet
     from dac.study import set_aside_superseded
 
     cfg = compose(["experiment=paper", f"paths.outputs={tmp_path}"])
@@ -273,7 +273,7 @@ def test_a_nested_study_name_sets_its_cells_aside_beside_its_own_folder(tmp_path
     go to `frontier/tuned_table.superseded/`, beside its folder and inside the frontier's."""
     import pandas as pd
 
-    from dac.results import write_parquet
+    from dac.analysis.results import write_parquet
     from dac.study import set_aside_superseded
 
     cfg = compose(["experiment=paper", f"paths.outputs={tmp_path}",

@@ -7,9 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dac.analysis import network_spread
-from dac.config import ConfigError
-from dac.results import write_parquet
+from dac.analysis.results import write_parquet
+from dac.analysis.summary import network_spread
+from dac.core.config import ConfigError
 from dac.study import choose_wc, stage_commands
 
 
@@ -85,7 +85,7 @@ def test_network_spread_recovers_known_components():
 def test_networks_are_samples_in_the_report(tmp_path):
     """Rows of the same corrected cell flown by two networks keep one label (not two
     variants) and both count (neither is dropped as a repeat); the summary pools them."""
-    from dac import analysis
+    from dac.analysis import summary as analysis
 
     for k, v in ((0, 1.0), (1, 3.0)):
         row = {"cas": "corrected_closest", "rate": 5, "seed": 0, "train_seed": k, "w_c": 0.05,
@@ -102,8 +102,8 @@ def test_networks_are_samples_in_the_report(tmp_path):
 def test_selection_runs_stay_out_of_the_reported_rows(tmp_path):
     """The study's w_c selection runs (held-out seeds, under wc_selection/) are read only
     when asked for: a reported cell and a selection cell at the same w_c never pool."""
-    from dac import analysis
-    from dac.results import WC_SELECTION_DIR
+    from dac.analysis import summary as analysis
+    from dac.analysis.results import WC_SELECTION_DIR
 
     def row(seed, v):
         return {"cas": "corrected_closest", "rate": 20, "seed": seed, "train_seed": 0,

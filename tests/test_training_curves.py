@@ -1,9 +1,9 @@
-"""benchmarks/training_curves.py: the per-third means that compare learning curves."""
+"""benchmarks/training/training_curves.py: the per-third means that compare learning curves."""
 
 import numpy as np
 import pandas as pd
 
-from benchmarks.training_curves import thirds
+from benchmarks.training.training_curves import thirds
 
 
 def _log(values, steps=9):

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from dac.geometry import wrap_2pi
-from dac.mdp import ACTION_NAMES, COC
+from dac.core.geometry import wrap_2pi
+from dac.table.mdp import ACTION_NAMES, COC
 
 SR, WR, MAINTAIN, WL, SL = range(5)
 
@@ -80,10 +80,10 @@ def test_constant_speed_fast_path_matches_general_lookup(small_cfg):
     # a table over a 3 x 3 speed grid with arbitrary values: a batch whose speeds all sit on
     # one node pair takes the sub-table path; the same states with one odd speed appended take
     # the general path; both must agree with the grid's own interpolation
-    from dac.config import compose
-    from dac.grid import Grid
-    from dac.mdp import PairwiseModel
-    from dac.vi import QTable
+    from dac.core.config import compose
+    from dac.table.grid import Grid
+    from dac.table.mdp import PairwiseModel
+    from dac.table.vi import QTable
 
     cfg = compose(["mdp.grid.rho.n=9", "mdp.grid.theta.n=7", "mdp.grid.psi.n=5"])
     grid = Grid.from_config(cfg.mdp.grid)

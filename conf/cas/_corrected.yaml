@@ -4,7 +4,7 @@
 # the matching correction config; the trained network (an artifact keyed by the correction,
 # mdp and steering configs and the training seed) is loaded, or trained once if missing.
 cas:
-  # the factory (dac.cas.make_cas calls it with the composed config)
+  # the factory (dac.cas.base.make_cas calls it with the composed config)
   _target_: dac.correction.policy.corrected_cas
   # correction weight at evaluation, separate from correction.w_c (training): the policy is
   # argmax_a (1 - w_c) Q_lo + w_c delta; a number in [0, 1], or `training`: the weight

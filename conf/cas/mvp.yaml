@@ -1,7 +1,7 @@
 # MVP: state-based conflict detection (closest point of approach over the look-ahead) and
-# Modified Voltage Potential resolution, the geometric baseline of BlueSky (dac/mvp.py).
+# Modified Voltage Potential resolution, the geometric baseline of BlueSky (dac/cas/mvp.py).
 name: mvp
-_target_: dac.mvp.mvp_cas
+_target_: dac.cas.mvp.mvp_cas
 # continuous: fly the MVP turn rate (limited to the advisories' largest rate);
 # quantised: fly the nearest of the five advisories' turn rates
 variant: continuous
@@ -29,7 +29,7 @@ bounce_deg: 30.0
 # past_cpa: a remembered pair is the same encounter only if both aircraft moved at most this
 # many steps' flight since it was last seen (else a new encounter: forgotten)
 continuity: 1.5
-# version of MVP's compiled airspace step (dac/kernels_mvp.py, what backend=numba flies):
+# version of MVP's compiled airspace step (dac/cas/kernels_mvp.py, what backend=numba flies):
 # part of the result key, so results made before it (by the numpy path, whose continuous
 # runs drift from the kernel's by rounding amplified in dense traffic) are not taken as done
 step_version: 1

@@ -22,7 +22,7 @@ target: weighted
 
 env:
   # environments stepped together in one numpy pass (one Q-table lookup for all their pairs);
-  # 32 halves the per-step Python overhead of 16 (benchmarks/bench_train.py)
+  # 32 halves the per-step Python overhead of 16 (benchmarks/training/bench_train.py)
   n_envs: 32
   # the step, advisory turn rates and COC steering are the simulator's (sim.dt,
   # mdp.turn_rates_deg_s, sim.steering: dac.sim.traffic.Kinematics)
@@ -51,7 +51,7 @@ env:
   bearing_probs_half: [0.0489, 0.0474, 0.0474, 0.0459, 0.0425, 0.0403, 0.0365, 0.0333, 0.0304,
                        0.0269, 0.0237, 0.0210, 0.0194, 0.0183, 0.0181]
 
-# correction reward (SPEC 3): the pairwise MDP's terms (dac.mdp.PairwiseModel, with these
+# correction reward (SPEC 3): the pairwise MDP's terms (dac.table.mdp.PairwiseModel, with these
 # weights; the closeness and NMAC terms averaged over the 4 slots) plus the correction's own
 # destination terms, all divided by the pairwise normaliser of mdp.reward
 reward:

@@ -40,7 +40,7 @@ sweep_id: reward_search/${cas.name}_rate${rate}
 
 hydra:
   sweeper:
-    # Hydra's Optuna sweeper, plus the storage folder and the trial table (dac.search)
+    # Hydra's Optuna sweeper, plus the storage folder and the trial table (dac.analysis.search)
     _target_: hydra_plugins.dac_optuna_sweeper.sweeper.TrialTableOptunaSweeper
     direction: [minimize, minimize]
     study_name: ${sweep_id}

@@ -19,9 +19,9 @@ and checkpoint. A checkpoint (every `checkpoint_every` steps) holds networks, ta
 optimiser, replay buffer, the environments mid-episode, step, update credit and every RNG
 state, so a resumed run is step for step the uninterrupted one (tests/test_correction.py).
 
-Speed (benchmarks/bench_train.py; figures in docs/benchmarks.md): every config number is read
-once, before the loop (resolving an OmegaConf interpolation is slow, and the old loop read six
-per gradient step); one torch thread (more only contend with the simulations for the cores).
+Speed (benchmarks/training/bench_train.py; figures in docs/benchmarks.md): every config number
+is read once, before the loop (resolving an OmegaConf interpolation is slow, and the old loop
+read six per gradient step); one torch thread (more only contend with the simulations for the cores).
 """
 
 from __future__ import annotations
@@ -41,12 +41,12 @@ import torch
 import torch.nn.functional as F
 from tqdm.auto import tqdm
 
-from dac.artifacts import atomic_write
-from dac.config import check_values, require
+from dac.core.artifacts import atomic_write
+from dac.core.config import check_values, require
 from dac.correction.env import EnvParams, TrafficBatch
 from dac.correction.network import TARGETS, CorrectionNet, corrected_q
 from dac.correction.replay import make_buffer
-from dac.mdp import N_ACTIONS
+from dac.table.mdp import N_ACTIONS
 
 LOG_COLUMNS = ("step", "updates", "episodes", "episode_return", "episode_length",
                "nmac_per_episode", "arrival_rate", "alert_fraction", "td_loss", "q_mean",

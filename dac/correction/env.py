@@ -22,8 +22,7 @@ from dataclasses import dataclass, replace
 import gymnasium as gym
 import numpy as np
 
-from dac.config import require
-from dac.encoding import (
+from dac.cas.encoding import (
     DEST_DIM,
     N_SLOTS,
     OBS_DIM,
@@ -32,9 +31,10 @@ from dac.encoding import (
     destination_features,
     slot_q_lo,
 )
-from dac.geometry import relative_state, wrap_2pi
-from dac.mdp import COC, N_ACTIONS, PairwiseModel
+from dac.core.config import require
+from dac.core.geometry import relative_state, wrap_2pi
 from dac.sim.traffic import Kinematics
+from dac.table.mdp import COC, N_ACTIONS, PairwiseModel
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from dac.encoding import OBS_DIM
-from dac.mdp import N_ACTIONS
+from dac.cas.encoding import OBS_DIM
+from dac.table.mdp import N_ACTIONS
 
 
 class CorrectionNet(nn.Module):

@@ -26,11 +26,11 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
-from dac.artifacts import artifact_path, get_or_build
-from dac.config import NAME_KEYS, NON_RESULT_KEYS, ConfigError, require, subtree, without
+from dac.cas.encoding import DEST_SCALES, Encoder, destination_features, empty_q, slot_q_lo
+from dac.core.artifacts import artifact_path, get_or_build
+from dac.core.config import NAME_KEYS, NON_RESULT_KEYS, ConfigError, require, subtree, without
 from dac.correction.network import CorrectionNet, load_network, save_network
-from dac.encoding import DEST_SCALES, Encoder, destination_features, empty_q, slot_q_lo
-from dac.mdp import COC
+from dac.table.mdp import COC
 
 # correction keys left out of the network key at these values (the networks trained before the
 # key existed keep their artifacts)
@@ -44,7 +44,7 @@ def network_key(cfg) -> dict:
     """What the trained network is keyed by: correction config, Q-table config, the
     simulator's kinematics the training environment flies (sim.dt, sim.steering), seed; also
     what an interrupted training's checkpoint must match to be resumed."""
-    from dac.vi import table_key
+    from dac.table.vi import table_key
 
     corr = without(subtree(cfg, "correction"), NON_RESULT_KEYS + NAME_KEYS, "correction")
     corr = {k: v for k, v in corr.items()
@@ -93,7 +93,7 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
     An interrupted training resumes from `<hash>.partial.pt` (its last checkpoint, written
     every correction.dqn.checkpoint_every steps); `on_step` is passed to `train`."""
     from dac.correction.dqn import train
-    from dac.vi import table_from_config
+    from dac.table.vi import table_from_config
 
     key = network_key(cfg)
     path = network_path(cfg)
@@ -122,7 +122,7 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
 def train_command(cfg, key: dict | None = None) -> str:
     """The `python -m dac.train` command line that builds the network of `cfg`: the first of
     the chosen experiment, none and each `experiment=` option whose network key is `cfg`'s."""
-    from dac.config import compose, group_options
+    from dac.core.config import compose, group_options
 
     key = network_key(cfg) if key is None else key
     base = [f"correction={cfg.correction.name}", f"mdp={cfg.mdp.name}", f"seed={cfg.seed}"]
@@ -162,7 +162,7 @@ def all_q_lo(table, pair_states, owner, n_own: int, sensing_range: float) -> np.
 
 
 class CorrectedCAS:
-    """VICASMulti plus the deep correction; `advise(obs)` follows the `dac.cas` interface.
+    """VICASMulti plus the deep correction; `advise(obs)` follows the `dac.cas.base` interface.
 
     dest_scale "fixed": the destination inputs are divided by the encoder's scale (10 km);
     "route": by each flight's nominal route length `obs.route_len` (m), as CASIM does."""
@@ -260,8 +260,8 @@ def flown_w_c(cfg, path=None) -> float:
 
 
 def corrected_cas(cfg) -> CorrectedCAS:
-    """Factory for `cas=corrected_sector` / `cas=corrected_closest` (the dac.cas registry)."""
-    from dac.vi import table_from_config
+    """Factory for `cas=corrected_sector` / `cas=corrected_closest` (the dac.cas.base registry)."""
+    from dac.table.vi import table_from_config
 
     cas = cfg.cas
     if str(cas.encoding) != str(cfg.correction.encoding):

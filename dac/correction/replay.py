@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from dac.encoding import OBS_DIM
-from dac.mdp import N_ACTIONS
+from dac.cas.encoding import OBS_DIM
+from dac.table.mdp import N_ACTIONS
 
 FIELDS = ("obs", "q_lo", "action", "reward", "next_obs", "next_q_lo", "terminated")
 

@@ -10,7 +10,7 @@ import importlib
 
 import pandas as pd
 
-from dac.config import ConfigError, check_values
+from dac.core.config import ConfigError, check_values
 
 EXPERIMENTS = ("airspace", "stress", "alerts", "slices", "trajectories")
 
@@ -24,7 +24,7 @@ def experiment_module(name: str):
 def validate(cfg) -> None:
     """Check every input of the experiment (the rule table's ranges, the CAS factory, the
     experiment's cross-key checks) before anything runs."""
-    from dac.cas import check_cas
+    from dac.cas.base import check_cas
 
     check_values(cfg)
     check_cas(cfg)
@@ -33,7 +33,7 @@ def validate(cfg) -> None:
 
 def run_experiment(cfg, cas=None) -> pd.DataFrame:
     """Rows of one experiment cell; `cas` overrides the one built from `cfg.cas`."""
-    from dac.cas import make_cas
+    from dac.cas.base import make_cas
 
     validate(cfg)
     module = experiment_module(str(cfg.sim.name))

@@ -36,13 +36,12 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from dac import metrics
-from dac.config import require
-from dac.encoding import DEST_SCALES
-from dac.mdp import COC
-from dac.sim import record
+from dac.cas.encoding import DEST_SCALES
+from dac.core.config import require
+from dac.sim import metrics, record
 from dac.sim.traffic import Kinematics, decide, observe, sense_pairs
-from dac.vi import check_backend
+from dac.table.mdp import COC
+from dac.table.vi import check_backend
 
 # generator streams: [stream, seed] keeps the traffic independent of anything else drawn
 TRAFFIC_STREAM = 1
@@ -114,7 +113,7 @@ def validate(cfg) -> None:
 
 
 class StageTimer:
-    """Seconds spent in each stage of `Airspace.step` (benchmarks/profile_multi.py): set
+    """Seconds spent in each stage of `Airspace.step` (benchmarks/speed/profile_multi.py): set
     `airspace.timer = StageTimer()`; `mark(stage)` charges the time since the previous mark
     (or `start()`) to `stage`, so a CAS may mark its own stages within "decide"."""
 

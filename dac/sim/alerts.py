@@ -15,10 +15,10 @@ import time
 import numpy as np
 import pandas as pd
 
-from dac import metrics
-from dac.config import require
-from dac.mdp import COC
+from dac.core.config import require
+from dac.sim import metrics
 from dac.sim.traffic import observe
+from dac.table.mdp import COC
 
 ALERTS_STREAM = 3
 

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dac.geometry import wrap_pi
-from dac.mdp import COC
+from dac.core.geometry import wrap_pi
 from dac.sim.traffic import Kinematics, decide, observe
+from dac.table.mdp import COC
 
 
 @dataclass

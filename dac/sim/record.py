@@ -27,9 +27,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from dac.config import require
-from dac.mdp import COC
-from dac.metrics import pair_keys
+from dac.core.config import require
+from dac.sim.metrics import pair_keys
+from dac.table.mdp import COC
 
 SERIES_COLUMNS = ("time_s", "airborne", "takeoffs", "arrivals", "alerting",
                   "nmac_pair_steps", "locked_pairs", "mean_dest_dist_m")

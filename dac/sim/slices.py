@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from dac.mdp import ACTION_NAMES
 from dac.sim.traffic import observe
+from dac.table.mdp import ACTION_NAMES
 
 
 def validate(cfg) -> None:

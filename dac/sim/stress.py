@@ -23,11 +23,11 @@ import numpy as np
 import pandas as pd
 from omegaconf import ListConfig
 
-from dac import metrics
-from dac.config import require
+from dac.core.config import require
+from dac.sim import metrics
 from dac.sim.episodes import EpisodeBatch
 from dac.sim.traffic import Kinematics
-from dac.vi import check_backend
+from dac.table.vi import check_backend
 
 STRESS_STREAM = 2
 

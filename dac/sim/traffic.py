@@ -2,7 +2,7 @@
 
 Aircraft are a structure of arrays: positions (n, 2), headings (n,), speeds (n,),
 destinations (n, 2). Headings are radians counter-clockwise from east; a positive turn rate
-turns left (the conventions of `dac.geometry` and of the pairwise MDP).
+turns left (the conventions of `dac.core.geometry` and of the pairwise MDP).
 
 One step of any simulator is: sense (pairs within the sensing range), every aircraft's CAS
 decides from those observations, then every aircraft turns and moves at once.
@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dac.config import check_tree
-from dac.geometry import relative_state, wrap_2pi, wrap_pi
-from dac.mdp import COC
+from dac.core.config import check_tree
+from dac.core.geometry import relative_state, wrap_2pi, wrap_pi
+from dac.table.mdp import COC
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,7 @@ class Kinematics:
 def decide(cas, obs) -> tuple[np.ndarray, np.ndarray | None]:
     """(advisory (n,), turn rate (n,) rad/s or None) of a CAS for one step's observations.
 
-    A CAS with a continuous turn command (e.g. `dac.mvp.MVP`) has `command(obs)`, returning
+    A CAS with a continuous turn command (e.g. `dac.cas.mvp.MVP`) has `command(obs)`, returning
     its advisory indices and the turn rate it flies (NaN: the advisory's own rate); the
     others have `advise(obs)` alone.
     """
@@ -146,7 +146,7 @@ def observe(xy, heading, speed, dest, pairs, sensing_range=None, prev_dist=None,
     farther than `sensing_range` are dropped when it is given (candidate pairs from an
     enumeration rather than from `sense_pairs`).
 
-    `backend` "numba" sorts and forms the states in the compiled `dac.kernels.pair_states`
+    `backend` "numba" sorts and forms the states in the compiled `dac.table.kernels.pair_states`
     (np.arctan2 still gives the bearings); "numpy" is the reference below. Both give the
     same arrays bit for bit (tests/test_kernels.py).
     """
@@ -183,8 +183,8 @@ def _pair_states_numpy(xy, heading, speed, pairs, both_directions):
 
 
 def _pair_states_compiled(xy, heading, speed, pairs, both_directions):
-    """What `_pair_states_numpy` gives, from the compiled counting sort (`dac.kernels`)."""
-    from dac.kernels import pair_states, pair_theta
+    """What `_pair_states_numpy` gives, from the compiled counting sort (`dac.table.kernels`)."""
+    from dac.table.kernels import pair_states, pair_theta
 
     xy = np.ascontiguousarray(xy, dtype=np.float64)
     heading = np.ascontiguousarray(heading, dtype=np.float64)

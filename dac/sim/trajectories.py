@@ -9,10 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from dac.config import require
-from dac.mdp import ACTION_NAMES
+from dac.core.config import require
 from dac.sim.episodes import EpisodeBatch
 from dac.sim.traffic import Kinematics
+from dac.table.mdp import ACTION_NAMES
 
 
 def validate(cfg) -> None:

@@ -7,7 +7,7 @@
 - a continued study's sampler is seeded with `seed + trials so far`, so the rerun does not
   draw the first run's parameters again (and the same history gives the same trials);
 - after the sweep (also after a failed one), the study's trial table is written beside it as
-  `<sweep dir>/trials.parquet` (`dac.search.write_trial_table`).
+  `<sweep dir>/trials.parquet` (`dac.analysis.search.write_trial_table`).
 
 Selected by `hydra.sweeper._target_` (the preset sets it). Needs the `search` extra
 (`hydra-optuna-sweeper`); without it this module defines nothing, so Hydra's plugin scan
@@ -37,7 +37,8 @@ def _task_config(config):
 def _check_same_experiment(study, config: dict, sweep_dir) -> None:
     """A study continues only with the config its trials ran under (the searched keys
     aside); another experiment under the same sweep_id is refused with one line."""
-    from dac import entry, search
+    from dac.analysis import search
+    from dac.cli import entry
 
     stored = study.user_attrs.get("dac_config")
     if stored is None:      # a new study (or one from before the check): record it
@@ -70,7 +71,7 @@ if OptunaSweeper is not None:
             from hydra.utils import instantiate
             from hydra_plugins.hydra_optuna_sweeper._impl import create_params_from_overrides
 
-            from dac import search
+            from dac.analysis import search
 
             impl = self.sweeper
             config = impl.config

@@ -2,7 +2,7 @@
 
 Before each batch goes to the launcher, the launching process composes every cell, finds its
 job folder (`hydra.sweep.dir/subdir`) and skips the cell when its parquet is complete with
-the same result key (`dac.results.cell_state`, the check a job makes itself): no job starts
+the same result key (`dac.analysis.results.cell_state`, the check a job makes itself): no job starts
 for it, so rerunning a finished sweep only reads file metadata. The rest run as under
 `hydra/sweeper=basic`.
 """
@@ -15,7 +15,7 @@ from hydra._internal.core_plugins.basic_sweeper import BasicSweeper, BasicSweepe
 from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf, open_dict
 
-from dac.config import memoize_config_files
+from dac.core.config import memoize_config_files
 
 
 @dataclass
@@ -35,8 +35,7 @@ memoize_config_files()
 def cell_done(sweep_config, quiet: bool = False) -> bool:
     """Whether the cell of `sweep_config` (a composed job config, `hydra` node included) has
     a complete parquet of its result key in its job folder; prints the skip line if so."""
-    from dac.results import cell_state, result_keys
-    from dac.run import cell_name
+    from dac.analysis.results import cell_name, cell_state, result_keys
 
     hydra = sweep_config.hydra
     task = OmegaConf.masked_copy(sweep_config, [k for k in sweep_config if k != "hydra"])
@@ -60,7 +59,7 @@ def _sweep_configs(loader, config, cells):
     from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from dac.config import is_group_choice
+    from dac.core.config import is_group_choice
 
     parser = OverridesParser.create()
     refs: dict[tuple, object] = {}
@@ -121,7 +120,7 @@ def sweep_cells(argv: list[str]):
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
 
-    from dac.config import CONF_DIR
+    from dac.core.config import CONF_DIR
 
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
@@ -189,8 +188,8 @@ def with_skip_done(argv: list[str]) -> list[str]:
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from dac.config import CONF_DIR
-    from dac.entry import split_argv
+    from dac.cli.entry import split_argv
+    from dac.core.config import CONF_DIR
 
     flags, overrides = split_argv(argv)
     if not {"-m", "--multirun"} & set(flags) or \
