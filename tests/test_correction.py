@@ -152,7 +152,7 @@ def test_zero_weight_is_vicas_multi(small_table, encoding):
 
 
 def test_corrected_cas_factory(small_outputs, smoke_cfg, small_table):
-    from dac import cas as cas_registry
+    from dac.cas import base as cas_registry
 
     cfg = compose(["experiment=correction_smoke", "cas=corrected_closest", "cas.w_c=0.05",
                    f"paths.outputs={small_outputs}"])
