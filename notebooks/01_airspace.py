@@ -155,7 +155,9 @@ if not summary.empty:
             rows.append(r)
         md += ["", f"**{title}**", "", plotting.to_markdown(pd.DataFrame(rows))]
     caveat = paper.comparison_caveat(raw)
-    markdown = "\n".join(([caveat, ""] if caveat else []) + md)
+    mixed = analysis.code_states_note(raw)
+    notes = [n for n in (caveat, mixed and f"Code state: {mixed}.") if n]
+    markdown = "\n".join(([*notes, ""] if notes else []) + md)
     plotting.save_table(table, "performance", FIGURES, markdown)
     display(Markdown(markdown))
 

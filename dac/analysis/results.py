@@ -5,7 +5,9 @@ Each file holds the rows of one experiment cell (`run_experiment`), plus
   `overrides` (the job's command-line overrides, space-separated), so a row can be traced;
 - columns `result_key`, `table_key`, `network_key`: hashes of what determined the result
   (`result_keys(cfg)`), also in the metadata under `dac.keys` (JSON, with the key configs);
-- the fully resolved config as YAML in the parquet metadata under `dac.core.config`.
+- columns `code_commit`, `code_dirty`, `dac_version`: the code that flew the row
+  (`dac.core.provenance`), part of no key;
+- the fully resolved config as YAML in the parquet metadata under `dac.config`.
 
 A cell is complete (`is_complete`) when its parquet is readable and its `result_key` matches
 the current config's: the config less what does not change a result (paths, Hydra, launcher,
@@ -31,6 +33,7 @@ from omegaconf import OmegaConf
 
 from dac.core.artifacts import atomic_write, config_hash
 from dac.core.config import NON_RESULT_KEYS, without
+from dac.core.provenance import code_state
 from dac.sim import metrics
 
 CONFIG_KEY = b"dac.config"
@@ -132,7 +135,8 @@ def cell_config(cfg) -> dict:
 
 def with_config_columns(df: pd.DataFrame, choices: dict, overrides: list[str],
                         keys: dict | None = None) -> pd.DataFrame:
-    """Add `choice_<group>` columns, the `overrides` string and the key columns to every row."""
+    """Add `choice_<group>` columns, the `overrides` string, the key columns and the code's
+    provenance (`code_commit`, `code_dirty`, `dac_version`) to every row."""
     df = df.copy()
     for group, option in sorted(choices.items()):
         if "/" in group or group.startswith("hydra"):
@@ -140,6 +144,8 @@ def with_config_columns(df: pd.DataFrame, choices: dict, overrides: list[str],
         df[f"choice_{group}"] = "" if option is None else str(option)
     df["overrides"] = " ".join(overrides)
     for k, v in (keys or {}).items():
+        df[k] = v
+    for k, v in code_state().items():
         df[k] = v
     return df
 

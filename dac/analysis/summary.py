@@ -98,7 +98,36 @@ def load_kind(path, kind: str, query: str | None = None, verbose: bool = True,
     if "cas" not in df:
         return df
     df = add_labels(df, verbose=verbose)
-    return drop_repeats(df, kind, verbose=verbose)
+    df = drop_repeats(df, kind, verbose=verbose)
+    note = code_states_note(df)
+    if verbose and note:
+        print(f"[note] {kind}: {note}")
+    return df
+
+
+def code_states(df: pd.DataFrame) -> pd.DataFrame:
+    """Rows per code state (`code_commit`, `code_dirty`) of result rows; rows written before
+    provenance was recorded count under commit "unrecorded"."""
+    if df.empty:
+        return pd.DataFrame(columns=["code_commit", "code_dirty", "rows"])
+    commit = df["code_commit"] if "code_commit" in df else pd.Series("unrecorded", df.index)
+    dirty = df["code_dirty"] if "code_dirty" in df else pd.Series(False, df.index)
+    states = pd.DataFrame({"code_commit": commit.fillna("unrecorded"),
+                           "code_dirty": dirty.fillna(False).astype(bool)})
+    return (states.value_counts().rename("rows").reset_index()
+            .sort_values(["rows", "code_commit"], ascending=[False, True], ignore_index=True))
+
+
+def code_states_note(df: pd.DataFrame) -> str:
+    """One sentence when the rows were flown by more than one code state, or by code that
+    differed from its commit; "" for one clean commit."""
+    states = code_states(df)
+    if states.empty or (len(states) == 1 and not states["code_dirty"].iloc[0]):
+        return ""
+    parts = [f"{r.code_commit[:10]}{' (dirty)' if r.code_dirty else ''}: {r.rows} rows"
+             for r in states.itertuples()]
+    what = "more than one code state" if len(states) > 1 else "code that differed from its commit"
+    return f"these results were flown by {what} ({'; '.join(parts)})"
 
 
 # what identifies one result row of each kind (with `cas` and `variant`)

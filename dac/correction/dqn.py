@@ -21,7 +21,8 @@ state, so a resumed run is step for step the uninterrupted one (tests/test_corre
 
 Speed (benchmarks/training/bench_train.py; figures in docs/benchmarks.md): every config number
 is read once, before the loop (resolving an OmegaConf interpolation is slow, and the old loop
-read six per gradient step); one torch thread (more only contend with the simulations for the cores).
+read six per gradient step); one torch thread (more only contend with the simulations for
+the cores).
 """
 
 from __future__ import annotations
