@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test test-all solve study smoke figures lab mutate mutate-sample bench lint clean
+.PHONY: venv test test-all solve study smoke figures docs lab mutate mutate-sample bench lint clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -33,6 +33,11 @@ smoke: venv
 
 figures: venv
 	$(BIN)/python -m dac.report
+
+# every generated table of README.md and docs/ rewritten from the committed results/
+# (dac.publish; `python -m dac.publish pages --check` is the check CI runs)
+docs: venv
+	$(BIN)/python -m dac.publish pages
 
 # JupyterLab on notebooks/ with notebooks/*.py opening as notebooks (jupytext); the notebooks
 # read DAC_RESULTS / DAC_FIGURES, else the config's paths (outputs/multirun, outputs/figures

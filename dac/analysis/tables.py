@@ -1,0 +1,211 @@
+"""The tables the pages cite, written from the committed results (`results/<experiment>/`,
+exported by `python -m dac.publish export`). Each generator returns Markdown; `generators()`
+names them for the pages' `<!-- dac:table NAME -->` blocks (`dac.analysis.pages`).
+
+Every number comes from the committed rows through the same summaries the notebooks use
+(`dac.analysis.summary`); nothing here is typed by hand but the paper's own values, which come
+from `dac.core.paper`.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from functools import lru_cache, partial
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from dac.analysis import plotting
+from dac.analysis import summary as analysis
+from dac.analysis.pages import PageError
+from dac.core import paper
+from dac.core.config import PROJECT_ROOT
+
+RESULTS_DIR = PROJECT_ROOT / "results"
+MANIFEST = "manifest.json"
+# the headline's metrics: (title, decimals)
+HEADLINE = {"nmac_paper": ("NMAC / flight hour (×10⁻³), the paper's definition", 2),
+            "route_len_norm": ("Normalized route length", 3)}
+
+
+def experiment_dir(name: str, root: Path | None = None) -> Path:
+    path = Path(root or RESULTS_DIR) / name
+    if not (path / MANIFEST).exists():
+        raise PageError(f"no committed results for experiment {name!r} ({path / MANIFEST} is "
+                        f"missing): export them with `python -m dac.publish export {name} ...`")
+    return path
+
+
+@lru_cache(maxsize=32)
+def _load(path: str, kind: str, selection: bool) -> pd.DataFrame:
+    return analysis.load_kind(path, kind, verbose=False, selection=selection)
+
+
+def runs(name: str, kind: str = "airspace", selection: bool = False,
+         root: Path | None = None) -> pd.DataFrame:
+    """The committed rows of one experiment and kind (labelled, as the notebooks load them)."""
+    df = _load(str(experiment_dir(name, root)), kind, selection)
+    if df.empty:
+        raise PageError(f"experiment {name!r} has no committed {kind} rows")
+    return df.copy()
+
+
+def manifest(name: str, root: Path | None = None) -> dict:
+    return json.loads((experiment_dir(name, root) / MANIFEST).read_text())
+
+
+def _mode_cells(raw: pd.DataFrame, value: str) -> dict:
+    """{(cas, mode): {"rates": {rate: (mean, se)}, "w_c": flown weights}} over every row."""
+    raw = raw.assign(_mode=analysis.sim_mode(raw))
+    out = {}
+    for (cas, mode), g in raw.groupby(["cas", "_mode"], sort=False):
+        labels = sorted(g["label"].unique())
+        if len(labels) > 1:
+            raise PageError(f"{cas} in the {mode} mode has several variants {labels}: the "
+                            "headline shows one row per CAS and mode")
+        cells = {}
+        for rate, r in g.groupby("rate"):
+            x = r[value].to_numpy(float)
+            se = float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else float("nan")
+            cells[float(rate)] = (float(x.mean()), se)
+        w_c = sorted(g["w_c"].dropna().unique()) if "w_c" in g else []
+        out[(cas, mode)] = {"rates": cells, "w_c": w_c}
+    return out
+
+
+def _wc_text(w: list) -> str:
+    return "/".join(f"{x:g}" for x in w) if w else ""
+
+
+def headline(name: str, value: str, root: Path | None = None) -> str:
+    """One row per CAS, each cell "paper | ours | ours in the CASIM mode" (mean ± s.e. over
+    every run of the cell: seeds, and networks for a corrected CAS)."""
+    raw = runs(name, "airspace", root=root)
+    cells = _mode_cells(raw, value)
+    decimals = HEADLINE[value][1]
+    ref = paper.performance()
+    ref = ref[ref["metric"] == value].set_index(["cas", "rate"])["value"]
+    rates = sorted({r for c in cells.values() for r in c["rates"]})
+    cas_names = sorted({cas for cas, _ in cells}, key=plotting.cas_sort_key)
+    rows = []
+    for cas in cas_names:
+        ours, casim = cells.get((cas, "default")), cells.get((cas, analysis.CASIM_MODE))
+        title = plotting.cas_label(cas)
+        if not any((cas, float(r)) in ref.index for r in rates):
+            title += " (not in the paper)"
+        wc = [f"w_c {_wc_text(c['w_c'])}" if i == 0 else f"CASIM: {_wc_text(c['w_c'])}"
+              for i, c in enumerate((ours, casim)) if c and c["w_c"]]
+        if wc:
+            title += f" ({'; '.join(wc)})"
+        row = {"CAS": title}
+        for rate in rates:
+            p = ref.get((cas, rate), np.nan)
+            parts = [plotting.fmt_pm(p, decimals=decimals) if np.isfinite(p) else "-"]
+            for c in (ours, casim):
+                m = c["rates"].get(rate) if c else None
+                parts.append(plotting.fmt_pm(m[0], m[1], decimals) if m else "-")
+            row[f"{rate:g}"] = " \\| ".join(parts)
+        rows.append(row)
+    return plotting.to_markdown(pd.DataFrame(rows))
+
+
+def code_state(name: str, root: Path | None = None) -> str:
+    """One sentence: the commits (and dirty flags) that flew the experiment's rows, and the
+    commit and date of the export."""
+    m = manifest(name, root)
+    states = m.get("code_states", [])
+    parts = [f"`{s['code_commit'][:10]}`{' (dirty)' if s['code_dirty'] else ''}: {s['rows']} "
+             "rows" for s in states]
+    one = len(states) == 1 and not states[0]["code_dirty"]
+    return (f"Flown by {'one code state' if one else 'several code states'} "
+            f"({'; '.join(parts)}); exported {m['exported_utc'][:10]} at "
+            f"`{m['exported_by']['code_commit'][:10]}` on {m['machine']['summary']}.")
+
+
+def stage_times(name: str, root: Path | None = None) -> str:
+    """The study's stage wall times (s) as its run recorded them (`timings.json`)."""
+    t = manifest(name, root).get("timings") or {}
+    if not t:
+        raise PageError(f"experiment {name!r} recorded no stage times")
+    return plotting.to_markdown(pd.DataFrame([{"stage": k.removesuffix("_s"), "wall (s)": v}
+                                              for k, v in t.items()]))
+
+
+def wc_selection(name: str, root: Path | None = None) -> str:
+    """Every evaluation weight flown on the held-out seeds: mean ± s.e. of NMAC rate and route
+    length over seeds x networks x rates, and the one the study chose."""
+    sel = runs(name, "airspace", selection=True, root=root)
+    chosen = manifest(name, root).get("wc_selection", {}).get("chosen_w_c", {})
+    rows = []
+    for (cas, w), g in sel.groupby(["cas", "w_c"]):
+        n, r = g["nmac_paper"].to_numpy(float), g["route_len_norm"].to_numpy(float)
+        se = np.sqrt(len(n))
+        rows.append({"_o": plotting.cas_sort_key(cas), "CAS": plotting.cas_label(cas),
+                     "w_c": f"{w:g}", "runs": len(n),
+                     "NMAC rate (×10⁻³)": plotting.fmt_pm(n.mean(), n.std(ddof=1) / se, 3),
+                     "route length": plotting.fmt_pm(r.mean(), r.std(ddof=1) / se, 3),
+                     "chosen": "yes" if chosen.get(cas) == w else ""})
+    df = pd.DataFrame(rows).sort_values(["_o", "w_c"]).drop(columns="_o")
+    return plotting.to_markdown(df)
+
+
+def spread(name: str, root: Path | None = None) -> str:
+    """`analysis.network_spread` of the NMAC rate per corrected CAS and rate (our mode)."""
+    raw = runs(name, "airspace", root=root)
+    raw = raw[analysis.sim_mode(raw) == "default"]
+    s = analysis.network_spread(raw[raw["cas"].str.startswith("corrected_")])
+    if s.empty:
+        raise PageError(f"experiment {name!r} has no corrected-CAS rows for the spread")
+    s = s.assign(_o=s["cas"].map(plotting.cas_sort_key)).sort_values(["_o", "rate"])
+    return plotting.to_markdown(pd.DataFrame({
+        "CAS": s["cas"].map(plotting.cas_label), "rate": s["rate"].map("{:g}".format),
+        "networks x seeds": [f"{a} x {b}" for a, b in zip(s["networks"], s["seeds"],
+                                                           strict=True)],
+        "mean": s["mean"].map("{:.3f}".format), "s.e. (all runs)": s["se"].map("{:.3f}".format),
+        "s.e. of network means": s["se_networks"].map("{:.3f}".format),
+        "s.e. of traffic means": s["se_traffic"].map("{:.3f}".format),
+        "dominant": s["dominant"]}))
+
+
+def stress(name: str, root: Path | None = None) -> str:
+    """P(NMAC) per CAS and number of aircraft N, the paper's in brackets."""
+    df = runs(name, "stress", root=root)
+    ref = paper.stress().set_index(["cas", "n_aircraft"])["p_nmac"]
+    ns = sorted(df["n_aircraft"].unique())
+    rows = []
+    for cas in sorted(df["cas"].unique(), key=plotting.cas_sort_key):
+        g = df[df["cas"] == cas]
+        row = {"N": plotting.cas_label(cas)}
+        for n in ns:
+            c = g[g["n_aircraft"] == n]
+            p, _ = analysis.pooled_proportion(c, "p_nmac", "episodes")
+            cell = f"{p:.4f}"
+            if (cas, n) in ref.index:
+                cell += f" ({ref[(cas, n)]:.4f})"
+            row[f"{n:g}"] = cell
+        rows.append(row)
+    return plotting.to_markdown(pd.DataFrame(rows))
+
+
+def generators(root: Path | None = None) -> dict[str, Callable[[], str]]:
+    """Every table a page may cite, by block name (`<experiment>/<table>`), for each committed
+    experiment under `root` (default `results/`)."""
+    root = Path(root or RESULTS_DIR)
+    out: dict[str, Callable[[], str]] = {}
+    for m in sorted(root.glob(f"*/{MANIFEST}")):
+        name = m.parent.name
+        out[f"{name}/code_state"] = partial(code_state, name, root)
+        kinds = json.loads(m.read_text()).get("kinds", {})
+        if "airspace" in kinds:
+            out[f"{name}/nmac"] = partial(headline, name, "nmac_paper", root)
+            out[f"{name}/route"] = partial(headline, name, "route_len_norm", root)
+            out[f"{name}/spread"] = partial(spread, name, root)
+        if "airspace_selection" in kinds:
+            out[f"{name}/wc_selection"] = partial(wc_selection, name, root)
+        if "stress" in kinds:
+            out[f"{name}/stress"] = partial(stress, name, root)
+        if json.loads(m.read_text()).get("timings"):
+            out[f"{name}/stage_times"] = partial(stage_times, name, root)
+    return out

@@ -1,0 +1,210 @@
+"""Results kept in the repository, and the pages written from them.
+
+    python -m dac.publish export paper --from outputs/multirun/paper    # -> results/paper/
+    python -m dac.publish pages            # rewrite every generated block of README and docs/
+    python -m dac.publish pages --check    # exit 1 on a stale block or a hand-typed table
+    python -m dac.publish restore paper    # the committed networks into the artifact cache
+
+`export` keeps, per experiment, the compact per-run rows of every kind (no time series), the
+held-out w_c selection runs, the networks those runs flew (with their key configs and
+training logs) and a manifest (commands, stage times, code states, the machine). `pages`
+regenerates each `<!-- dac:table NAME -->` block of README.md and docs/**/*.md from those
+files (`dac.analysis.tables`); `--check` is what CI runs. `restore` copies the committed
+networks into `paths.artifacts`, so re-flying a committed cell trains nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import os
+import platform
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from dac.analysis import pages, tables
+from dac.analysis import summary as analysis
+from dac.analysis.results import WC_SELECTION_DIR, ResultsError
+from dac.core.artifacts import atomic_write
+from dac.core.config import PROJECT_ROOT, ConfigError, paths
+from dac.core.provenance import code_state
+
+# the kinds kept per experiment (the training logs travel with the networks)
+KINDS = tuple(k for k in analysis.KINDS if k != "training")
+NETWORK_FILES = (".pt", ".json", ".log.csv")
+
+
+def machine() -> dict:
+    """What the experiment ran on, in words and fields."""
+    import numpy
+    import torch
+
+    cpus = os.cpu_count() or 0
+    return {"summary": f"{cpus} cores, {platform.machine()}, Python {platform.python_version()}",
+            "platform": platform.platform(), "processor": platform.processor(), "cpus": cpus,
+            "python": platform.python_version(), "numpy": numpy.__version__,
+            "torch": torch.__version__}
+
+
+def _compact(df: pd.DataFrame, source: Path) -> pd.DataFrame:
+    """Rows as committed: the source file relative to the sweep folder instead of the local
+    path; the labels are recomputed when the rows are read back."""
+    rel = df["path"].map(lambda p: os.path.relpath(p, source))
+    return df.drop(columns=[c for c in ("path", "label", "variant") if c in df]).assign(
+        source=rel)
+
+
+def _network_files(keys, artifacts: Path) -> list[Path]:
+    out, missing = [], []
+    for key in sorted(k for k in keys if k):
+        files = [artifacts / "correction" / f"{key}{s}" for s in NETWORK_FILES]
+        if not files[0].exists():
+            missing.append(key)
+        out += [f for f in files if f.exists()]
+    if missing:
+        raise ConfigError(f"--artifacts {artifacts}: no network file for key(s) "
+                          f"{', '.join(missing)}; export from the outputs that flew them")
+    return out
+
+
+def export(name: str, source: Path, artifacts: Path, commands: list[str],
+           root: Path = tables.RESULTS_DIR) -> Path:
+    """Write results/<name>/ from the sweep folder `source` (atomically: a temp folder renamed
+    over the old one). Returns the folder."""
+    source = Path(source).resolve()
+    frames: dict[str, pd.DataFrame] = {}
+    for kind in KINDS:
+        df = analysis.load_kind(source, kind, verbose=False)
+        if not df.empty:
+            frames[kind] = _compact(df, source)
+    selection = analysis.load_kind(source, "airspace", verbose=False, selection=True)
+    if not selection.empty:
+        frames["airspace_selection"] = _compact(selection, source)
+    if not frames:
+        raise ResultsError(f"no result rows under {source}")
+    rows = pd.concat(frames.values(), ignore_index=True)
+    net_keys = {k for k in rows.get("network_key", pd.Series(dtype=str)).dropna() if k}
+    nets = _network_files(net_keys, Path(artifacts))
+    final = Path(root) / name
+    tmp = final.with_name(f".{name}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    (tmp / "networks").mkdir(parents=True)
+    for kind, df in frames.items():
+        out = tmp / (f"{WC_SELECTION_DIR}/airspace.parquet" if kind == "airspace_selection"
+                     else f"{kind}.parquet")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        df.to_parquet(out, index=False)
+    for f in nets:
+        shutil.copy2(f, tmp / "networks" / f.name)
+    extra = {}
+    for fname, key in (("timings.json", "timings"), ("wc_selection.json", "wc_selection")):
+        if (source / fname).exists():
+            extra[key] = json.loads((source / fname).read_text())
+    manifest = {
+        "name": name, "source": str(source), "commands": commands,
+        "exported_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "exported_by": code_state(),
+        "code_states": analysis.code_states(rows).to_dict("records"),
+        "kinds": {k: len(v) for k, v in frames.items()},
+        "networks": sorted(net_keys), "machine": machine(), **extra,
+    }
+    (tmp / tables.MANIFEST).write_text(json.dumps(manifest, indent=1, default=str) + "\n")
+    if final.exists():
+        old = final.with_name(f".{name}.old")
+        shutil.rmtree(old, ignore_errors=True)
+        final.rename(old)
+        tmp.rename(final)
+        shutil.rmtree(old)
+    else:
+        tmp.rename(final)
+    return final
+
+
+def restore(name: str, artifacts: Path, root: Path = tables.RESULTS_DIR) -> list[Path]:
+    """Copy the committed networks of `name` into the artifact cache (existing files kept)."""
+    src = tables.experiment_dir(name, root) / "networks"
+    dest = Path(artifacts) / "correction"
+    dest.mkdir(parents=True, exist_ok=True)
+    done = []
+    for f in sorted(src.iterdir()):
+        target = dest / f.name
+        if not target.exists():
+            with atomic_write(target) as tmp:
+                shutil.copy2(f, tmp)
+            done.append(target)
+    return done
+
+
+def render_pages(root: Path, results: Path, check: bool) -> int:
+    """Regenerate every page under `root`; with `check`, write nothing and return 1 if a
+    page would change or holds a table of numbers outside a block."""
+    gens = tables.generators(results)
+    stale, strays, legacy = [], [], 0
+    for page in pages.pages(root):
+        text = page.read_text()
+        new = pages.render(text, gens)
+        rel = page.relative_to(root)
+        strays += pages.stray_tables(new, str(rel))
+        legacy += len(pages.legacy_blocks(new))
+        if new == text:
+            continue
+        if check:
+            stale.append(rel)
+            diff = difflib.unified_diff(text.splitlines(), new.splitlines(), f"{rel} (page)",
+                                        f"{rel} (regenerated)", lineterm="", n=0)
+            print("\n".join(list(diff)[:40]))
+        else:
+            with atomic_write(page) as tmp:
+                tmp.write_text(new)
+            print(f"wrote {rel}")
+    for s in strays:
+        print(f"{s.page}:{s.line}: a table of numbers outside a generated block: {s.text}")
+    print(f"{len(pages.pages(root))} pages, {len(gens)} generated tables available, "
+          f"{legacy} legacy (hand-copied) blocks still to regenerate"
+          + (f"; {len(stale)} stale page(s): {', '.join(map(str, stale))}" if stale else ""))
+    return 1 if (stale or strays) else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m dac.publish", description=__doc__.split("\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="what", required=True)
+    ex = sub.add_parser("export", help="keep an experiment's results in results/<name>/")
+    ex.add_argument("name")
+    ex.add_argument("--from", dest="source", required=True, help="the sweep folder")
+    ex.add_argument("--artifacts", default=None, help="artifact cache (default paths.artifacts)")
+    ex.add_argument("--command", action="append", default=[],
+                    help="a command that produced the results (repeatable)")
+    pg = sub.add_parser("pages", help="regenerate the generated blocks of README and docs/")
+    pg.add_argument("--check", action="store_true", help="write nothing; exit 1 on a diff")
+    rs = sub.add_parser("restore", help="the committed networks into the artifact cache")
+    rs.add_argument("name")
+    rs.add_argument("--artifacts", default=None)
+    args = ap.parse_args(argv)
+    try:
+        if args.what == "export":
+            out = export(args.name, Path(args.source), Path(args.artifacts or
+                                                           paths()["artifacts"]), args.command)
+            print(f"exported {args.name} -> {out.relative_to(PROJECT_ROOT)}")
+            return 0
+        if args.what == "restore":
+            done = restore(args.name, Path(args.artifacts or paths()["artifacts"]))
+            print(f"restored {len(done)} network file(s) of {args.name}")
+            return 0
+        return render_pages(PROJECT_ROOT, tables.RESULTS_DIR, args.check)
+    except (ConfigError, ResultsError, pages.PageError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+def cli() -> None:
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    cli()

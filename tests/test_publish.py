@@ -1,0 +1,157 @@
+"""Results kept in the repository and the pages written from them (dac.publish,
+dac.analysis.pages, dac.analysis.tables): an export round trip on a sweep made by hand, the
+generated blocks, and the check CI runs on the real pages."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from dac import publish
+from dac.analysis import pages, results, tables
+from dac.core.config import PROJECT_ROOT
+
+RATES = (5, 40)
+SEEDS = (0, 1, 2)
+
+
+def _nmac(cas: str, rate: float, seed: int, casim: bool) -> float:
+    """A formula the tables must reproduce: every cell has a known mean."""
+    base = {"nocas": 10.0, "vicas_multi": 2.0, "corrected_closest": 1.0}[cas]
+    return base * rate / 5 + (1.0 if casim else 0.0) + 0.1 * (seed - 1)
+
+
+def _sweep(tmp_path):
+    """A sweep folder as dac.run writes it: one parquet per cell, ours and CASIM rows, a
+    corrected CAS over two networks, held-out w_c selection runs, the study's json files."""
+    root = tmp_path / "multirun" / "toy"
+    art = tmp_path / "artifacts" / "correction"
+    art.mkdir(parents=True)
+    for key in ("net0", "net1"):
+        for suffix in publish.NETWORK_FILES:
+            (art / f"{key}{suffix}").write_text(f"{key}{suffix}")
+
+    def cell(folder, cas, rate, seed, casim=False, w_c=None, net=""):
+        overrides = f"cas={cas} rate={rate} seed={seed}"
+        row = {"cas": cas, "rate": float(rate), "seed": seed, "duration_s": 5000.0,
+               "nmac_paper": _nmac(cas, rate, seed, casim), "route_len_norm": 1.0 + rate / 100,
+               "casim_shared_sensor": casim, "network_key": net, "choice_cas": cas}
+        if w_c is not None:     # as the study flies them: the weight, the network's seed
+            row.update(w_c=w_c, train_seed=int(net[-1]))
+            overrides += (f" cas.w_c={'training' if casim else w_c}"
+                          f" cas.train_seed={net[-1]}")
+        path = root / folder / f"cas={cas},rate={rate},seed={seed},{net}" / "airspace.parquet"
+        results.write_parquet(results.with_config_columns(pd.DataFrame([row]), {},
+                                                          overrides.split()), path)
+
+    for rate in RATES:
+        for seed in SEEDS:
+            for casim in (False, True):
+                mode = "airspace_casim" if casim else "airspace"
+                cell(mode, "nocas", rate, seed, casim)
+                cell(mode, "vicas_multi", rate, seed, casim)
+                for net in ("net0", "net1"):
+                    cell(mode, "corrected_closest", rate, seed, casim,
+                         w_c=0.25 if casim else 0.05, net=net)
+    for w in (0.02, 0.05):
+        for seed in (100, 101):
+            cell(f"{results.WC_SELECTION_DIR}/w{w}", "corrected_closest", 40, seed, w_c=w,
+                 net="net0")
+    (root / "timings.json").write_text(json.dumps({"solve_s": 1.5, "sweep_s": 20.0}))
+    (root / "wc_selection.json").write_text(json.dumps({"chosen_w_c": {"corrected_closest":
+                                                                        0.05}}))
+    return root, tmp_path / "artifacts"
+
+
+@pytest.fixture
+def exported(tmp_path):
+    source, artifacts = _sweep(tmp_path)
+    out = publish.export("toy", source, artifacts, ["python -m dac.study toy"],
+                         root=tmp_path / "results")
+    return out
+
+
+def test_export_keeps_every_run_the_networks_and_a_manifest(exported):
+    m = json.loads((exported / tables.MANIFEST).read_text())
+    assert m["kinds"] == {"airspace": 2 * 3 * 2 * 4, "airspace_selection": 4}
+    assert m["networks"] == ["net0", "net1"] and m["commands"] == ["python -m dac.study toy"]
+    assert m["timings"] == {"solve_s": 1.5, "sweep_s": 20.0}
+    assert len(m["code_states"]) == 1 and m["code_states"][0]["rows"] == 52
+    assert sorted(p.name for p in (exported / "networks").iterdir()) == sorted(
+        f"{k}{s}" for k in ("net0", "net1") for s in publish.NETWORK_FILES)
+    rows = pd.read_parquet(exported / "airspace.parquet")
+    assert "path" not in rows and rows["source"].str.startswith("airspace").all()
+
+
+def test_the_headline_table_has_each_cells_mean_and_the_paper_beside_it(exported):
+    md = tables.headline("toy", "nmac_paper", root=exported.parent)
+    lines = md.splitlines()
+    assert lines[0] == "| CAS | 5 | 40 |"
+    row = next(line for line in lines if line.startswith("| CorrectedClosest"))
+    cells = re.split(r"(?<!\\)\|", row)        # the columns; "\|" separates a cell's parts
+    paper_40, ours_40, casim_40 = (c.strip() for c in cells[3].split("\\|"))
+    # rate 40: 1.0 * 8 + 0.1 * (seed - 1) over seeds 0-2 and 2 networks = 8.00 in our mode,
+    # CASIM adds 1; the paper's value first (dac.core.paper)
+    se = np.std([-0.1, 0, 0.1] * 2, ddof=1) / np.sqrt(6)
+    assert (ours_40, casim_40) == (f"8.00 ± {se:.2f}", f"9.00 ± {se:.2f}")
+    assert paper_40 == "5.11"
+    assert "w_c 0.05; CASIM: 0.25" in cells[1]
+
+
+def test_the_selection_table_marks_the_chosen_weight(exported):
+    md = tables.wc_selection("toy", root=exported.parent)
+    chosen = [line for line in md.splitlines() if line.rstrip(" |").endswith("yes")]
+    assert len(chosen) == 1 and "| 0.05 |" in chosen[0]
+
+
+def test_pages_rewrite_their_blocks_and_a_hand_edit_is_caught(exported):
+    gens = tables.generators(exported.parent)
+    assert {"toy/nmac", "toy/route", "toy/wc_selection", "toy/code_state",
+            "toy/stage_times"} <= set(gens)
+    page = "# Toy\n\n<!-- dac:table toy/nmac -->\nstale\n<!-- /dac:table -->\n\nprose\n"
+    new = pages.render(page, gens)
+    assert "stale" not in new and "| CorrectedClosest" in new and new.endswith("prose\n")
+    assert pages.render(new, gens) == new                              # idempotent
+    edited = new.replace("8.00 ±", "8.01 ±", 1)
+    assert edited != new and pages.render(edited, gens) == new         # the edit is undone
+    with pytest.raises(pages.PageError, match="no generator for block"):
+        pages.render("<!-- dac:table toy/nope -->\n<!-- /dac:table -->\n", gens)
+
+
+def test_a_table_of_numbers_outside_a_block_is_a_stray():
+    text = ("| CAS | 5 |\n|---|---|\n| A | 1.25 |\n\n"            # stray
+            "| option | count |\n|---|---|\n| a | 3 |\n\n"          # integers only: fine
+            "```\n| in | code |\n|---|---|\n| x | 2.5 |\n```\n"     # fenced: fine
+            "<!-- dac:legacy hand-copied -->\n| L | 5 |\n|---|---|\n| B | 2.5 |\n"
+            "<!-- /dac:legacy -->\n"
+            "<!-- dac:table x/y -->\n| G | 5 |\n|---|---|\n| C | 3.5 |\n<!-- /dac:table -->\n")
+    strays = pages.stray_tables(text, "p.md")
+    assert [(s.line, s.text) for s in strays] == [(1, "| CAS | 5 |")]
+    assert pages.legacy_blocks(text) == ["hand-copied"]
+
+
+def test_restore_copies_the_committed_networks_into_the_cache(exported, tmp_path):
+    cache = tmp_path / "fresh"
+    done = publish.restore("toy", cache, root=exported.parent)
+    assert len(done) == 6 and (cache / "correction" / "net1.pt").read_text() == "net1.pt"
+    assert publish.restore("toy", cache, root=exported.parent) == []     # kept, not recopied
+
+
+def test_the_committed_pages_are_what_the_committed_results_give():
+    """CI's check: every generated block of README.md and docs/ regenerates unchanged from
+    results/, and no table of numbers stands outside a block."""
+    assert publish.render_pages(PROJECT_ROOT, tables.RESULTS_DIR, check=True) == 0
+
+
+def test_every_committed_experiment_names_an_ancestor_commit():
+    for m in sorted(tables.RESULTS_DIR.glob(f"*/{tables.MANIFEST}")):
+        manifest = json.loads(m.read_text())
+        for state in manifest["code_states"]:
+            r = subprocess.run(["git", "merge-base", "--is-ancestor", state["code_commit"],
+                                "HEAD"], cwd=PROJECT_ROOT, capture_output=True)
+            assert r.returncode == 0, f"{m}: {state['code_commit']} is not an ancestor of HEAD"
