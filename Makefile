@@ -44,7 +44,7 @@ lab: venv
 	JUPYTER_CONFIG_DIR=$(LAB_CONFIG) $(BIN)/jupytext-config set-default-viewer python
 	JUPYTER_CONFIG_DIR=$(LAB_CONFIG) $(BIN)/jupyter lab $(LAB_ROOT) notebooks
 
-# mutation testing (mutmut, [tool.mutmut] in pyproject.toml; docs/testing.md): every mutant
+# mutation testing (mutmut, [tool.mutmut] in pyproject.toml; docs/reference/testing.md): every mutant
 # of the headline modules against the fast tests that cover it. MUTANTS='dac.sim.metrics*'
 # restricts the run to one module; `$(BIN)/mutmut browse` lists the survivors.
 MUTANTS ?=
@@ -52,7 +52,7 @@ mutate: venv
 	$(BIN)/mutmut run $(MUTANTS)
 	$(BIN)/mutmut results
 
-# a seeded sample of each module's mutants (docs/testing.md): the per-module kill rates in
+# a seeded sample of each module's mutants (docs/reference/testing.md): the per-module kill rates in
 # well under an hour here, instead of the many hours of every mutant
 mutate-sample: venv
 	$(BIN)/python -m benchmarks.diagnostics.mutation_sample run --per-module $(or $(PER_MODULE),40)

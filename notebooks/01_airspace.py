@@ -380,7 +380,7 @@ elif not summary.empty:
 #
 # From the per-run time series (`sim.timeseries.every_s` > 0, on in the study's airspace
 # sweeps; `<sim>_timeseries.parquet` beside each row): aircraft airborne, NMAC pair-steps so
-# far and locked pairs (docs/visualisation.md) against time, per CAS (mean over seeds and
+# far and locked pairs (docs/use/visualisation.md) against time, per CAS (mean over seeds and
 # networks), one row per take-off rate of SERIES_RATES; our simulator mode only.
 
 # %%

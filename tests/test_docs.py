@@ -1,5 +1,7 @@
-"""The documentation: every relative link and image of README.md and docs/*.md resolves to a
-file (and an anchor to a heading of that file), and the README stays a short front door."""
+"""The documentation: every relative link and image of README.md and the pages under docs/
+(its subfolders included, the generated docs/figures/ left out) resolves to a file (and an
+anchor to a heading of that file), docs/index.md links every page, and the README stays a
+short front door."""
 
 from __future__ import annotations
 
@@ -9,7 +11,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+DOCS = ROOT / "docs"
+PAGES = [ROOT / "README.md",
+         *sorted(p for p in DOCS.rglob("*.md") if (DOCS / "figures") not in p.parents)]
 README_MAX_LINES = 260
 
 _FENCE = re.compile(r"^(```|~~~)")
@@ -75,7 +79,8 @@ def broken(page: Path) -> list[str]:
 
 
 def test_pages_exist():
-    assert (ROOT / "docs" / "index.md") in PAGES and len(PAGES) > 5
+    assert (DOCS / "index.md") in PAGES and len(PAGES) > 5
+    assert any(p.parent != DOCS for p in PAGES[1:]), "the subfolders' pages are checked too"
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
@@ -84,9 +89,10 @@ def test_links_resolve(page):
 
 
 def test_index_links_every_page():
-    linked = {(ROOT / "docs" / t.partition("#")[0]).resolve()
-              for t in links((ROOT / "docs" / "index.md").read_text(encoding="utf-8"))}
-    unlinked = [p.name for p in PAGES[1:] if p.name != "index.md" and p.resolve() not in linked]
+    linked = {(DOCS / t.partition("#")[0]).resolve()
+              for t in links((DOCS / "index.md").read_text(encoding="utf-8"))}
+    unlinked = [str(p.relative_to(DOCS)) for p in PAGES[1:]
+                if p != DOCS / "index.md" and p.resolve() not in linked]
     assert not unlinked, f"docs/index.md does not link {unlinked}"
 
 

@@ -1,5 +1,5 @@
 """Guards of the DQN loop and the replay buffer: each test fails on one change to the source
-that would move trained networks while the other tests stay green (docs/testing.md)."""
+that would move trained networks while the other tests stay green (docs/reference/testing.md)."""
 
 from __future__ import annotations
 
@@ -226,7 +226,7 @@ def test_checkpoint_every_zero_neither_resumes_nor_writes(tmp_path):
     assert on.resumed_from == 60 and on.steps == 100
 
 
-# -- survivors of the second sampled mutmut run (seed 1; docs/testing.md) ---------------------
+# -- survivors of the second sampled mutmut run (seed 1; docs/reference/testing.md) ---------------------
 
 class BiasNet(torch.nn.Module):
     """A correction that is one learnable row, whatever the input."""

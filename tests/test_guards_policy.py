@@ -1,5 +1,5 @@
 """Guards of the flown correction: the corrected value at an inner weight, the encoder's
-configured scales, and the network artifact keys (docs/testing.md)."""
+configured scales, and the network artifact keys (docs/reference/testing.md)."""
 
 from __future__ import annotations
 
@@ -163,7 +163,7 @@ def test_a_network_without_its_training_weight_is_refused_naming_the_key(tmp_pat
     assert stored_training_weight(path) == 0.3
 
 
-# -- survivors of the sampled mutmut run (docs/testing.md) -------------------------------------
+# -- survivors of the sampled mutmut run (docs/reference/testing.md) -------------------------------------
 
 class InputRecorder(nn.Module):
     """A zero correction that keeps every input batch it sees."""
@@ -268,7 +268,7 @@ def test_default_networks_keep_their_artifact_names():
     """The trained networks on disk stay found: the default closest network's key hashes
     to 5a18b4e65195094b, correction.target=sum's to 0037c9e731588a0b; the networks of the
     joint chooser at batch 512 every 16 (every network before the default changed, named by
-    the pages that fly them: docs/casim-corrected.md) keep 51ec3237cf1b4a4a and
+    the pages that fly them: docs/casim/corrected.md) keep 51ec3237cf1b4a4a and
     4a2ee202cb700c1c. A key that added a default field or renamed one would orphan hours of
     training."""
     from dac.core.artifacts import config_hash
@@ -286,7 +286,7 @@ def test_default_networks_keep_their_artifact_names():
     assert h("correction.dqn.chooser=joint") not in ("5a18b4e65195094b", "51ec3237cf1b4a4a")
 
 
-# -- survivors of the second sampled mutmut run (seed 1; docs/testing.md) ---------------------
+# -- survivors of the second sampled mutmut run (seed 1; docs/reference/testing.md) ---------------------
 
 class NanDelta(nn.Module):
     """A 'network' that answers NaN everywhere and counts its calls."""
@@ -382,7 +382,7 @@ def test_trained_network_records_its_key_for_the_training_weight(tmp_path, monke
 
 def test_networks_live_under_artifacts_correction():
     """The documented artifact location `<paths.artifacts>/correction/<hash>.pt`
-    (docs/outputs-and-resume.md; the default closest network is
+    (docs/use/outputs-and-resume.md; the default closest network is
     artifacts/correction/5a18b4e65195094b.pt): a renamed folder would orphan every trained
     network."""
     from pathlib import Path

@@ -1,4 +1,4 @@
-"""Guards of the airspace NMAC rate and MVP's summed resolution (docs/testing.md)."""
+"""Guards of the airspace NMAC rate and MVP's summed resolution (docs/reference/testing.md)."""
 
 from __future__ import annotations
 

@@ -159,7 +159,7 @@ TINY_GRID = ["mdp.grid.rho.n=5", "mdp.grid.theta.n=6", "mdp.grid.psi.n=6"]
 
 
 def test_solve_info_has_every_documented_timing(tmp_path):
-    """The table's solve info, which `python -m dac.solve` prints (docs/commands.md: states,
+    """The table's solve info, which `python -m dac.solve` prints (docs/use/commands.md: states,
     nnz, sweeps, residual, build_s, solve_s, sweep_s, cached, path), has a value for every
     key: the timings are positive seconds that fit inside the wall time of the solve,
     sweep_s is solve_s per sweep; a second load reads the same info from the artifact."""

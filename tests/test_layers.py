@@ -1,4 +1,4 @@
-"""The package's layers (docs/architecture.md): import-linter's contract in pyproject.toml
+"""The package's layers (docs/reference/architecture.md): import-linter's contract in pyproject.toml
 holds, and no two dac modules import each other, directly or through others."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The solved table's advisory for a same-heading intruder abeam (docs/visualisation.md).
+"""The solved table's advisory for a same-heading intruder abeam (docs/use/visualisation.md).
 
     python benchmarks/diagnostics/abeam_advisory.py  # the paper's weights (mid3)
     python benchmarks/diagnostics/abeam_advisory.py mdp.reward.w_rho=250 mdp.reward.w_conflict=100

@@ -1,5 +1,5 @@
 """How often the locked-pair conditions hold, and how long their runs last, in one run
-(docs/visualisation.md, "Locked pairs").
+(docs/use/visualisation.md, "Locked pairs").
 
     python benchmarks/diagnostics/lock_conditions.py vicas_multi 0  # gap_s = 0: unbroken runs only
     python benchmarks/diagnostics/lock_conditions.py vicas_multi 5

@@ -1,5 +1,5 @@
 """CPU time of one airspace run (VICASMulti, rate 40, 600 s) with the given overrides, three
-times in one process (docs/visualisation.md: the cost of the recorder and the time series).
+times in one process (docs/use/visualisation.md: the cost of the recorder and the time series).
 
     python benchmarks/speed/record_cost.py sim.timeseries.every_s=10
 """

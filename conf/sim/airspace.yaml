@@ -32,7 +32,7 @@ casim:
 # times the mean straight flight time) exceeds this is refused before it starts; the
 # paper's densest cell (rate 60) has about 270 airborne
 max_airborne: 5000
-# Locked pairs (dac.sim.record, docs/visualisation.md): two aircraft that are each other's
+# Locked pairs (dac.sim.record, docs/use/visualisation.md): two aircraft that are each other's
 # nearest sensed intruder, both flying an advisory (non-COC) and both getting farther from
 # their destinations, over a run longer than min_s seconds (first to last such step) with
 # no gap (steps without it) longer than gap_s seconds. Counted in every airspace row

@@ -270,7 +270,7 @@ def corrected_cas(cfg) -> CorrectedCAS:
             f"{cfg.correction.name} uses {cfg.correction.encoding}; drop the correction= "
             f"override (cas={cas.name} selects correction={cas.encoding})")
     # a forward pass of this small net is per-op overhead: extra intra-op threads only
-    # contend (measured: docs/benchmarks.md, "Timings moved out of the code")
+    # contend (measured: docs/reproduce/benchmarks.md, "Timings moved out of the code")
     torch.set_num_threads(int(cas.get("threads", 1)))
     train_cfg = flown_train_cfg(cfg)
     table = table_from_config(cfg, progress=False)

@@ -322,7 +322,7 @@ def bellman_sweep(indptr, indices, data, reward, q, v, discount, q_out, v_out, l
     The six rows of a state are summed side by side, one accumulator each, over their common
     length, then each row's tail alone: every row still adds its products in stored order
     (the same bits), but six independent chains of adds overlap where one row's chain waits
-    on the latency of each add (benchmarks/speed/bench_vi.py, docs/benchmarks-speed.md).
+    on the latency of each add (benchmarks/speed/bench_vi.py, docs/changelog.md).
     """
     n = v.shape[0]
     residual = 0.0

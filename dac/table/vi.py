@@ -138,7 +138,7 @@ def mapped_empty(n: int, dtype) -> np.ndarray:
     Why: where the kernel compacts memory for a huge page at its first touch (THP `defrag`
     = madvise, the common default), filling the transition's 800 MB in numpy's arrays took
     0.15-11 s on the project machine against 0.3 s in a plain mapping, and the sweeps over
-    them ran no faster (docs/benchmarks-speed.md). The array keeps its mapping alive.
+    them ran no faster (docs/changelog.md). The array keeps its mapping alive.
     """
     anonymous = getattr(mmap, "MAP_ANONYMOUS", None)
     nbytes = int(n) * np.dtype(dtype).itemsize
