@@ -226,7 +226,7 @@ def test_checkpoint_every_zero_neither_resumes_nor_writes(tmp_path):
     assert on.resumed_from == 60 and on.steps == 100
 
 
-# -- survivors of the second sampled mutmut run (seed 1; docs/reference/testing.md) ---------------------
+# -- survivors of the second sampled mutmut run (seed 1; docs/reference/testing.md) ----------------
 
 class BiasNet(torch.nn.Module):
     """A correction that is one learnable row, whatever the input."""

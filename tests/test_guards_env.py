@@ -110,7 +110,7 @@ def test_env_nmac_count_sums_the_close_intruders():
     assert pytest.approx(info["nmac"].sum()) == 6
 
 
-# -- survivors of the sampled mutmut run (docs/reference/testing.md) -------------------------------------
+# -- survivors of the sampled mutmut run (docs/reference/testing.md) -------------------------------
 
 def test_reward_of_an_environment_ignores_the_other_environments_intruders():
     """Environments are independent: the reward of a clear environment is the same alone

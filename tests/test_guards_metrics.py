@@ -1,5 +1,5 @@
-"""Edge cases of the metrics (killing the mutmut survivors of dac/sim/metrics.py; docs/reference/testing.md):
-each boundary of a guard, and the exact NaN of an undefined rate."""
+"""Edge cases of the metrics (killing the mutmut survivors of dac/sim/metrics.py;
+docs/reference/testing.md): each boundary of a guard, and the exact NaN of an undefined rate."""
 
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ def test_mean_se_edges():
     assert (m, se) == (pytest.approx(2.0), pytest.approx(1.0))
 
 
-# -- survivors of the sampled mutmut run (docs/reference/testing.md) -------------------------------------
+# -- survivors of the sampled mutmut run (docs/reference/testing.md) -------------------------------
 
 def test_pair_keys_accept_float_ids_on_either_side_and_are_order_free():
     """Ids given as floats (as read back from a table) key the same pairs as integer ids:
@@ -114,7 +114,7 @@ def test_mean_se_of_one_value_warns_nothing():
     assert m == 4.0 and math.isnan(se)
 
 
-# -- survivors of the second sampled mutmut run (seed 1; docs/reference/testing.md) ---------------------
+# -- survivors of the second sampled mutmut run (seed 1; docs/reference/testing.md) ----------------
 
 def test_nmac_counter_compares_float_keys_exactly_as_int64():
     """Keys given as floats (as read back from a table) are the int64 keys: the pairs

@@ -163,7 +163,7 @@ def test_a_network_without_its_training_weight_is_refused_naming_the_key(tmp_pat
     assert stored_training_weight(path) == 0.3
 
 
-# -- survivors of the sampled mutmut run (docs/reference/testing.md) -------------------------------------
+# -- survivors of the sampled mutmut run (docs/reference/testing.md) -------------------------------
 
 class InputRecorder(nn.Module):
     """A zero correction that keeps every input batch it sees."""
@@ -286,7 +286,7 @@ def test_default_networks_keep_their_artifact_names():
     assert h("correction.dqn.chooser=joint") not in ("5a18b4e65195094b", "51ec3237cf1b4a4a")
 
 
-# -- survivors of the second sampled mutmut run (seed 1; docs/reference/testing.md) ---------------------
+# -- survivors of the second sampled mutmut run (seed 1; docs/reference/testing.md) ----------------
 
 class NanDelta(nn.Module):
     """A 'network' that answers NaN everywhere and counts its calls."""

@@ -83,10 +83,22 @@ def compose(overrides: list[str] | None = None) -> DictConfig:
         return hydra_compose(config_name="config", overrides=overrides)
 
 
+# Config folders searched after conf/ (os.pathsep-separated; hydra_plugins/dac_searchpath
+# adds them to Hydra's search path): a new option of a group, such as conf/cas/<name>.yaml,
+# can live outside the checkout (docs/extend/add-a-cas.md)
+CONFIG_PATH_ENV = "DAC_CONFIG_PATH"
+
+
+def config_dirs() -> list[Path]:
+    """conf/, then the folders named by $DAC_CONFIG_PATH, in Hydra's search order."""
+    extra = os.environ.get(CONFIG_PATH_ENV, "").split(os.pathsep)
+    return [CONF_DIR, *(Path(p).resolve() for p in extra if p)]
+
+
 def group_options(group: str) -> list[str]:
-    """The option names of a config group (the yaml files in conf/<group>/)."""
-    folder = CONF_DIR / group
-    return sorted(p.stem for p in folder.glob("*.yaml") if not p.stem.startswith("_"))
+    """The option names of a config group (the yaml files in <dir>/<group>/ of `config_dirs`)."""
+    return sorted({p.stem for d in config_dirs() for p in (d / group).glob("*.yaml")
+                   if not p.stem.startswith("_")})
 
 
 def check_group_choices(overrides: list[str]) -> None:

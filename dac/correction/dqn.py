@@ -19,9 +19,10 @@ and checkpoint. A checkpoint (every `checkpoint_every` steps) holds networks, ta
 optimiser, replay buffer, the environments mid-episode, step, update credit and every RNG
 state, so a resumed run is step for step the uninterrupted one (tests/test_correction.py).
 
-Speed (benchmarks/training/bench_train.py; figures in docs/reproduce/benchmarks.md): every config number
-is read once, before the loop (resolving an OmegaConf interpolation is slow, and the old loop
-read six per gradient step); one torch thread (more only contend with the simulations for the cores).
+Speed (benchmarks/training/bench_train.py; figures in docs/reproduce/benchmarks.md): every
+config number is read once, before the loop (resolving an OmegaConf interpolation is slow, and
+the old loop read six per gradient step); one torch thread (more only contend with the
+simulations for the cores).
 """
 
 from __future__ import annotations
