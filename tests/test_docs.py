@@ -1,7 +1,7 @@
-"""The documentation: every relative link and image of README.md and the pages under docs/
-(its subfolders included, the generated docs/figures/ left out) resolves to a file (and an
-anchor to a heading of that file), docs/index.md links every page, and the README stays a
-short front door."""
+"""The documentation: every relative link and image of README.md, of the pages under docs/
+(its subfolders included, the generated docs/figures/ left out) and of benchmarks/README.md
+resolves to a file (and an anchor to a heading of that file), docs/index.md links every page,
+and the README stays a short front door."""
 
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 PAGES = [ROOT / "README.md",
-         *sorted(p for p in DOCS.rglob("*.md") if (DOCS / "figures") not in p.parents)]
+         *sorted(p for p in DOCS.rglob("*.md") if (DOCS / "figures") not in p.parents),
+         ROOT / "benchmarks" / "README.md"]
 README_MAX_LINES = 260
 
 _FENCE = re.compile(r"^(```|~~~)")
@@ -91,7 +92,7 @@ def test_links_resolve(page):
 def test_index_links_every_page():
     linked = {(DOCS / t.partition("#")[0]).resolve()
               for t in links((DOCS / "index.md").read_text(encoding="utf-8"))}
-    unlinked = [str(p.relative_to(DOCS)) for p in PAGES[1:]
+    unlinked = [str(p.relative_to(ROOT)) for p in PAGES[1:]
                 if p != DOCS / "index.md" and p.resolve() not in linked]
     assert not unlinked, f"docs/index.md does not link {unlinked}"
 
