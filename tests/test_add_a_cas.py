@@ -94,6 +94,7 @@ def test_always_coc_flies_what_nocas_flies(walkthrough):
 
 def test_another_advisory_shows_in_the_metrics(walkthrough, monkeypatch):
     folder, args, _, _ = walkthrough
+    monkeypatch.delenv(CONFIG_PATH_ENV, raising=False)
     assert "always" not in group_options("cas")
     monkeypatch.setenv(CONFIG_PATH_ENV, str(folder))
     monkeypatch.syspath_prepend(str(folder))
