@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test test-all solve study smoke figures docs lab mutate mutate-sample bench lint clean
+.PHONY: venv test test-all solve study smoke figures docs reproduce lab mutate mutate-sample bench lint clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -38,6 +38,11 @@ figures: venv
 # (dac.publish; `python -m dac.publish pages --check` is the check CI runs)
 docs: venv
 	$(BIN)/python -m dac.publish pages
+
+# every experiment the pages cite, from empty, stage by stage (conf/reproduce.yaml), then the
+# pages; `make reproduce ARGS=--plan` prints the stages and their estimates, runs nothing
+reproduce: venv
+	$(BIN)/python -m dac.reproduce $(ARGS)
 
 # JupyterLab on notebooks/ with notebooks/*.py opening as notebooks (jupytext); the notebooks
 # read DAC_RESULTS / DAC_FIGURES, else the config's paths (outputs/multirun, outputs/figures

@@ -4,6 +4,7 @@
     python -m dac.publish pages            # rewrite every generated block of README and docs/
     python -m dac.publish pages --check    # exit 1 on a stale block or a hand-typed table
     python -m dac.publish restore paper    # the committed networks into the artifact cache
+    python -m dac.publish verify paper     # do the committed rows' keys match today's code?
 
 `export` keeps, per experiment, the compact per-run rows of every kind (no time series), the
 held-out w_c selection runs, the networks those runs flew (with their key configs and
@@ -72,21 +73,34 @@ def _network_files(keys, artifacts: Path) -> list[Path]:
     return out
 
 
-def export(name: str, source: Path, artifacts: Path, commands: list[str],
-           root: Path = tables.RESULTS_DIR) -> Path:
-    """Write results/<name>/ from the sweep folder `source` (atomically: a temp folder renamed
-    over the old one). Returns the folder."""
-    source = Path(source).resolve()
-    frames: dict[str, pd.DataFrame] = {}
-    for kind in KINDS:
-        df = analysis.load_kind(source, kind, verbose=False)
-        if not df.empty:
-            frames[kind] = _compact(df, source)
-    selection = analysis.load_kind(source, "airspace", verbose=False, selection=True)
-    if not selection.empty:
-        frames["airspace_selection"] = _compact(selection, source)
+def _load_sources(sources: list[Path]) -> dict[str, pd.DataFrame]:
+    """Every kind's rows of the sweep folders `sources` (repeats dropped, labelled), with the
+    source file relative to the outputs folder."""
+    frames: dict[str, list[pd.DataFrame]] = {}
+    for source in sources:
+        base = source.parent
+        for kind in KINDS:
+            df = analysis.load_kind(source, kind, verbose=False)
+            if not df.empty:
+                frames.setdefault(kind, []).append(_compact(df, base))
+        selection = analysis.load_kind(source, "airspace", verbose=False, selection=True)
+        if not selection.empty:
+            frames.setdefault("airspace_selection", []).append(_compact(selection, base))
+    return {k: pd.concat(v, ignore_index=True) for k, v in frames.items()}
+
+
+def export(name: str, sources, artifacts: Path, commands: list[str],
+           root: Path = tables.RESULTS_DIR, extra: dict | None = None) -> Path:
+    """Write results/<name>/ from the sweep folder(s) `sources` (atomically: a temp folder
+    renamed over the old one). Returns the folder."""
+    sources = [Path(s).resolve() for s in ([sources] if isinstance(sources, (str, Path))
+                                           else sources)]
+    missing = [str(s) for s in sources if not s.is_dir()]
+    if missing:
+        raise ResultsError(f"no sweep folder {', '.join(missing)}")
+    frames = _load_sources(sources)
     if not frames:
-        raise ResultsError(f"no result rows under {source}")
+        raise ResultsError(f"no result rows under {', '.join(map(str, sources))}")
     rows = pd.concat(frames.values(), ignore_index=True)
     net_keys = {k for k in rows.get("network_key", pd.Series(dtype=str)).dropna() if k}
     nets = _network_files(net_keys, Path(artifacts))
@@ -101,17 +115,18 @@ def export(name: str, source: Path, artifacts: Path, commands: list[str],
         df.to_parquet(out, index=False)
     for f in nets:
         shutil.copy2(f, tmp / "networks" / f.name)
-    extra = {}
+    found = {}
     for fname, key in (("timings.json", "timings"), ("wc_selection.json", "wc_selection")):
-        if (source / fname).exists():
-            extra[key] = json.loads((source / fname).read_text())
+        for source in sources:
+            if (source / fname).exists() and key not in found:
+                found[key] = json.loads((source / fname).read_text())
     manifest = {
-        "name": name, "source": str(source), "commands": commands,
+        "name": name, "sources": [str(s) for s in sources], "commands": commands,
         "exported_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "exported_by": code_state(),
         "code_states": analysis.code_states(rows).to_dict("records"),
         "kinds": {k: len(v) for k, v in frames.items()},
-        "networks": sorted(net_keys), "machine": machine(), **extra,
+        "networks": sorted(net_keys), "machine": machine(), **found, **(extra or {}),
     }
     (tmp / tables.MANIFEST).write_text(json.dumps(manifest, indent=1, default=str) + "\n")
     if final.exists():
@@ -123,6 +138,33 @@ def export(name: str, source: Path, artifacts: Path, commands: list[str],
     else:
         tmp.rename(final)
     return final
+
+
+def stale_rows(name: str, root: Path = tables.RESULTS_DIR, per_group: int = 1) -> list[dict]:
+    """Committed rows whose result key today's code would no longer give: a sample of
+    `per_group` rows per (kind, cas, rate) recomposed from their stored overrides (Hydra's
+    own overrides left out). Each entry: overrides, stored key, today's key (or the error)."""
+    from dac.analysis.results import result_keys
+    from dac.core.config import compose
+
+    folder = tables.experiment_dir(name, root)
+    out = []
+    for f in sorted(folder.rglob("*.parquet")):
+        df = pd.read_parquet(f)
+        if "result_key" not in df or "overrides" not in df:
+            continue
+        group = [c for c in ("cas", "rate", "n_aircraft", "n_intruders") if c in df]
+        sample = df.groupby(group, dropna=False).head(per_group) if group else df.head(1)
+        for row in sample.itertuples():
+            tokens = [t for t in str(row.overrides).split() if not t.startswith("hydra")]
+            try:
+                now = result_keys(compose(tokens))["result_key"]
+            except Exception as err:      # a key or option that no longer exists
+                now = f"{type(err).__name__}: {err}"
+            if now != row.result_key:
+                out.append({"file": str(f.relative_to(folder)), "overrides": row.overrides,
+                            "stored": row.result_key, "now": now})
+    return out
 
 
 def restore(name: str, artifacts: Path, root: Path = tables.RESULTS_DIR) -> list[Path]:
@@ -176,10 +218,13 @@ def main(argv: list[str] | None = None) -> int:
     sub = ap.add_subparsers(dest="what", required=True)
     ex = sub.add_parser("export", help="keep an experiment's results in results/<name>/")
     ex.add_argument("name")
-    ex.add_argument("--from", dest="source", required=True, help="the sweep folder")
+    ex.add_argument("--from", dest="sources", action="append", required=True,
+                    help="a sweep folder (repeatable)")
     ex.add_argument("--artifacts", default=None, help="artifact cache (default paths.artifacts)")
     ex.add_argument("--command", action="append", default=[],
                     help="a command that produced the results (repeatable)")
+    vf = sub.add_parser("verify", help="do the committed rows' result keys still match?")
+    vf.add_argument("name")
     pg = sub.add_parser("pages", help="regenerate the generated blocks of README and docs/")
     pg.add_argument("--check", action="store_true", help="write nothing; exit 1 on a diff")
     rs = sub.add_parser("restore", help="the committed networks into the artifact cache")
@@ -188,10 +233,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         if args.what == "export":
-            out = export(args.name, Path(args.source), Path(args.artifacts or
-                                                           paths()["artifacts"]), args.command)
+            out = export(args.name, [Path(s) for s in args.sources],
+                         Path(args.artifacts or paths()["artifacts"]), args.command)
             print(f"exported {args.name} -> {out.relative_to(PROJECT_ROOT)}")
             return 0
+        if args.what == "verify":
+            stale = stale_rows(args.name)
+            for s in stale:
+                print(f"{s['file']}: {s['overrides']}: stored {s['stored']}, now {s['now']}")
+            print(f"{args.name}: {len(stale)} sampled row(s) whose result key changed")
+            return 1 if stale else 0
         if args.what == "restore":
             done = restore(args.name, Path(args.artifacts or paths()["artifacts"]))
             print(f"restored {len(done)} network file(s) of {args.name}")

@@ -155,3 +155,48 @@ def test_every_committed_experiment_names_an_ancestor_commit():
             r = subprocess.run(["git", "merge-base", "--is-ancestor", state["code_commit"],
                                 "HEAD"], cwd=PROJECT_ROOT, capture_output=True)
             assert r.returncode == 0, f"{m}: {state['code_commit']} is not an ancestor of HEAD"
+
+
+def test_a_real_cell_exports_and_its_key_is_checked_against_todays_code(tmp_path, monkeypatch):
+    """One airspace cell flown by dac.run, exported: its sampled row recomposes to the same
+    result key; a row whose stored key differs (code that flew something else) is stale."""
+    import sys
+
+    from dac.analysis.summary import load_kind
+
+    out = tmp_path / "out"
+    run = subprocess.run([sys.executable, "-m", "dac.run", "-m", "sim=airspace", "cas=nocas",
+                          "sim.duration_s=20", "seed=0", "experiment=smoke", "sweep_id=cell",
+                          f"paths.outputs={out}"], cwd=PROJECT_ROOT, capture_output=True,
+                         text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    exported = publish.export("cell", [out / "multirun" / "cell"], out / "artifacts",
+                              ["dac.run ..."], root=tmp_path / "results")
+    assert publish.stale_rows("cell", root=exported.parent) == []
+    rows = pd.read_parquet(exported / "airspace.parquet")
+    assert rows["code_commit"].iloc[0] == json.loads(
+        (exported / tables.MANIFEST).read_text())["code_states"][0]["code_commit"]
+    rows.assign(result_key="0" * 16).to_parquet(exported / "airspace.parquet", index=False)
+    stale = publish.stale_rows("cell", root=exported.parent)
+    assert len(stale) == 1 and stale[0]["stored"] == "0" * 16
+    back = load_kind(exported, "airspace", verbose=False)          # reads as a sweep does
+    assert len(back) == 1 and back["cas"].iloc[0] == "nocas"
+
+
+def test_the_reproduce_plan_lists_every_stage_and_defers_what_needs_an_export(tmp_path,
+                                                                              capsys):
+    from dac import reproduce
+
+    all_stages = reproduce.stages()
+    assert {"paper", "frontier"} <= {s["name"] for s in all_stages}
+    total = reproduce.plan(all_stages, tmp_path, ["hydra/launcher=ray"])
+    text = capsys.readouterr().out
+    assert total == pytest.approx(sum(float(s["estimate_h"]) for s in all_stages))
+    assert "python -m dac.study experiment=paper hydra/launcher=ray" in text
+    assert "(after the stage whose export it reads)" in text        # {paper.chosen_w_c...}
+    (tmp_path / "paper").mkdir()
+    (tmp_path / "paper" / tables.MANIFEST).write_text(json.dumps(
+        {"wc_selection": {"chosen_w_c": {"corrected_closest": 0.05}}, "code_states": []}))
+    cmd = next(c for s in all_stages for c in s["commands"] if "chosen_w_c.corrected_closest"
+               in c)
+    assert "cas.w_c=0.05" in reproduce.command_argv(cmd, tmp_path, [])
