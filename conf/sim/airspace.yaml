@@ -2,6 +2,9 @@
 # into a square, every aircraft flying the same CAS.
 defaults:
   - _base
+  # what each aircraft sees of the others (conf/sim/surveillance: ideal | adsb | degraded;
+  # `sim/surveillance=adsb` on the command line), dac.sim.surveillance
+  - surveillance: ideal
   - _self_
 name: airspace
 # side of the square, m; origins and destinations uniform in it
@@ -45,3 +48,7 @@ locks:
 # dt); 0 = off. The study turns it on for its airspace sweeps (study.timeseries_every_s).
 timeseries:
   every_s: 0
+# the share of flights that carry no CAS (they fly their route, are sensed, and count in every
+# metric; the row then splits NMAC pair-steps by equipage), dac.sim.surveillance
+equipage:
+  fraction: 0.0

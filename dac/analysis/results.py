@@ -59,7 +59,14 @@ WC_SELECTION_DIR = "wc_selection"
 # was flown before the key existed) they are left out of the result config, so those results
 # keep their result_key; any other value is part of it
 # (the chooser's default is also left out of the network key: correction.policy)
-DEFAULT_FREE_KEYS = {"cas.q_dtype": "float64", "correction.dqn.chooser": "joint"}
+DEFAULT_FREE_KEYS = {
+    "cas.q_dtype": "float64", "correction.dqn.chooser": "joint",
+    # perfect surveillance and every flight equipped (dac.sim.surveillance)
+    "sim.surveillance": {"name": "ideal", "pos_sigma_m": 0.0, "heading_sigma_deg": 0.0,
+                         "speed_sigma_ms": 0.0, "latency_steps": 0, "dropout_p": 0.0,
+                         "hold_steps": 0},
+    "sim.equipage": {"fraction": 0.0},
+}
 # CAS options that fly no solved table (every other one is keyed by the table it reads)
 TABLE_FREE_CAS = ("nocas", "mvp")
 # what a cell flying no table still reads of `mdp`: the simulator's step and advisory turn

@@ -39,6 +39,7 @@ from tqdm.auto import tqdm
 from dac.cas.encoding import DEST_SCALES
 from dac.core.config import require
 from dac.sim import metrics, record
+from dac.sim.surveillance import Surveillance, SurveillanceModel, draw_equipped, equipage_fraction
 from dac.sim.traffic import Kinematics, decide, observe, sense_pairs
 from dac.table.mdp import COC
 from dac.table.vi import check_backend
@@ -107,6 +108,8 @@ def validate(cfg) -> None:
         value = sim.casim[key]
         require(isinstance(value, bool), f"sim.casim.{key}", "must be true or false", value)
     record.validate(sim)
+    SurveillanceModel.from_config(sim)
+    equipage_fraction(sim)
     require(sim.casim.dest_scale in DEST_SCALES, "sim.casim.dest_scale",
             f"must be one of {', '.join(DEST_SCALES)}", sim.casim.dest_scale)
     numba_threads(sim.get("threads"))
@@ -198,6 +201,15 @@ class Airspace:
         self.arrived_ids: list[np.ndarray] = []
         # locked pairs and the time series (dac.sim.record), fed once per step
         self.recorder = recorder if recorder is not None else record.Recorder(sim)
+        # imperfect surveillance and unequipped flights (dac.sim.surveillance): None when
+        # ideal / all equipped, the default, and then the step is the one without them
+        model = SurveillanceModel.from_config(sim)
+        self.surveillance = None if model.ideal else Surveillance(
+            model, self.sensing_range, self.speed, float(sim.dt), int(cfg.seed))
+        fraction = equipage_fraction(sim)
+        self.equipped = draw_equipped(self.traffic.n, fraction, int(cfg.seed)) \
+            if fraction > 0 else None
+        self.nmac_by_equipage = np.zeros(3, dtype=np.int64)   # pair-steps: both, one, none
 
     @property
     def n(self) -> int:
@@ -235,19 +247,29 @@ class Airspace:
         if timer is not None:
             timer.mark("take-off")
         # a table CAS on the compiled backend does sense + observe + decide in one kernel
-        whole = getattr(self.cas, "airspace_step", None) if self.backend == "numba" else None
+        # (with perfect surveillance and every flight equipped)
+        plain = self.surveillance is None and self.equipped is None
+        whole = getattr(self.cas, "airspace_step", None) \
+            if self.backend == "numba" and plain else None
         fused = whole(self.xy, self.heading, speed, self.sensing_range, self.nmac_radius,
                       ids=self.ids, dest=dest) if whole is not None else None
         if fused is None:
             pairs = sense_pairs(self.xy, self.sensing_range)
             if timer is not None:
                 timer.mark("pair search")
-            obs = observe(self.xy, self.heading, speed, dest, pairs, prev_dist=self.prev_dist,
-                          ids=self.ids, backend=self.backend,
-                          route_len=self.route_len[self.ids])
+            if self.surveillance is None:
+                obs = observe(self.xy, self.heading, speed, dest, pairs,
+                              prev_dist=self.prev_dist, ids=self.ids, backend=self.backend,
+                              route_len=self.route_len[self.ids])
+                counts = obs.counts
+            else:       # each ownship's reports; the true encounters for the metrics
+                obs = self.surveillance.observe(self.xy, self.heading, speed, dest,
+                                                self.prev_dist, self.ids,
+                                                self.route_len[self.ids])
+                counts = np.bincount(pairs.ravel(), minlength=n)
             if timer is not None:
                 timer.mark("relative states")
-            counts, nearest = obs.counts, None
+            nearest = None
             d = self.xy[pairs[:, 1]] - self.xy[pairs[:, 0]]
             close = pairs[np.hypot(d[:, 0], d[:, 1]) < self.nmac_radius]
         else:
@@ -260,6 +282,9 @@ class Airspace:
         self.enc_counts += metrics.encounter_counts(counts)
         new_nmac = self.nmac.update(metrics.pair_keys(self.ids[close[:, 0]],
                                                       self.ids[close[:, 1]]))
+        if self.equipped is not None and close.size:
+            both = self.equipped[self.ids[close]].sum(axis=1)       # 2, 1 or 0 equipped
+            self.nmac_by_equipage += np.bincount(2 - both, minlength=3)
         # this step as it was observed, before the move (for a recorder: replays)
         self.seen_xy, self.seen_heading, self.seen_close = self.xy, self.heading, close
         if timer is not None:
@@ -267,9 +292,15 @@ class Airspace:
         # decide, then everyone moves
         advisory, turn_rate = decide(self.cas, obs) if fused is None else \
             (fused.advisory, getattr(fused, "turn_rate", None))
+        if self.equipped is not None:    # unequipped flights fly their route: COC
+            bare = ~self.equipped[self.ids]
+            advisory = np.where(bare, COC, advisory)
+            if turn_rate is not None:
+                turn_rate = np.where(bare, np.nan, turn_rate)
         issued = int(np.count_nonzero(advisory != COC))
         dropped = 0
-        if self.shared_sensor and issued and counts[-1] == 0:
+        sensed = counts if obs is None or self.surveillance is None else obs.counts
+        if self.shared_sensor and issued and sensed[-1] == 0:
             # CASIM's shared sensor holds the newest flight's (empty) observations: all fly
             # COC (which overrides any continuous turn command)
             advisory = np.full_like(advisory, COC)
@@ -350,6 +381,10 @@ class Airspace:
         }
         row.update({name: float(v) for name, v in zip(metrics.ENCOUNTER_BINS, enc, strict=True)})
         row.update(self.recorder.summary())
+        if self.equipped is not None:
+            row.update({f"nmac_pair_steps_{k}": int(v) for k, v in
+                        zip(("equipped", "mixed", "unequipped"), self.nmac_by_equipage,
+                            strict=True)})
         return row
 
 
