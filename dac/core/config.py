@@ -66,6 +66,108 @@ def memoize_config_files() -> None:
     load_config.memoized = True
     load_config.__wrapped_original__ = FileConfigSource.load_config
     FileConfigSource.load_config = load_config
+    canonical_numbers_in_overrides()
+
+
+# ---------------------------------------------------------------- equal numbers -----------
+# `mdp.reward.w_conflict=50` and `=50.0` are one setting: every value override is rewritten
+# to one spelling of its number before it is applied (`canonical_number`), so the job's
+# config, its table / network / result keys, its multirun folder name and its `overrides`
+# column are the same whichever was typed. The spelling: the type of the value it replaces
+# (a float key's `50` is `50.0`, as the conf files and `dac.frontier` write it, so every
+# default and every artifact the study made keeps its key; an integer key's `3.0` is `3`);
+# for a key with no number to replace, a float equal to an integer becomes that integer;
+# booleans stay booleans.
+
+
+def canonical_number(value, current=None):
+    """`value` (an override's parsed value: a number, list, dict, ...) in its one spelling
+    against the `current` value it replaces (None: none), recursively in lists and dicts:
+    a number takes the type of the number it replaces (an integer key keeps a non-integer
+    float, which validation then refuses)."""
+    if isinstance(value, dict):
+        cur = current if isinstance(current, dict) else {}
+        return {k: canonical_number(v, cur.get(k)) for k, v in value.items()}
+    if isinstance(value, list):
+        cur = current if isinstance(current, list) and len(current) == len(value) else None
+        return [canonical_number(v, cur[i] if cur else None) for i, v in enumerate(value)]
+    if not _is_number(value):
+        return value
+    if isinstance(current, float):
+        return float(value)
+    if (isinstance(current, int) and not isinstance(current, bool) or current is None) \
+            and isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+def _override_text(value) -> str | None:
+    """The override grammar's text of a canonical value (None: one this does not write)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, list):
+        items = [_override_text(v) for v in value]
+        return None if None in items else "[" + ",".join(items) + "]"
+    if isinstance(value, dict):
+        items = [_override_text(v) for v in value.values()]
+        if None in items or not all(isinstance(k, str) and k.isidentifier() for k in value):
+            return None
+        return "{" + ",".join(f"{k}:{t}" for k, t in zip(value, items, strict=True)) + "}"
+    return None
+
+
+def canonical_override(override, cfg) -> None:
+    """Rewrite the parsed Hydra `override` in place (its value and its `input_line`, which
+    Hydra records in `hydra.overrides.task` and the folder name) to `canonical_number`
+    against its key's value in `cfg`; a group choice, a deletion or a sweep is left as is."""
+    import json
+
+    if override.package is not None or override.is_delete() or override.is_sweep_override():
+        return
+    value = override.value()
+    if not isinstance(value, int | float | list | dict):
+        return
+    try:
+        current = OmegaConf.select(cfg, override.key_or_group, default=None,
+                                   throw_on_missing=False)
+        if OmegaConf.is_config(current):
+            current = OmegaConf.to_container(current, resolve=True)
+    except Exception:  # noqa: BLE001 - an unresolvable value: compared with nothing
+        current = None
+    new = canonical_number(value, current)
+    if json.dumps(new, default=str) == json.dumps(value, default=str):
+        return
+    text = _override_text(new)
+    if text is None:
+        return
+    prefix = "++" if override.is_force_add() else "+" if override.is_add() else ""
+    override._value = new
+    override.input_line = f"{prefix}{override.key_or_group}={text}"
+
+
+def canonical_numbers_in_overrides() -> None:
+    """Make Hydra apply every value override in its canonical spelling (`canonical_override`,
+    against the config it is applied to): each composition (a job's, `compose`, the
+    sweeper's launch-side check) then gives one config for `=50` and `=50.0`. Idempotent;
+    installed with `memoize_config_files` (hydra-core 1.3's `_apply_overrides_to_config`)."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
+    original = ConfigLoaderImpl._apply_overrides_to_config
+    if getattr(original, "canonical", False):
+        return
+
+    def apply(overrides, cfg) -> None:
+        for o in overrides:
+            canonical_override(o, cfg)
+            original([o], cfg)
+
+    apply.canonical = True
+    apply.__wrapped_original__ = original
+    ConfigLoaderImpl._apply_overrides_to_config = staticmethod(apply)
 
 
 def compose(overrides: list[str] | None = None) -> DictConfig:
@@ -444,10 +546,8 @@ def compose_many(jobs: list[list[str]]):
                         del parent[leaf]
                         OmegaConf.set_struct(cfg, True)
                         continue
-                    if not (o.is_add() or o.is_force_add()) and \
-                            OmegaConf.select(cfg, key, default=_MISSING) is _MISSING:
-                        raise ConfigError(f"{o.input_line}: no such key in the config (to add "
-                                          f"one: +{o.input_line})")
+                    check_key(o, cfg)
+                    canonical_override(o, cfg)
                     OmegaConf.update(cfg, key, o.value(), merge=True,
                                      force_add=o.is_add() or o.is_force_add())
                 OmegaConf.to_container(cfg, resolve=True)  # interpolation errors surface here
@@ -457,6 +557,65 @@ def compose_many(jobs: list[list[str]]):
 
 
 _MISSING = object()
+# the groups whose every key is part of the result key (`dac.analysis.results.result_config`):
+# a key added under one of them that no code reads would change the result key, and the
+# table's or the network's, and fly the same thing
+RESULT_GROUPS = ("mdp", "correction", "cas", "sim")
+
+
+def config_keys(cfg) -> list[str]:
+    """Every dotted key of `cfg` (nodes and leaves; list items not)."""
+    out = []
+
+    def walk(node, prefix):
+        for k in node:
+            out.append(prefix + str(k))
+            try:
+                child = node._get_node(k)
+            except Exception:  # noqa: BLE001
+                continue
+            if isinstance(child, DictConfig):
+                walk(child, prefix + str(k) + ".")
+
+    walk(cfg, "")
+    return out
+
+
+def did_you_mean(key: str, cfg) -> str:
+    """" (did you mean a, b?)" from the keys of `cfg` close to `key`, or ""."""
+    import difflib
+
+    keys = [k for k in config_keys(cfg) if not k.startswith("hydra")]
+    near = difflib.get_close_matches(key, keys, n=3, cutoff=0.75)
+    if not near:  # the leaf alone (a typo in a parent: mdp.rewrd.w_conflict)
+        leaf = key.rsplit(".", 1)[-1]
+        near = [k for k in difflib.get_close_matches(
+            leaf, [k.rsplit(".", 1)[-1] for k in keys], n=3, cutoff=0.8)]
+        near = [k for k in keys if k.rsplit(".", 1)[-1] in near][:3]
+    return f" (did you mean {', '.join(near)}?)" if near else ""
+
+
+def check_key(override, cfg) -> None:
+    """ConfigError for a value override of a key `cfg` does not have (naming the nearest
+    keys), and for a `+key` / `++key` adding a key under a result group (`RESULT_GROUPS`)
+    that its composed config does not have: no code reads it, yet it would change the
+    result key. Other keys may be added with `+`."""
+    key = override.key_or_group
+    exists = OmegaConf.select(cfg, key, default=_MISSING, throw_on_missing=False) \
+        is not _MISSING
+    added = override.is_add() or override.is_force_add()
+    if exists:
+        return
+    group = key.split(".", 1)[0]
+    hint = did_you_mean(key, cfg)
+    if added and group in RESULT_GROUPS:
+        raise ConfigError(
+            f"{override.input_line}: no key {key} in the {group} config{hint}; keys cannot be "
+            f"added under {', '.join(RESULT_GROUPS)}: no code reads such a key, yet it would "
+            "change the result key (and the table's or network's)")
+    if not added:
+        add = "" if group in RESULT_GROUPS else f"; to add one: +{override.input_line}"
+        raise ConfigError(f"{override.input_line}: no such key in the config{hint}{add}")
 
 
 def is_group_choice(override: str) -> bool:

@@ -75,7 +75,8 @@ def _sweep_configs(loader, config, cells):
             cfg = copy.deepcopy(refs[choices])
             values = [o for o in parsed if not is_group_choice(o.input_line)]
             ConfigLoaderImpl._apply_overrides_to_config(values, cfg)
-            cfg.hydra.overrides.task = overrides
+            # as Hydra records them: each value in its one spelling (canonical_override)
+            cfg.hydra.overrides.task = [o.input_line for o in parsed]
             dirname = cfg.hydra.job.config.override_dirname
             cfg.hydra.job.override_dirname = get_overrides_dirname(
                 overrides=parsed, kv_sep=dirname.kv_sep, item_sep=dirname.item_sep,
