@@ -5,6 +5,7 @@
 The config is validated first (a bad value: one line naming the key and its allowed range,
 exit code 2). Progress bars only when stderr is a terminal. Prints, as its last stdout line,
 one JSON object: states, nnz, sweeps, residual, build_s, solve_s, sweep_s, cached, path.
+A single solve's folder is `<paths.outputs>/runs/<date>/<time>_solve_<mdp>_<pid>-<token>`.
 """
 
 from __future__ import annotations
@@ -36,7 +37,19 @@ def main(cfg: DictConfig) -> dict:
     return out
 
 
-cli = entry.command(main, __doc__, "python -m dac.solve")
+# a single solve's folder (its solve.log, .hydra): named after the solve, not after the
+# airspace cell of conf/config.yaml's hydra.run.dir
+RUN_DIR = ("hydra.run.dir=${paths.outputs}/runs/${now:%Y-%m-%d}/"
+           "${now:%H-%M-%S}_solve_${mdp.name}_${dac.unique:}")
+
+
+def _own_run_dir(argv: list[str]) -> list[str]:
+    if any(a.lstrip("+").startswith("hydra.run.dir=") for a in argv):
+        return argv
+    return [*argv, RUN_DIR]
+
+
+cli = entry.command(main, __doc__, "python -m dac.solve", prepare=_own_run_dir)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ never the current folder.
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -123,13 +124,27 @@ def drop_repeats(df: pd.DataFrame, kind: str, verbose: bool = True) -> pd.DataFr
     return out.sort_index()
 
 
+def _one_spelling(token: str) -> str:
+    """`key=value` with a number spelt one way (`w_conflict=50` and `=50.0`, from results
+    written before every override was given one spelling, are one variant: `=50`)."""
+    key, eq, value = token.partition("=")
+    try:
+        number = float(value)
+    except ValueError:
+        return token
+    if not eq or not math.isfinite(number):
+        return token
+    text = repr(number)
+    return f"{key}={text.removesuffix('.0')}"
+
+
 def _variant_tokens(overrides: str) -> tuple[str, ...]:
     out = []
     for tok in str(overrides or "").split():
         key = tok.split("=", 1)[0].lstrip("+~")
         # the simulator mode (sim.casim.*) is read from the rows' casim_* columns instead
         if not _is_cell_key(key) and not key.startswith("sim.casim."):
-            out.append(tok)
+            out.append(_one_spelling(tok))
     return tuple(sorted(out))
 
 

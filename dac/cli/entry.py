@@ -212,6 +212,60 @@ def handle_signals() -> None:
     signal.signal(signal.SIGTERM, handler)
 
 
+# ---------------------------------------------------------------- failed runs ------------
+# what Hydra writes into a single run's folder before the task starts (the job's config
+# under `.hydra/` and its log file), and the cell's lock file of `dac.run`
+_HYDRA_FILES = ("config.yaml", "hydra.yaml", "overrides.yaml")
+
+
+def unfinished_files(folder, job_name: str, output_subdir: str | None) -> list | None:
+    """The files of `folder` when it holds only what Hydra and the job's locks wrote before
+    the job's work (`.hydra/*.yaml`, `<job>.log`, `.*.lock`); None when it holds anything
+    else (a result, a user's file): then it is kept."""
+    from pathlib import Path
+
+    files = []
+    for p in Path(folder).iterdir():
+        if p.is_file() and (p.name == f"{job_name}.log" or
+                            p.name.startswith(".") and p.name.endswith(".lock")):
+            files.append(p)
+        elif output_subdir and p.name == output_subdir and p.is_dir() and \
+                all(q.is_file() and q.name in _HYDRA_FILES for q in p.iterdir()):
+            files += [*p.iterdir(), p]
+        else:
+            return None
+    return files
+
+
+def remove_unfinished_run_dir() -> None:
+    """After a single run's job was refused or failed: remove its folder (and the day's
+    folder above it, if that is then empty) when it holds nothing but what Hydra wrote
+    (`unfinished_files`), so no folder without a result is left behind. A multirun's job
+    folder may be shared with an identical sweep running alongside and is left as it is
+    (without a parquet it holds no result: the report reads none from it)."""
+    import contextlib
+    from pathlib import Path
+
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if not HydraConfig.initialized():
+        return
+    hc = HydraConfig.get()
+    folder = Path(str(hc.runtime.output_dir))
+    if hc.mode != RunMode.RUN or not folder.is_dir():
+        return
+    files = unfinished_files(folder, str(hc.job.name), hc.output_subdir)
+    if files is None:
+        return
+    with contextlib.suppress(OSError):
+        for p in files:
+            p.rmdir() if p.is_dir() else p.unlink()
+        folder.rmdir()
+        if folder.parent.parent.name == "runs":   # <outputs>/runs/<day>: once it is empty
+            folder.parent.rmdir()
+
+
 # ---------------------------------------------------------------- the command factory ----
 
 def command(task: Callable, doc: str, prog: str, hydra_app: bool = True,
@@ -224,7 +278,11 @@ def command(task: Callable, doc: str, prog: str, hydra_app: bool = True,
 
     def no_config_error(*args):
         try:
-            return task(*args)
+            try:
+                return task(*args)
+            except BaseException:
+                remove_unfinished_run_dir()
+                raise
         except ConfigError as err:
             fail(str(err))
         except OSError as err:   # a write that failed mid-run: one line, not a traceback
