@@ -174,3 +174,32 @@ def test_bad_surveillance_values_name_the_key():
             OmegaConf.update(cfg, "sim.surveillance.latency_steps", 1.5, force_add=True)
         with pytest.raises(ConfigError, match=f"sim.surveillance.{key}"):
             validate(cfg)
+
+
+def test_the_stress_test_flies_with_reports_and_ideal_reports_change_nothing(small_outputs,
+                                                                            small_table):
+    """A stress batch on the report path with ideal reports gives the exact outcome of the
+    plain batch; degraded reports change it (and run)."""
+    from dac.sim.episodes import EpisodeBatch
+    from dac.sim.stress import draw_episodes
+    from dac.sim.traffic import Kinematics
+
+    cfg = compose(["sim=stress", "mdp=small", f"paths.outputs={small_outputs}", "backend=numpy"])
+    sim = cfg.sim
+    cas = TableCAS("vicas_multi", small_table, "min")
+    xy, heading, dest = draw_episodes(sim, 4, 40, np.random.default_rng(0))
+
+    def batch(model):
+        surv = None if model is None else Surveillance(model, sim.sensing_range, sim.speed,
+                                                       sim.dt, (0, 4, 0))
+        return EpisodeBatch(Kinematics.from_config(cfg), xy, heading, dest, sim.speed,
+                            sim.sensing_range, sim.nmac_radius, sim.arrival_radius,
+                            sim.max_steps, backend="numpy", surveillance=surv).run(cas)
+
+    plain, ideal = batch(None), batch(SurveillanceModel())
+    for field in dataclasses.fields(plain):
+        assert np.array_equal(getattr(plain, field.name), getattr(ideal, field.name),
+                              equal_nan=True), field.name
+    noisy = batch(SurveillanceModel.from_config(compose(["sim=stress",
+                                                         "sim/surveillance=degraded"]).sim))
+    assert not np.array_equal(noisy.min_sep, plain.min_sep)

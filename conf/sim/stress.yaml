@@ -1,6 +1,8 @@
 # Stress test (SPEC 5): N aircraft on an annulus heading for the opposite side, many episodes.
 defaults:
   - _base
+  # what each aircraft sees of the others (conf/sim/surveillance), dac.sim.surveillance
+  - surveillance: ideal
   - _self_
 name: stress
 # numbers of aircraft; one row per N (sweep `sim.n_aircraft=[2,3]` or a single N)

@@ -37,7 +37,7 @@ class EpisodeResult:
 class EpisodeBatch:
     def __init__(self, kin: Kinematics, xy, heading, dest, speed: float, sensing_range: float,
                  nmac_radius: float, arrival_radius: float, max_steps: int,
-                 stop_at_nmac: bool = True, backend: str = "numpy"):
+                 stop_at_nmac: bool = True, backend: str = "numpy", surveillance=None):
         xy = np.asarray(xy, dtype=float)
         self.E, self.N = xy.shape[:2]
         E, N = self.E, self.N
@@ -53,6 +53,8 @@ class EpisodeBatch:
         self.max_steps = int(max_steps)
         self.stop_at_nmac = stop_at_nmac
         self.backend = backend   # of `observe` (the same arrays either way)
+        # imperfect reports (a dac.sim.surveillance.Surveillance), None: exact sensing
+        self.surveillance = surveillance
         a, b = np.triu_indices(N, k=1)
         base = (np.arange(E) * N)[:, None]
         self.pairs = np.stack([(base + a).ravel(), (base + b).ravel()], axis=1)
@@ -86,8 +88,12 @@ class EpisodeBatch:
         inv[act] = np.arange(act.size)
         sensed = pairs[self._pair_dist(pairs) <= self.sensing_range]
         xy, heading, dest = self.xy[act], self.heading[act], self.dest[act]
-        obs = observe(xy, heading, self.speed[act], dest, inv[sensed],
-                      prev_dist=self.prev_dist[act], ids=act, backend=self.backend)
+        if self.surveillance is None:
+            obs = observe(xy, heading, self.speed[act], dest, inv[sensed],
+                          prev_dist=self.prev_dist[act], ids=act, backend=self.backend)
+        else:
+            obs = self.surveillance.observe(xy, heading, self.speed[act], dest,
+                                            self.prev_dist[act], act, candidates=inv[pairs])
         advisory, turn_rate = decide(cas, obs)
         self.last_advisory[:] = -1
         self.last_advisory[act] = advisory

@@ -26,6 +26,7 @@ from omegaconf import ListConfig
 from dac.core.config import require
 from dac.sim import metrics
 from dac.sim.episodes import EpisodeBatch
+from dac.sim.surveillance import Surveillance, SurveillanceModel
 from dac.sim.traffic import Kinematics
 from dac.table.vi import check_backend
 
@@ -46,6 +47,7 @@ def validate(cfg) -> None:
             f"must be <= sim.radius_max ({sim.radius_max})", sim.radius_min)
     require(sim.n_angles >= max(ns), "sim.n_angles", f"must be >= the largest N ({max(ns)})",
             sim.n_angles)
+    SurveillanceModel.from_config(sim)
 
 
 def draw_episodes(sim, n: int, episodes: int, rng: np.random.Generator):
@@ -77,14 +79,18 @@ def run_n(cfg, cas, n: int) -> dict:
     sim = cfg.sim
     t0 = time.perf_counter()
     kin = Kinematics.from_config(cfg)
+    model = SurveillanceModel.from_config(sim)
     rng = np.random.default_rng([STRESS_STREAM, int(cfg.seed), n])
     xy, heading, dest = draw_episodes(sim, n, int(sim.episodes), rng)
     results = []
     for start in range(0, int(sim.episodes), int(sim.batch_episodes)):
         sl = slice(start, start + int(sim.batch_episodes))
+        surveillance = None if model.ideal else Surveillance(
+            model, sim.sensing_range, sim.speed, sim.dt, (int(cfg.seed), n, start))
         batch = EpisodeBatch(kin, xy[sl], heading[sl], dest[sl], sim.speed, sim.sensing_range,
                              sim.nmac_radius, sim.arrival_radius, sim.max_steps,
-                             backend=check_backend(str(cfg.get("backend", "numba"))))
+                             backend=check_backend(str(cfg.get("backend", "numba"))),
+                             surveillance=surveillance)
         results.append(batch.run(cas))
 
     def cat(field):

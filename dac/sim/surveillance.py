@@ -90,10 +90,12 @@ class Surveillance:
     """The reports of one airspace run, step by step (`observe` once per step)."""
 
     def __init__(self, model: SurveillanceModel, sensing_range: float, max_speed: float,
-                 dt: float, seed: int):
+                 dt: float, seed):
         self.model = model
         self.sensing_range = float(sensing_range)
-        self.rng = np.random.default_rng([REPORT_STREAM, int(seed)])
+        # `seed`: the run's seed, or a tuple of ints (a stress batch: seed, N, batch)
+        seeds = [int(s) for s in (seed if isinstance(seed, (tuple, list)) else (seed,))]
+        self.rng = np.random.default_rng([REPORT_STREAM, *seeds])
         # the true states of the last latency + 1 steps: (ids, xy, heading, speed)
         self.history: deque = deque(maxlen=model.latency_steps + 1)
         # candidate pairs are searched this much beyond the sensing range: the reported
@@ -120,13 +122,22 @@ class Surveillance:
         states[have] = np.column_stack([xy[pos[have]], heading[pos[have]], speed[pos[have]]])
         return have, states
 
-    def observe(self, xy, heading, speed, dest, prev_dist, ids, route_len=None) -> Observations:
+    def observe(self, xy, heading, speed, dest, prev_dist, ids, route_len=None,
+                candidates=None) -> Observations:
         """This step's observations: every ownship's reported states of the intruders it
-        senses, sorted by ownship (the Observations the CAS read)."""
+        senses, sorted by ownship (the Observations the CAS read). `candidates` (k, 2): the
+        pairs that may sense each other (a stress batch's episodes); None: any two aircraft.
+        `ids` must be ascending (persistent ids in take-off order)."""
         m = self.model
         self.history.append((np.asarray(ids, np.int64), xy.copy(), heading.copy(),
                              speed.copy()))
-        pairs = sense_pairs(xy, self.sensing_range + self.margin)
+        reach = self.sensing_range + self.margin
+        if candidates is None:
+            pairs = sense_pairs(xy, reach)
+        else:
+            pairs = np.asarray(candidates, np.int64).reshape(-1, 2)
+            d = xy[pairs[:, 1]] - xy[pairs[:, 0]]
+            pairs = pairs[np.hypot(d[:, 0], d[:, 1]) <= reach]
         own = np.concatenate([pairs[:, 0], pairs[:, 1]])
         intr = np.concatenate([pairs[:, 1], pairs[:, 0]])
         have, src = self.reported(ids)
