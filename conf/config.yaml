@@ -66,8 +66,14 @@ study:
             sim.casim.dest_scale=route, cas.w_c=training]
 
 # Name of a multirun sweep: its folder is outputs/multirun/<sweep_id>; running the same sweep
-# again with the same sweep_id skips the cells whose parquet is complete.
+# again with the same sweep_id skips the cells whose parquet is complete. Left at this
+# default, `dac.run -m` names the sweep `sweep-<hash of its sorted overrides>` instead
+# (hydra_plugins.dac_sweeper.sweeper.default_sweep_id), so the same command typed twice
+# resumes the same sweep.
 sweep_id: ${now:%Y-%m-%d_%H-%M-%S}
+# Fly a cell again even where its result is complete (a single run's result anywhere under
+# paths.outputs, a multirun cell's in its sweep folder); `--force` on the command line sets it.
+force: false
 
 paths:
   # Root of everything the study writes (git-ignored): `outputs/` of the project, or
@@ -95,7 +101,7 @@ hydra:
       override_dirname:
         # settings that do not change a result stay out of the cell folder names: the
         # non-result keys of dac.core.config.NON_RESULT_KEYS (a test checks the two agree)
-        exclude_keys: [sweep_id, experiment, hydra/launcher, hydra.launcher.n_jobs,
+        exclude_keys: [sweep_id, force, experiment, hydra/launcher, hydra.launcher.n_jobs,
                        paths.outputs, paths.artifacts, paths.multirun, paths.figures,
                        device, sim.progress, sim.threads, mdp.solver.threads, correction.dqn.threads,
                        cas.threads, study.name, study.seeds, study.rates, study.cas,

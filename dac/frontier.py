@@ -288,5 +288,10 @@ def main(argv: list[str]) -> dict:
     return timings
 
 
+def cli(argv: list[str] | None = None) -> dict:
+    """The console script `dac-frontier`."""
+    return main(sys.argv[1:] if argv is None else list(argv))
+
+
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    cli()

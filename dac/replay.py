@@ -365,6 +365,7 @@ def main(argv: list[str]) -> dict:
     rest = [a for a in argv if not a.startswith(PREFIX)]
     rest = entry.guard(rest, __doc__, "python -m dac.replay")
     rest = [a for a in rest if not a.startswith("-")]
+    entry.handle_signals()   # Ctrl-C (a training or a solve under way): one line, no traceback
     try:
         info = replay(rest, mine)
     except ConfigError as err:
@@ -375,5 +376,10 @@ def main(argv: list[str]) -> dict:
     return info
 
 
+def cli(argv: list[str] | None = None) -> dict:
+    """The console script `dac-replay`."""
+    return main(sys.argv[1:] if argv is None else list(argv))
+
+
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    cli()

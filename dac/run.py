@@ -113,6 +113,10 @@ def job_threads(threads, multirun: bool, launcher_target: str):
 def main(cfg: DictConfig) -> dict | tuple[float, ...] | None:
     """Hydra's task function: one cell. Returns the search objectives for a `search` job
     (what the Optuna sweeper reads), else the cell's summary dict."""
+    import multiprocessing
+
+    if multiprocessing.parent_process() is not None:   # a launcher's worker process: Ctrl-C
+        entry.handle_signals(worker=True)              # during a build is one line there too
     hc = HydraConfig.get()
     threads = job_threads(cfg.sim.get("threads"), hc.mode == RunMode.MULTIRUN,
                           str(hc.launcher.get("_target_", "")))
@@ -125,14 +129,109 @@ def main(cfg: DictConfig) -> dict | tuple[float, ...] | None:
     return objectives if objectives is not None else out
 
 
-def _skip_done(argv: list[str]) -> list[str]:
-    from hydra_plugins.dac_sweeper.sweeper import with_skip_done
-
-    # a multirun's done cells are skipped in this process, before any job starts for them
-    return with_skip_done(argv)
+# what the command prints after Hydra returns (a multirun's `next:` line)
+_AFTER: list[str] = []
 
 
-cli = entry.command(main, __doc__, "python -m dac.run", prepare=_skip_done)
+def cached_result(overrides: list[str]) -> tuple[str, Path] | None:
+    """(cell name, path) of a complete result of the single run of `overrides` anywhere
+    under paths.outputs (`runs/`, then `multirun/`; the newest first), else None; None
+    too under `force=true`."""
+    from dac.core.config import compose
+
+    cfg = compose([o for o in overrides if not o.lstrip("+~").startswith("hydra")])
+    if cfg.get("force", False):
+        return None
+    keys = results.result_keys(cfg)
+    name = f"{cfg.sim.name}.parquet"
+    for root in (Path(cfg.paths.outputs) / "runs", Path(cfg.paths.multirun)):
+        if not root.is_dir():
+            continue
+        for path in sorted(root.rglob(name), key=lambda p: p.stat().st_mtime, reverse=True):
+            try:
+                stored = results.read_keys(path) or {}
+            except Exception:   # noqa: BLE001 - an unreadable file is no cached result
+                continue
+            if stored.get("result_key") == keys["result_key"] and \
+                    results.cell_state(cfg, path, keys) == "complete":
+                return cell_name(cfg), path
+    return None
+
+
+def plan_builds(argv: list[str]) -> tuple[str, list[str]]:
+    """(sweep folder, lines): one line per Q table the multirun `argv` will solve and per
+    correction network it will train before its cells fly (its cells not done whose table
+    or network is not cached), printed on stderr before the first job starts."""
+    from dac.core.artifacts import announce
+    from dac.correction.policy import flown_train_cfg, network_is_cached, network_path
+    from dac.table.grid import Grid
+    from dac.table.vi import table_is_cached, table_path
+    from hydra_plugins.dac_sweeper.sweeper import pending_configs
+
+    sweep_dir, pending = pending_configs(argv)
+    tables, networks = {}, {}
+    for overrides, cfg in pending:
+        if results.flies_table(cfg):
+            tables.setdefault(table_path(cfg), (cfg, overrides))
+        if results.flies_network(cfg) and cfg.cas.get("train_if_missing", True):
+            train_cfg = flown_train_cfg(cfg)
+            networks.setdefault(network_path(train_cfg), (train_cfg, overrides))
+    lines = []
+    for path, (cfg, overrides) in tables.items():
+        if not table_is_cached(cfg):
+            n = Grid.from_config(cfg.mdp.grid).n_states
+            lines.append(announce(
+                f"this sweep solves the Q table mdp={cfg.mdp.name} ({n:,} states) before "
+                "the cells that fly it", f"not cached under key {path.stem} (first such cell: "
+                f"{' '.join(overrides)})", path, "solve", n, prefix="plan"))
+    for path, (cfg, overrides) in networks.items():
+        if not network_is_cached(cfg):
+            steps = int(cfg.correction.dqn.total_steps)
+            lines.append(announce(
+                f"this sweep trains the correction network correction={cfg.correction.name} "
+                f"seed={cfg.seed} ({steps:,} steps) before the cells that fly it",
+                f"not cached under key {path.stem} (first such cell: {' '.join(overrides)})",
+                path, "train", steps, prefix="plan"))
+    return sweep_dir, lines
+
+
+def _prepare(argv: list[str]) -> list[str]:
+    """The validated command line made ready for Hydra: `--force` as `force=true`; a
+    multirun named (`sweep_id`, from its overrides unless given), its done cells skipped in
+    this process before any job starts for them (`hydra/sweeper=skip_done`), and the tables
+    and networks it will build said first; a single run whose result is already complete
+    ends here, naming it."""
+    from hydra_plugins.dac_sweeper.sweeper import with_default_sweep_id, with_skip_done
+
+    argv = ["force=true" if a == "--force" else a for a in argv]
+    flags, overrides = entry.split_argv(argv)
+    if {"--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc"} & \
+            set(flags):
+        return argv
+    if not {"-m", "--multirun"} & set(flags):
+        found = cached_result(overrides)
+        if found is not None:
+            print(f"{found[0]}: complete, not flown again -> {found[1]} (--force or "
+                  "force=true flies it again)", flush=True)
+            raise SystemExit(0)
+        return argv
+    argv = with_skip_done(with_default_sweep_id(argv))
+    if "hydra/sweeper=skip_done" in argv:
+        sweep_dir, _ = plan_builds(argv)
+        _AFTER.append(f"next: python -m dac.report --results {sweep_dir}")
+    return argv
+
+
+_command = entry.command(main, __doc__, "python -m dac.run", prepare=_prepare)
+
+
+def cli(argv: list[str] | None = None):
+    """The console script `dac-run`: the command, then (a multirun) where its report is."""
+    _AFTER.clear()
+    out = _command(argv)
+    for line in _AFTER:
+        print(line, flush=True)
+    return out
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ from collections.abc import Callable
 import hydra
 
 from dac.cli.checks import check_jobs
+from dac.core.artifacts import building_now, remove_partial_writes
 from dac.core.config import CONF_DIR, ConfigError, cells, group_options
 
 EXIT_BAD_INPUT = 2
@@ -197,15 +198,24 @@ def end_children(timeout: float = 10.0) -> None:
             pass
 
 
-def handle_signals() -> None:
-    """On SIGINT/SIGTERM: end the child processes, then exit 128 + signal number."""
+def handle_signals(worker: bool = False) -> None:
+    """On SIGINT/SIGTERM: one line (what was being built and what is kept, else that the
+    finished cells are kept), end the child processes, delete the temporary files of the
+    writes under way, exit 128 + signal number (no traceback). A launcher's `worker` says
+    its line only when it was building something (the launching process says the rest)."""
 
     def handler(signum, _frame):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        print(f"\n{signal.Signals(signum).name}: stopping (children ended; finished cells "
-              "are kept, a rerun resumes)", file=sys.stderr, flush=True)
+        stopped = building_now()
+        if stopped:
+            print(f"\n{signal.Signals(signum).name}: stopped {stopped}", file=sys.stderr,
+                  flush=True)
+        elif not worker:
+            print(f"\n{signal.Signals(signum).name}: stopping (children ended; finished "
+                  "cells are kept, a rerun resumes)", file=sys.stderr, flush=True)
         end_children()
+        remove_partial_writes()
         os._exit(128 + signum)
 
     signal.signal(signal.SIGINT, handler)

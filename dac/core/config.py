@@ -129,7 +129,7 @@ def subtree(cfg: DictConfig, key: str) -> dict:
 # key and the training checkpoint's key (`dac.correction.policy.network_key`) all drop them;
 # conf/config.yaml's
 # `override_dirname.exclude_keys` is checked against them (tests/test_results.py).
-NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "study", "device", "sim.progress",
+NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "force", "study", "device", "sim.progress",
                    "sim.threads", "mdp.solver.threads", "mdp.solver.chunk_states",
                    "correction.dqn.threads",
                    "correction.dqn.log_every", "correction.dqn.checkpoint_every",
@@ -391,6 +391,9 @@ def check_values(cfg, reference=None) -> None:
             raise ConfigError(f"{key}={value!r}: not a number; expected {allowed}")
         if not math.isfinite(value):
             raise ConfigError(f"{key}={value!r}: not finite; expected {allowed}")
+        if rule is not None and rule.kind == "int" and isinstance(value, float) \
+                and not value.is_integer():
+            raise ConfigError(f"{key}={value!r}: not an integer; expected {allowed}")
         if rule is not None:
             if rule.kind == "int" and isinstance(value, float) and value.is_integer() \
                     and isinstance(ref.get(key), float):

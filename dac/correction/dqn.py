@@ -30,6 +30,7 @@ import copy
 import csv
 import math
 import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -319,13 +320,18 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
         envs.table = table
         it0, updates, update_credit = state.iteration, state.updates, state.credit
     resumed_from = it0 * n_envs
+    if resume is not None:   # said whether or not a progress bar shows it (a piped log)
+        print(f"[resume] training {corr.name} seed={seed} resumes from its partial checkpoint "
+              f"{checkpoint_path} at step {resumed_from:,} of {n_iters * n_envs:,}",
+              file=sys.stderr, flush=True)
     log = TrainLog(log_path, resumed_from)
     stepper = FusedAdamStep(optimizer, q_net.parameters())   # after the resume: its state
 
     t0 = t_log = time.perf_counter()
     step_log, upd_log = resumed_from, updates
     bar = tqdm(total=n_iters * n_envs, initial=resumed_from, desc=f"train {corr.name}",
-               unit="step", unit_scale=True, disable=not progress, mininterval=2.0)
+               unit="step", unit_scale=True, mininterval=2.0,
+               disable=None if progress else True)   # None: only on a terminal
     try:
         for it in range(it0, n_iters):
             step = it * n_envs                 # environment steps before this iteration

@@ -27,7 +27,7 @@ import torch
 from omegaconf import OmegaConf
 
 from dac.cas.encoding import DEST_SCALES, Encoder, destination_features, empty_q, slot_q_lo
-from dac.core.artifacts import artifact_path, get_or_build
+from dac.core.artifacts import announce, artifact_path, building, get_or_build
 from dac.core.config import NAME_KEYS, NON_RESULT_KEYS, ConfigError, require, subtree, without
 from dac.correction.network import CorrectionNet, load_network, save_network
 from dac.table.mdp import COC
@@ -102,7 +102,21 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
             f"no trained correction network at {path} for correction={cfg.correction.name} "
             f"mdp={cfg.mdp.name} seed={cfg.seed}; build it with: {train_command(cfg, key)}")
 
-    def build(tmp):
+    damaged = path.exists()
+
+    def build(tmp):   # under the lock, only when the network is not cached (or damaged)
+        partial = partial_path_of(path)
+        why = "its cached file is damaged" if damaged else "not cached"
+        steps = int(cfg.correction.dqn.total_steps)
+        announce(f"training the correction network correction={cfg.correction.name} "
+                 f"mdp={cfg.mdp.name} seed={cfg.seed} ({steps:,} steps)",
+                 f"{why} under key {path.stem}"
+                 + (f"; resuming from its partial checkpoint {partial}" if partial.exists()
+                    else ""), path, "train", steps)
+        with building(lambda: interrupted_note(path, partial)):
+            _build(tmp)
+
+    def _build(tmp):
         tab = table if table is not None else table_from_config(cfg, progress=progress)
         result = train(cfg, tab, progress=progress, log_path=log_path_of(path),
                        checkpoint_path=partial_path_of(path), checkpoint_key=key,
@@ -117,6 +131,15 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
         partial.unlink()
     net, _ = load_network(path, str(cfg.device))
     return net, path, cached
+
+
+def interrupted_note(path: Path, partial: Path) -> str:
+    """What an interrupted training of the network at `path` stopped and kept."""
+    if partial.exists():
+        return (f"the training of the correction network {path}; its partial checkpoint "
+                f"{partial} is kept: the same command resumes from it")
+    return (f"the training of the correction network {path}, before its first partial "
+            "checkpoint (correction.dqn.checkpoint_every): a rerun trains from the start")
 
 
 def train_command(cfg, key: dict | None = None) -> str:
@@ -274,6 +297,7 @@ def corrected_cas(cfg) -> CorrectedCAS:
     torch.set_num_threads(int(cas.get("threads", 1)))
     train_cfg = flown_train_cfg(cfg)
     table = table_from_config(cfg, progress=False)
+    # a progress bar only where stderr is a terminal (tqdm decides): never in a piped log
     net, path, _ = load_or_train(train_cfg, table, progress=bool(cfg.get("sim", {}).get(
         "progress", True)), allow_train=bool(cas.get("train_if_missing", True)))
     dest_scale = str(cfg.get("sim", {}).get("casim", {}).get("dest_scale", "fixed"))

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from tqdm.auto import tqdm
 
-from dac.core.artifacts import artifact_path, get_or_build
+from dac.core.artifacts import announce, artifact_path, building, get_or_build
 from dac.core.config import (
     NAME_KEYS,
     NON_RESULT_KEYS,
@@ -41,6 +41,12 @@ MODEL_VERSION = 2
 
 
 BACKENDS = ("numba", "numpy")
+
+
+def _no_bar(progress: bool) -> bool | None:
+    """tqdm's `disable` for a bar wanted when `progress`: None (tqdm shows it only where its
+    stream, stderr, is a terminal: never in a piped log), else True."""
+    return None if progress else True
 
 
 def check_backend(backend: str) -> str:
@@ -103,7 +109,8 @@ def build_transition(grid: Grid, model: PairwiseModel, chunk_states: int = 16384
         return transition_rows(states[start:start + chunk_states], turn, off,
                                model.sigma_weights, model.dt, model.rho_max, *axes, n)
 
-    bar = tqdm(total=len(tasks), desc="build T", unit="chunk", disable=not progress, leave=False)
+    bar = tqdm(total=len(tasks), desc="build T", unit="chunk", disable=_no_bar(progress),
+               leave=False)
     parts = []
     with ThreadPoolExecutor(max(1, threads)) as pool:
         for part in pool.map(run, tasks):   # in task order: rows stay a * n + s
@@ -157,7 +164,7 @@ def _build_transition_numpy(grid: Grid, model: PairwiseModel, chunk_states: int,
     states = grid.states()
     starts = range(0, n, chunk_states)
     blocks = []
-    bar = tqdm(total=N_ACTIONS * n, desc="build T", unit="state", disable=not progress,
+    bar = tqdm(total=N_ACTIONS * n, desc="build T", unit="state", disable=_no_bar(progress),
                unit_scale=True, leave=False)
     for action in range(N_ACTIONS):
         for start in starts:
@@ -256,7 +263,7 @@ def value_iteration(T: sp.csr_matrix, R: np.ndarray, discount: float, tolerance:
     residual = np.inf
     residuals = []
     t0 = time.perf_counter()
-    bar = tqdm(total=max_sweeps, desc="value iteration", unit="sweep", disable=not progress,
+    bar = tqdm(total=max_sweeps, desc="value iteration", unit="sweep", disable=_no_bar(progress),
                leave=False)
     sweeps = 0
     while sweeps < max_sweeps:
@@ -490,9 +497,15 @@ def table_from_config(cfg, progress: bool = True, q_dtype: str = "float64") -> Q
     backend = check_backend(str(cfg.get("backend", "numba")))
     check_q_dtype(q_dtype)
     solved = {}
+    damaged = path.exists()
 
-    def build(tmp):
-        table, info = solve(cfg.mdp, progress, backend)
+    def build(tmp):   # under the lock, only when the table is not cached (or damaged)
+        why = "its cached file is damaged" if damaged else "not cached"
+        announce(f"solving the Q table mdp={cfg.mdp.name} ({grid.n_states:,} states)",
+                 f"{why} under key {path.stem}", path, "solve", grid.n_states)
+        with building(f"the solve of the Q table {path} (nothing half-written is kept; a "
+                      "rerun solves it again)"):
+            table, info = solve(cfg.mdp, progress, backend)
         solved["info"] = info
         _save(table, info, tmp)
 

@@ -39,8 +39,8 @@ def cell_done(sweep_config, quiet: bool = False) -> bool:
 
     hydra = sweep_config.hydra
     task = OmegaConf.masked_copy(sweep_config, [k for k in sweep_config if k != "hydra"])
-    if "sim" not in task or "name" not in task.sim:
-        return False
+    if "sim" not in task or "name" not in task.sim or task.get("force", False):
+        return False   # force=true (`--force`): every cell flies again
     path = Path(str(hydra.sweep.dir)) / str(hydra.sweep.subdir) / f"{task.sim.name}.parquet"
     if not path.exists() or cell_state(task, path, result_keys(task)) != "complete":
         return False
@@ -86,28 +86,92 @@ def _sweep_configs(loader, config, cells):
         yield overrides, cfg
 
 
-def _pending(loader, config, cells, initial_job_idx: int = 0, quiet: bool = False,
-             first_only: bool = False) -> list:
-    """The cells (override lists) of a batch whose job folder holds no complete result,
-    each composed as the job would be (`_sweep_configs`, `cell_done`); with `first_only`,
-    up to the first."""
+def _cells_state(loader, config, cells, initial_job_idx: int = 0, quiet: bool = False):
+    """Yield (overrides, job config, done) per cell of a batch, each composed as the job
+    would be (`_sweep_configs`) and checked as the launcher checks it (`cell_done`); the
+    job's HydraConfig is set while the caller holds its cell."""
     from hydra.core.hydra_config import HydraConfig
 
     saved = HydraConfig.instance().cfg
-    pending = []
     try:
         for idx, (overrides, cfg) in enumerate(_sweep_configs(loader, config, cells)):
             with open_dict(cfg):
                 cfg.hydra.job.id = f"check_{initial_job_idx + idx}"
                 cfg.hydra.job.num = initial_job_idx + idx
             HydraConfig.instance().set_config(cfg)
-            if not cell_done(cfg, quiet):
-                pending.append(overrides)
-                if first_only:
-                    break
+            yield overrides, cfg, cell_done(cfg, quiet)
     finally:
         HydraConfig.instance().cfg = saved
+
+
+def _pending(loader, config, cells, initial_job_idx: int = 0, quiet: bool = False,
+             first_only: bool = False) -> list:
+    """The cells (override lists) of a batch whose job folder holds no complete result,
+    each composed as the job would be (`_sweep_configs`, `cell_done`); with `first_only`,
+    up to the first."""
+    pending = []
+    for overrides, _, done in _cells_state(loader, config, cells, initial_job_idx, quiet):
+        if not done:
+            pending.append(overrides)
+            if first_only:
+                break
     return pending
+
+
+def pending_configs(argv: list[str]) -> tuple[str, list]:
+    """(the sweep's folder, [(overrides, resolved task config)] of its cells not done) of
+    the `dac.run --multirun` command line `argv`, as its launching process finds them: what
+    `dac.run` reads to say, before the first job starts, which tables and networks the
+    sweep will build."""
+    loader, config, cells = sweep_cells(argv)
+    pending = []
+    for overrides, cfg, done in _cells_state(loader, config, cells, quiet=True):
+        if not done:
+            task = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
+            pending.append((overrides, OmegaConf.create(OmegaConf.to_container(task,
+                                                                               resolve=True))))
+    return str(config.hydra.sweep.dir), pending
+
+
+def default_sweep_id(overrides: list[str]) -> str:
+    """The sweep name of a multirun given none: `sweep-<hash>` of its sorted overrides less
+    the non-result keys (launcher, jobs, paths, `force`), so the same sweep typed again, in
+    any order, resumes in the same folder."""
+    from dac.core.artifacts import config_hash
+    from dac.core.config import is_non_result
+
+    kept = sorted(o for o in overrides
+                  if not is_non_result(o.lstrip("+~").split("=", 1)[0]))
+    return "sweep-" + config_hash(kept, 12)
+
+
+def with_default_sweep_id(argv: list[str]) -> list[str]:
+    """`argv` (a validated `dac.run --multirun` command line) with `sweep_id=<default_sweep_id>`
+    added where neither the command line nor its experiment names the sweep (nor
+    `hydra.sweep.dir` places it): conf/config.yaml's default, a timestamp, would start a new
+    folder each time."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from dac.cli.entry import split_argv
+    from dac.core.config import CONF_DIR
+
+    flags, overrides = split_argv(argv)
+    keys = [o.lstrip("+~").split("=", 1)[0] for o in overrides]
+    if not {"-m", "--multirun"} & set(flags) or {"sweep_id", "hydra.sweep.dir"} & set(keys):
+        return argv
+    experiment = [o for o in overrides if o.lstrip("+~").split("=", 1)[0] == "experiment"]
+    if any("," in o for o in experiment):
+        return argv   # a sweep over experiments: each may name its own sweep
+    if GlobalHydra.instance().is_initialized():
+        GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=experiment)
+    GlobalHydra.instance().clear()
+    if not str(OmegaConf.to_container(cfg, resolve=False).get("sweep_id", "")).startswith(
+            "${now:"):
+        return argv   # the experiment names its sweep
+    return [*argv, f"sweep_id={default_sweep_id(overrides)}"]
 
 
 def sweep_cells(argv: list[str]):
