@@ -57,12 +57,33 @@ CODE_INPUTS = (("dac", "*.py"), ("dac", "*.yaml"), ("conf", "*.yaml"))
 NOT_INPUTS = {"timings.json"}
 
 
+# the kernel's own log below errors stays quiet: ipykernel warns on every start that a local
+# kernel talks over TCP without encryption (nbclient's default transport), nine lines a report
+KERNEL_ARGUMENTS = ["--IPKernelApp.log_level=ERROR"]
+
+
 def default_folders() -> dict[str, Path]:
     """results and figures folders of the config (honouring DAC_OUTPUTS)."""
     from dac.core.config import paths
 
     p = paths()
-    return {"results": p["multirun"], "figures": p["figures"]}
+    return {"results": p["multirun"], "figures": p["figures"], "multirun": p["multirun"]}
+
+
+def default_figures(results: Path, defaults: dict[str, Path] | None = None) -> Path:
+    """Where the report of `results` goes when no --figures is given: paths.figures for the
+    whole multirun folder, else its own folder below it (a sweep's <sweep_id> path under
+    multirun, any other folder's name), so reports of two sweeps never overwrite each
+    other's files."""
+    defaults = default_folders() if defaults is None else defaults
+    results, multirun = Path(results), Path(defaults["multirun"])
+    figures = Path(defaults["figures"])
+    if results == multirun:
+        return figures
+    try:
+        return figures / results.relative_to(multirun)
+    except ValueError:
+        return figures / (results.stem if results.is_file() else results.name)
 
 
 def notebook_paths(only: Iterable[str] = ()) -> list[Path]:
@@ -124,7 +145,8 @@ def execute_notebook(path: Path, results: Path, figures: Path,
     nb = build_notebook(path, results, figures, training_logs, query)
     t0 = time.perf_counter()
     client = NotebookClient(nb, timeout=timeout, kernel_name="python3",
-                            resources={"metadata": {"path": str(ROOT)}})
+                            resources={"metadata": {"path": str(ROOT)}},
+                            extra_arguments=KERNEL_ARGUMENTS)
     error = None
     try:
         client.execute()
@@ -234,7 +256,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="folder searched (recursively) for result parquet files "
                          "[DAC_RESULTS, else paths.multirun: <DAC_OUTPUTS or outputs>/multirun]")
     ap.add_argument("--figures", default=os.environ.get("DAC_FIGURES"),
-                    help="where figures and tables go [DAC_FIGURES, else paths.figures]")
+                    help="where figures and tables go [DAC_FIGURES, else paths.figures for "
+                         "the whole multirun folder, paths.figures/<sweep> for one sweep's]")
     ap.add_argument("--training-logs", default=os.environ.get("DAC_TRAINING_LOGS"),
                     help="folder of the correction's training logs (*.log.csv) [DAC_TRAINING_LOGS,"
                          " else the results folder and paths.artifacts/correction]")
@@ -266,7 +289,8 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     defaults = default_folders()
     results = Path(project_path(args.results or defaults["results"]))
-    figures = Path(project_path(args.figures or defaults["figures"]))
+    figures = Path(project_path(args.figures)) if args.figures else \
+        default_figures(results, defaults)
     logs = Path(project_path(args.training_logs)) if args.training_logs else None
     try:
         read_results(results)

@@ -67,7 +67,7 @@ def run_cell(cfg: DictConfig, out_dir: Path, choices: dict, overrides: list[str]
 
 def _run_cell_locked(cfg, path: Path, keys: dict, choices: dict, overrides: list[str]) -> dict:
     state = results.cell_state(cfg, path, keys)
-    if state == "complete":
+    if state == "complete" and not cfg.get("force", False):   # force=true: fly it again
         print(f"{cell_name(cfg)}: complete, skipped -> {path}", flush=True)
         return {"path": str(path), "skipped": True,
                 "objectives": search.objectives(cfg, pd.read_parquet(path))}
@@ -158,8 +158,16 @@ def cached_result(overrides: list[str]) -> tuple[str, Path] | None:
     return None
 
 
+def _shown(overrides: list[str]) -> list[str]:
+    """A cell's overrides as its folder names them (no paths, no sweep name)."""
+    from dac.core.config import is_non_result
+
+    return [o for o in overrides if not is_non_result(o.lstrip("+~").split("=", 1)[0])]
+
+
 def plan_builds(argv: list[str]) -> tuple[str, list[str]]:
-    """(sweep folder, lines): one line per Q table the multirun `argv` will solve and per
+    """(sweep folder, lines): one line per Q table the multirun of the overrides `argv`
+    (its command line less the flags) will solve and per
     correction network it will train before its cells fly (its cells not done whose table
     or network is not cached), printed on stderr before the first job starts."""
     from dac.core.artifacts import announce
@@ -172,10 +180,10 @@ def plan_builds(argv: list[str]) -> tuple[str, list[str]]:
     tables, networks = {}, {}
     for overrides, cfg in pending:
         if results.flies_table(cfg):
-            tables.setdefault(table_path(cfg), (cfg, overrides))
+            tables.setdefault(table_path(cfg), (cfg, _shown(overrides)))
         if results.flies_network(cfg) and cfg.cas.get("train_if_missing", True):
             train_cfg = flown_train_cfg(cfg)
-            networks.setdefault(network_path(train_cfg), (train_cfg, overrides))
+            networks.setdefault(network_path(train_cfg), (train_cfg, _shown(overrides)))
     lines = []
     for path, (cfg, overrides) in tables.items():
         if not table_is_cached(cfg):
@@ -217,7 +225,7 @@ def _prepare(argv: list[str]) -> list[str]:
         return argv
     argv = with_skip_done(with_default_sweep_id(argv))
     if "hydra/sweeper=skip_done" in argv:
-        sweep_dir, _ = plan_builds(argv)
+        sweep_dir, _ = plan_builds(entry.split_argv(argv)[1])
         _AFTER.append(f"next: python -m dac.report --results {sweep_dir}")
     return argv
 

@@ -20,7 +20,8 @@ and the wall time of each simulator on the same traffic.
 Run (needs the `peers` extra: pip install -e '.[peers]'):
     python benchmarks/peers/bluesky_crosscheck.py                 # defaults below, a few minutes
     python benchmarks/peers/bluesky_crosscheck.py --duration 300  # quick
-Writes a JSON summary to outputs/crosscheck/bluesky_<rate>_<seed>.json (atomic).
+Writes a JSON summary to <paths.outputs>/crosscheck/bluesky_<rate>_<seed>.json (atomic;
+paths.outputs is the config's: $DAC_OUTPUTS, else the project's outputs/).
 """
 
 from __future__ import annotations
@@ -284,8 +285,16 @@ def parse(argv=None):
     p.add_argument("--cdmethods", nargs="+", default=["CSTATEBASED", "STATEBASED"])
     p.add_argument("--override", nargs="*", default=[],
                    help="extra overrides of our config, e.g. cas.resume=route_clear")
-    p.add_argument("--out", default=None, help="JSON path (default outputs/crosscheck/...)")
+    p.add_argument("--out", default=None,
+                   help="JSON path (default <paths.outputs>/crosscheck/...: DAC_OUTPUTS)")
     return p.parse_args(argv)
+
+
+def default_out(args) -> Path:
+    """Where the summary goes without --out: under the config's paths.outputs (DAC_OUTPUTS
+    honoured; a relative value resolves against the project root, as every command's)."""
+    return Path(config(args).paths.outputs) / "crosscheck" / \
+        f"bluesky_{args.rate:g}_{args.seed}.json"
 
 
 def main(argv=None):
@@ -296,7 +305,7 @@ def main(argv=None):
     print(" | ".join(cols))
     for r in out["rows"]:
         print(" | ".join(f"{r[c]:.3f}" if isinstance(r[c], float) else str(r[c]) for c in cols))
-    path = Path(args.out or f"outputs/crosscheck/bluesky_{args.rate:g}_{args.seed}.json")
+    path = Path(args.out) if args.out else default_out(args)
     atomic_json(path, out)
     print(f"wrote {path}")
     return out
