@@ -267,7 +267,7 @@ WORDS = {5: "five", 6: "six", 7: "seven", 8: "eight", 9: "nine", 10: "ten"}
 
 
 def test_configuration_doc_counts_every_cas_and_names_every_experiment():
-    text = (ROOT / "docs" / "configuration.md").read_text()
+    text = (ROOT / "docs" / "use" / "configuration.md").read_text()
     rows = {ln.split("|")[1].strip(" `"): ln for ln in text.splitlines()
             if ln.startswith("| `")}
     cas = sorted(p.stem for p in (ROOT / "conf" / "cas").glob("*.yaml")

@@ -203,3 +203,12 @@ def test_the_stress_test_flies_with_reports_and_ideal_reports_change_nothing(sma
     noisy = batch(SurveillanceModel.from_config(compose(["sim=stress",
                                                          "sim/surveillance=degraded"]).sim))
     assert not np.array_equal(noisy.min_sep, plain.min_sep)
+
+
+def test_a_dotted_surveillance_level_is_the_group_choice():
+    from dac.cli.entry import expand_all
+
+    assert expand_all(["sim.surveillance=adsb", "sim.surveillance.pos_sigma_m=5.0"]) == [
+        "sim/surveillance=adsb", "sim.surveillance.pos_sigma_m=5.0"]
+    assert expand_all(["-m", "sim.surveillance=ideal,degraded"])[-1] == \
+        "sim/surveillance=ideal,degraded"

@@ -189,11 +189,29 @@ def stress(name: str, root: Path | None = None) -> str:
     return plotting.to_markdown(pd.DataFrame(rows))
 
 
+def surveillance_levels() -> str:
+    """The surveillance presets of conf/sim/surveillance, one row each (ideal first)."""
+    from omegaconf import OmegaConf
+
+    from dac.core.config import CONF_DIR
+
+    cols = {"pos_sigma_m": "position σ per axis (m)", "heading_sigma_deg": "heading σ (deg)",
+            "speed_sigma_ms": "speed σ (m/s)", "latency_steps": "latency (steps)",
+            "dropout_p": "dropout", "hold_steps": "hold (steps)"}
+    rows = []
+    for f in sorted((CONF_DIR / "sim" / "surveillance").glob("*.yaml"),
+                    key=lambda f: (f.stem != "ideal", f.stem)):
+        level = OmegaConf.to_container(OmegaConf.load(f))
+        rows.append({"level": f"`{f.stem}`", **{v: f"{level[k]:g}" for k, v in cols.items()}})
+    return plotting.to_markdown(pd.DataFrame(rows))
+
+
 def generators(root: Path | None = None) -> dict[str, Callable[[], str]]:
     """Every table a page may cite, by block name (`<experiment>/<table>`), for each committed
-    experiment under `root` (default `results/`)."""
+    experiment under `root` (default `results/`), and the tables read from conf/
+    (`conf/<table>`)."""
     root = Path(root or RESULTS_DIR)
-    out: dict[str, Callable[[], str]] = {}
+    out: dict[str, Callable[[], str]] = {"conf/surveillance_levels": surveillance_levels}
     for m in sorted(root.glob(f"*/{MANIFEST}")):
         name = m.parent.name
         out[f"{name}/code_state"] = partial(code_state, name, root)

@@ -43,14 +43,23 @@ def fail(message: str, code: int = EXIT_BAD_INPUT):
     raise SystemExit(code)
 
 
+# nested config groups also reachable with a dot, as their keys are (`sim.surveillance=adsb`
+# is `sim/surveillance=adsb`; `sim.surveillance.pos_sigma_m=5` stays a key override)
+GROUP_ALIASES = {"sim.surveillance": "sim/surveillance"}
+
+
 def expand_all(argv: list[str]) -> list[str]:
-    """Replace `cas=all` by the comma list of every CAS option (multirun turned on)."""
+    """Replace `cas=all` by the comma list of every CAS option (multirun turned on), and a
+    dotted nested group (`GROUP_ALIASES`) by its group override."""
     out = []
     expanded = False
     for arg in argv:
         if arg == "cas=all":
             arg = "cas=" + ",".join(group_options("cas"))
             expanded = True
+        key, eq, value = arg.partition("=")
+        if eq and key in GROUP_ALIASES:
+            arg = f"{GROUP_ALIASES[key]}={value}"
         out.append(arg)
     if expanded and not ({"-m", "--multirun"} & set(out)):
         out.insert(0, "--multirun")
