@@ -22,6 +22,17 @@ Stages, each the command a user would type (`dac.run -m`, `dac.study`), run rate
 The run's settings (grids, rule, each CAS's default setting) are written first to
 <paths.multirun>/<study.name>/frontier.json, which the analysis reads.
 Every cell is validated before the first stage; finished cells are skipped on a rerun.
+
+`experiment=verdict` (a `study.verdict` block instead of `study.frontier`) runs the verdict's
+symmetric budget rule (dac.analysis.budget) instead, in stages:
+  train   every corrected CAS's networks on every table of its grid (`dac.train`, side by
+          side), before any rate;
+  tune    per rate, every CAS over its whole knob space on the held-out tune_seeds (the
+          corrected CAS with tune_networks; sweep <study.name>/tune);
+  report  per rate, the settings the rule chose there for any budget, and the paper's
+          settings, on the reported seeds with every network (sweep <study.name>/report);
+  analysis  the budget table (CSV + Markdown) and its figure into <paths.figures>/<study.name>.
+The run's settings are written first to <paths.multirun>/<study.name>/verdict.json.
 """
 
 from __future__ import annotations
@@ -33,7 +44,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from dac.analysis import pareto
+from dac.analysis import budget, pareto
 from dac.cli import entry
 from dac.cli.checks import check_jobs
 from dac.core.artifacts import atomic_write
@@ -247,11 +258,206 @@ def write_settings(cfg) -> Path:
     return out
 
 
+# ------------------------------------------------------------ the verdict (experiment=verdict) --
+
+def verdict_settings(cfg) -> dict:
+    """The verdict block of the composed config, as plain containers (checked), with its
+    budgets as {direction: {rate: [budgets]}} under `budgets`."""
+    vd = cfg.study.get("verdict")
+    require(vd is not None, "study.verdict", "missing: run with experiment=verdict", None)
+    vd = OmegaConf.to_container(vd, resolve=True)
+    for key in ("rates", "seeds", "tune_seeds", "networks", "tune_networks"):
+        require(len(vd[key]) > 0, f"study.verdict.{key}", "must be a non-empty list", vd[key])
+    held = set(vd["tune_seeds"]) & set(vd["seeds"])
+    require(not held, "study.verdict.tune_seeds",
+            "must be held out from study.verdict.seeds (the reported ones)", sorted(held))
+    extra = set(vd["tune_networks"]) - set(vd["networks"])
+    require(not extra, "study.verdict.tune_networks",
+            "must be networks of study.verdict.networks (only those are trained)", sorted(extra))
+    require(len(vd["seeds"]) >= 2, "study.verdict.seeds",
+            "needs at least 2 reported seeds (the paired intervals)", vd["seeds"])
+    for cas, setting in vd.get("paper_settings", {}).items():
+        require(cas in vd["grids"], "study.verdict.paper_settings",
+                f"has no grid; valid: {', '.join(vd['grids'])}", cas)
+        require(set(setting) == set(vd["grids"][cas]), "study.verdict.paper_settings",
+                f"must set every knob of {cas}'s grid: {list(vd['grids'][cas])}", setting)
+    try:
+        vd["budgets"] = {"route": budget.budgets_by_rate(vd["route_budgets"], vd["rates"]),
+                         "nmac": budget.budgets_by_rate(vd["nmac_budgets"], vd["rates"])}
+    except ValueError as err:
+        raise ConfigError(f"study.verdict budgets: {err}") from None
+    return vd
+
+
+def _corrected(grids: dict) -> list[str]:
+    return [c for c in grids if c.startswith("corrected_")]
+
+
+def _tables(grid: dict) -> list:
+    """The table weights a CAS's grid flies (None: the configured table only)."""
+    return list(grid.get("mdp.reward.w_conflict", [None]))
+
+
+def verdict_train_commands(cfg, overrides: list[str]) -> list[list[str]]:
+    """`dac.train` of every network the corrected CAS fly: per encoding, table and network."""
+    vd = verdict_settings(cfg)
+    child = child_overrides(overrides)
+    cmds = []
+    for cas in _corrected(vd["grids"]):
+        enc = str(compose([f"cas={cas}"]).cas.encoding)
+        for table in _tables(vd["grids"][cas]):
+            weights = [] if table is None else [f"mdp.reward.w_conflict={_fmt(table)}"]
+            cmds += [PY + ["dac.train", f"correction={enc}", *child, *weights, f"seed={k}"]
+                     for k in vd["networks"]]
+    return cmds
+
+
+def _launcher(cfg) -> list[str]:
+    return ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={cfg.study.jobs}"]
+
+
+def verdict_tune_commands(cfg, overrides: list[str], rate) -> list[list[str]]:
+    """Every CAS over its whole knob space on the held-out seeds at `rate`."""
+    vd = verdict_settings(cfg)
+    return [_run(c, _axes(g), vd["tune_seeds"], rate, f"{cfg.study.name}/tune",
+                 vd["tune_networks"], _launcher(cfg), child_overrides(overrides))
+            for c, g in vd["grids"].items()]
+
+
+def chosen_points(vd: dict, choices, rate) -> list[tuple[str, dict]]:
+    """(cas, setting) flown on the reported seeds at `rate`: every setting the rule chose
+    there for some budget (`choices`: budget.choose's rows, knob columns carried), then the
+    paper's settings; each distinct pair once."""
+    points = []
+    at = choices[(choices["rate"] == rate) & (choices["status"] == "chosen")] \
+        if len(choices) else choices
+    for _, r in at.iterrows():
+        points.append((r["cas"], {k: float(r[pareto.knob_name(k)]) for k in vd["grids"][r["cas"]]}))
+    points += [(c, {k: float(v) for k, v in s.items()})
+               for c, s in vd.get("paper_settings", {}).items()]
+    out = []
+    for p in points:
+        if p not in out:
+            out.append(p)
+    return out
+
+
+def verdict_report_commands(cfg, overrides: list[str], rate, points) -> list[list[str]]:
+    """The `points` at `rate` on the reported seeds, the corrected CAS with every network."""
+    vd = verdict_settings(cfg)
+    return [_run(cas, [f"{k}={_fmt(v)}" for k, v in setting.items()], vd["seeds"], rate,
+                 f"{cfg.study.name}/report", vd["networks"], _launcher(cfg),
+                 child_overrides(overrides)) for cas, setting in points]
+
+
+def _grid_points(grid: dict) -> int:
+    n = 1
+    for values in grid.values():
+        n *= len(values)
+    return n
+
+
+def verdict_plan(cfg, overrides: list[str]) -> dict:
+    """The verdict's size: tables, networks, airspace runs (the report's at most: its
+    settings are chosen during the run) and the estimated hours here
+    (`study.verdict.estimate`: measured seconds per run and per network on this machine)."""
+    vd = verdict_settings(cfg)
+    grids = vd["grids"]
+    tables = {t for g in grids.values() for t in _tables(g) if t is not None}
+    networks = {c: len(_tables(grids[c])) * len(vd["networks"]) for c in _corrected(grids)}
+    est = vd["estimate"]
+    runs = {"tune": 0, "report_at_most": 0}
+    commands, seconds = 0, sum(networks.values()) * float(est["network_s"])
+    per_rate = {}
+    for rate in vd["rates"]:
+        n_budgets = len(vd["budgets"]["route"][rate]) + len(vd["budgets"]["nmac"][rate])
+        tune = report = 0
+        for cas, grid in grids.items():
+            nets = len(vd["networks"]) if cas in networks else 1
+            tune_nets = len(vd["tune_networks"]) if cas in networks else 1
+            tune += _grid_points(grid) * len(vd["tune_seeds"]) * tune_nets
+            points = min(_grid_points(grid), n_budgets) + (cas in vd.get("paper_settings", {}))
+            report += points * len(vd["seeds"]) * nets
+            commands += 1 + points
+        runs["tune"] += tune
+        runs["report_at_most"] += report
+        by_rate = {float(k): float(v) for k, v in est["run_s"].items()}
+        require(float(rate) in by_rate, "study.verdict.estimate.run_s",
+                "needs a time per run for every rate", rate)
+        run_s = by_rate[float(rate)]
+        seconds += (tune + report) * run_s
+        per_rate[f"{rate:g}"] = {"tune": tune, "report_at_most": report,
+                                 "hours_at_most": round((tune + report) * run_s / 3600, 2)}
+    seconds += commands * float(est["command_s"])
+    return {"tables": len(tables), "networks": sum(networks.values()),
+            "networks_per_cas": networks, "tune_networks": len(vd["tune_networks"]),
+            "tune_seeds": len(vd["tune_seeds"]), "report_networks": len(vd["networks"]),
+            "report_seeds": len(vd["seeds"]), "runs": runs,
+            "total_runs_at_most": sum(runs.values()), "per_rate": per_rate,
+            "estimated_hours_at_most": round(seconds / 3600, 1)}
+
+
+def write_verdict_settings(cfg) -> Path:
+    """`<root>/verdict.json`: the run's grids, seeds, networks, budgets and paper settings."""
+    vd = verdict_settings(cfg)
+    out = Path(cfg.paths.multirun) / str(cfg.study.name) / "verdict.json"
+    with atomic_write(out) as tmp:
+        tmp.write_text(json.dumps({k: v for k, v in vd.items() if k != "budgets"}, indent=2))
+    return out
+
+
+def _check(commands: list[list[str]]) -> None:
+    """Validate the first cell of every `dac.run` command."""
+    jobs = []
+    for cmd in commands:
+        cell = []
+        for arg in cmd[3:]:
+            if "=" not in arg or arg.startswith(("hydra", "sweep_id")):
+                continue
+            key, value = arg.split("=", 1)
+            cell.append(f"{key}={value.split(',')[0]}")
+        jobs.append(cell)
+    check_jobs(jobs)
+
+
+def verdict_main(cfg, argv: list[str], want_plan: bool) -> dict:
+    vd = verdict_settings(cfg)
+    size = verdict_plan(cfg, argv)
+    print(json.dumps({"plan": size}, indent=1), flush=True)
+    if want_plan:
+        return size
+    _check([c for r in vd["rates"] for c in verdict_tune_commands(cfg, argv, r)])
+    entry.handle_signals()
+    root = write_verdict_settings(cfg).parent
+    carry = pareto.knob_columns(vd["grids"])
+    timings = {"train_s": round(run_stage("train", verdict_train_commands(cfg, argv),
+                                          int(cfg.study.jobs)), 1)}
+    for rate in vd["rates"]:
+        timings[f"tune_rate{rate:g}_s"] = round(run_stage(
+            f"tune rate {rate:g}", verdict_tune_commands(cfg, argv, rate), 1), 1)
+        rows = budget.load_rows(root, vd["grids"])
+        choices = budget.choose(rows[rows["rate"] == rate],
+                                {d: {rate: b[rate]} for d, b in vd["budgets"].items()}, carry)
+        points = chosen_points(vd, choices, rate)
+        timings[f"report_rate{rate:g}_s"] = round(run_stage(
+            f"report rate {rate:g}", verdict_report_commands(cfg, argv, rate, points), 1), 1)
+    t0 = time.perf_counter()
+    budget.report(root, Path(cfg.paths.figures) / str(cfg.study.name))
+    timings["analysis_s"] = round(time.perf_counter() - t0, 1)
+    out = root / "timings.json"
+    with atomic_write(out) as tmp:
+        tmp.write_text(json.dumps({"plan": size, **timings}, indent=2))
+    print(json.dumps(timings))
+    return timings
+
+
 def main(argv: list[str]) -> dict:
     want_plan = "--plan" in argv
     argv = entry.guard([a for a in argv if a != "--plan"], __doc__, "python -m dac.frontier")
     try:
         cfg = compose(argv)
+        if cfg.study.get("verdict") is not None:
+            return verdict_main(cfg, argv, want_plan)
         fr = settings(cfg)
         size = plan(cfg, argv)
         print(json.dumps({"plan": size}), flush=True)
