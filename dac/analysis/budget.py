@@ -161,7 +161,7 @@ def best_on_tune(group: pd.DataFrame, direction: str):
     held-out means: the lowest objective (ties: the lower limited axis, then the name)."""
     limit, objective = DIRECTIONS[direction]
     tune_col = {Y: "tune_nmac", X: "tune_route"}
-    ok = group[group["status"] == "chosen"]
+    ok = group[group["knob"].notna()]      # chosen on the held-out seeds, flown or not
     if ok.empty:
         return None
     return ok.sort_values([tune_col[objective], tune_col[limit], "cas"],
@@ -199,7 +199,7 @@ def compare(rows: pd.DataFrame, table: pd.DataFrame, alpha: float = 0.05) -> pd.
             table.loc[flown[objective].idxmin(), "lowest_on_report"] = True
         base = group[group["cas"] == best].iloc[0]
         if base["status"] != "chosen":
-            table.loc[group.index, "call"] = "best not flown on the reported seeds"
+            table.loc[flown.index, "call"] = "best not flown on the reported seeds"
             continue
         b = runs(base, objective)
         for i, r in flown.iterrows():
