@@ -307,7 +307,8 @@ def table_view(table: pd.DataFrame) -> pd.DataFrame:
 def plot(table: pd.DataFrame, figures, name: str = "verdict", paper_rows=None) -> None:
     """NMAC against the route budget, one panel per rate: per CAS its chosen settings' reported
     NMAC (a curve over the budgets with feasible settings) and its 95 % band; the paper's
-    points (dac.core.paper) as crosses at their route; log NMAC axis."""
+    points (dac.core.paper) as crosses at their route, the paper's settings as flown here
+    (`paper_rows`) as squares; log NMAC axis."""
     import matplotlib.pyplot as plt
     from matplotlib.ticker import FuncFormatter, NullFormatter
 
@@ -323,13 +324,16 @@ def plot(table: pd.DataFrame, figures, name: str = "verdict", paper_rows=None) -
     ref = paper.performance_wide()
     for ax, rate in zip(axes[0], rates, strict=True):
         at = t[t["rate"] == rate]
+        # a band's lower end below a third of the panel's lowest mean (an interval reaching
+        # 0 or below: few seeds) is drawn at that floor; the table holds the interval itself
+        floor = float(at[Y][at[Y] > 0].min()) / 3 if (at[Y] > 0).any() else 1e-3
         for cas in sorted(at["cas"].unique(), key=plotting.cas_sort_key):
             g = at[at["cas"] == cas].sort_values("budget")
             color = plotting.CAS_COLORS.get(cas, "0.4")
             ax.plot(g["budget"], g[Y], marker="o", color=color, lw=1.5,
                     label=plotting.cas_label(cas))
             band = g[g[f"{Y}_lo"].notna()]
-            ax.fill_between(band["budget"], band[f"{Y}_lo"].clip(lower=1e-3),
+            ax.fill_between(band["budget"], band[f"{Y}_lo"].clip(lower=floor),
                             band[f"{Y}_hi"], color=color, alpha=0.18, lw=0)
             p = ref[(ref["cas"] == cas) & (ref["rate"] == rate)]
             ax.plot(p[X], p[Y], "x", color=color, ms=9, mew=2)
