@@ -90,3 +90,12 @@ def test_bad_input_names_the_problem():
         stats.paired_difference(np.zeros((2, 3)), np.zeros(4))
     with pytest.raises(ValueError, match="finite"):
         stats.paired_difference([[1.0, np.nan]], [0.0, 0.0])
+
+
+def test_the_df_never_collapses_below_its_least_informed_term():
+    """Two networks that disagree wildly, seed by seed, against a table: the subtracted
+    residual nearly cancels the rest and Satterthwaite's df falls to 0.005 (an interval of
+    +-3e152); floored at the network term's df (1), the interval is t(0.975, 1) x s.e."""
+    c = stats.paired_difference([[0.0, 7.0, 7.0], [8.0, 1.0, 0.0]], [8.0, 0.0, 5.0])
+    assert c.df == pytest.approx(1.0) and c.diff == pytest.approx(-0.5)
+    assert c.hi - c.diff == pytest.approx(12.706 * c.se, rel=1e-3)

@@ -99,6 +99,10 @@ def paired_difference(a, b, level: float = 0.95) -> Comparison:
         var = sum(c * m for c, m, _ in terms)
     denom = sum((c * m) ** 2 / df for c, m, df in terms if df > 0)
     df = var ** 2 / denom if denom > 0 else float(s - 1)
+    # where the subtracted residual nearly cancels the rest, Satterthwaite's df collapses
+    # towards 0 (and the t quantile explodes); the estimate holds at least the information of
+    # its least informed positive term, so df is floored there
+    df = max(df, min(d for c, _, d in terms if c > 0 and d > 0))
     diff = float(a.mean() - b.mean())
     se = float(np.sqrt(max(var, 0.0)))
     q = float(sps.t.ppf(0.5 + level / 2, df))
