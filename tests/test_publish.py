@@ -85,7 +85,7 @@ def test_export_keeps_every_run_the_networks_and_a_manifest(exported):
     assert sorted(p.name for p in (exported / "networks").iterdir()) == sorted(
         f"{k}{s}" for k in ("net0", "net1") for s in publish.NETWORK_FILES)
     rows = pd.read_parquet(exported / "airspace.parquet")
-    assert "path" not in rows and rows["source"].str.startswith("airspace").all()
+    assert "path" not in rows and rows["source"].str.startswith("toy/airspace").all()
 
 
 def test_the_headline_table_has_each_cells_mean_and_the_paper_beside_it(exported):

@@ -19,9 +19,12 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-BLOCK = re.compile(r"(<!-- dac:table (?P<name>[\w./-]+) -->\n)(?P<body>.*?)(<!-- /dac:table -->)",
-                   re.S)
-LEGACY = re.compile(r"<!-- dac:legacy[^>]*-->.*?<!-- /dac:legacy -->", re.S)
+# markers stand on lines of their own (a marker quoted in prose or code is no marker)
+BLOCK = re.compile(r"^(<!-- dac:table (?P<name>[\w./-]+) -->\n)(?P<body>.*?)"
+                   r"^(<!-- /dac:table -->)$", re.S | re.M)
+LEGACY = re.compile(r"^<!-- dac:legacy[^>]*-->$.*?^<!-- /dac:legacy -->$", re.S | re.M)
+_OPEN = re.compile(r"^<!-- dac:table ", re.M)
+_CLOSE = re.compile(r"^<!-- /dac:table -->$", re.M)
 _FENCE = re.compile(r"^\s*(```|~~~)")
 # a number with a fractional part (12.07, 0.36 ± 0.03, 1.5x): what makes a table "numbers"
 _DECIMAL = re.compile(r"(?<![\w.])\d+\.\d+")
@@ -51,7 +54,7 @@ def render(text: str, generators: Mapping[str, Callable[[], str]]) -> str:
     if unknown:
         raise PageError(f"no generator for block(s) {', '.join(unknown)}; known: "
                         f"{', '.join(sorted(generators))}")
-    opened, closed = text.count("<!-- dac:table "), text.count("<!-- /dac:table -->")
+    opened, closed = len(_OPEN.findall(text)), len(_CLOSE.findall(text))
     if opened != closed or opened != len(block_names(text)):
         raise PageError(f"{opened} opening and {closed} closing dac:table markers, "
                         f"{len(block_names(text))} well-formed blocks")
