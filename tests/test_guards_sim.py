@@ -54,7 +54,8 @@ def test_mvp_sums_the_displacements_of_two_conflicts():
     conflict (zone 180 m, entered at 7.3 s and 6.5 s, look-ahead 10 s). Their displacements
     are (0, -14.55) and (0, +11.27) m/s; the sum (0, -3.28) turns the ownship by
     atan2(-3.28, 50) = -3.75 deg in the 1 s step, inside the 10 deg/s limit. Either
-    displacement alone would saturate the turn, one each way."""
+    displacement alone would saturate the turn, one each way. Checked on the numpy
+    reference (`decide`) and on the compiled kernel (`airspace_step`)."""
     cfg = compose(["cas=mvp", "sim=trajectories"])
     cas = make_cas(cfg)
     xy = np.array([[0.0, 0.0], [900.0, 60.0], [800.0, -100.0]])
@@ -71,6 +72,14 @@ def test_mvp_sums_the_displacements_of_two_conflicts():
     expect = np.arctan2(total[1], 50.0 + total[0]) / float(cfg.sim.dt)
     assert expect == pytest.approx(np.deg2rad(-3.75), abs=np.deg2rad(0.01))
     assert rate[0] == pytest.approx(expect, rel=1e-9)
+    # the compiled kernel the airspace flies (backend=numba: dac.cas.kernels_mvp.mvp_step via
+    # MVP.airspace_step), on the same three aircraft: the same summed turn
+    fast = make_cas(compose(["cas=mvp", "sim=trajectories", "backend=numba"]))
+    step = fast.airspace_step(xy, hdg, np.full(3, 50.0), float(cfg.sim.sensing_range),
+                              float(cfg.sim.nmac_radius), ids=np.arange(3), dest=dest)
+    assert step is not None
+    assert step.advisory[0] == adv[0]
+    assert step.turn_rate[0] == pytest.approx(expect, rel=1e-9)
     for one in dv:       # one conflict alone saturates at the largest advisory rate
         alone = np.arctan2(one[1], 50.0 + one[0]) / float(cfg.sim.dt)
         assert abs(alone) > cas.max_turn
