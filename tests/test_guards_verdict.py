@@ -190,3 +190,53 @@ def test_route_length_is_over_the_arrived_flights_with_others_still_airborne():
     assert row["flights_created"] == 3 and row["flights_arrived"] == 1
     assert sim.n == 2 and sorted(sim.ids.tolist()) == [1, 2]
     assert row["route_len_norm"] == pytest.approx((1900.0 + 150.0) / 2000.0, rel=1e-12)
+
+
+# ------------------------------------------- record: a step other than 1 s, the series ----
+
+
+def test_lock_duration_is_in_seconds_at_a_half_second_step():
+    """dt = 0.5 s: a pair both alerting and flying away (25 m farther each step) for 10
+    steps is one lock of 10 x 0.5 = 5 s (min_s 1 s = 2 steps)."""
+    cfg = compose(["sim=airspace", "sim.dt=0.5", "mdp.dt=0.5", "sim.locks.min_s=1.0",
+                   "sim.locks.gap_s=0"])
+    rec = Recorder(cfg.sim)
+    for t in range(10):
+        sim = SimpleNamespace(ids=np.arange(2), t=t, _next=2, nmac=SimpleNamespace(pair_steps=0))
+        before = np.full(2, 1000.0 + 25 * t)
+        rec.step(sim, np.full(2, MAINTAIN), np.array([1, 0]), before, before + 25.0, 150.0)
+    s = rec.summary()
+    assert s["locked_pairs"] == 1 and s["locked_mean_s"] == pytest.approx(5.0)
+
+
+@pytest.mark.parametrize("dt,every,ok", [(1.0, 1.5, False), (1.0, 0.5, False), (1.0, 2.0, True),
+                                         (0.5, 1.0, True), (0.5, 0.75, False)])
+def test_series_interval_must_be_a_whole_number_of_steps(dt, every, ok):
+    from dac.core.config import ConfigError
+    from dac.sim.record import validate
+
+    sim = compose(["sim=airspace", f"sim.timeseries.every_s={every}"]).sim
+    sim.dt = dt
+    if ok:
+        validate(sim)
+    else:
+        with pytest.raises(ConfigError, match="sim.timeseries.every_s"):
+            validate(sim)
+
+
+def test_series_counts_arrivals_inside_the_radius_and_an_empty_sky_as_nan():
+    """Step 0: two aircraft end 150 m (on the radius: not arrived, as the airspace removes
+    only those inside it) and 100 m from their destinations; step 1: nobody airborne."""
+    cfg = compose(["sim=airspace", "sim.timeseries.every_s=1"])
+    rec = Recorder(cfg.sim)
+    sim = SimpleNamespace(ids=np.arange(2), t=0, _next=2, nmac=SimpleNamespace(pair_steps=0))
+    rec.step(sim, np.full(2, COC), np.array([-1, -1]), np.array([200.0, 150.0]),
+             np.array([150.0, 100.0]), 150.0)
+    sim = SimpleNamespace(ids=np.empty(0, np.int64), t=1, _next=2,
+                          nmac=SimpleNamespace(pair_steps=0))
+    e = np.empty(0)
+    rec.step(sim, np.empty(0, np.int64), np.empty(0, np.int64), e, e, 150.0)
+    ts = rec.series()
+    assert ts["arrivals"].tolist() == [1, 1] and ts["airborne"].tolist() == [2, 0]
+    assert ts["mean_dest_dist_m"].iloc[0] == pytest.approx(175.0)
+    assert np.isnan(ts["mean_dest_dist_m"].iloc[1])
