@@ -240,3 +240,13 @@ def test_series_counts_arrivals_inside_the_radius_and_an_empty_sky_as_nan():
     assert ts["arrivals"].tolist() == [1, 1] and ts["airborne"].tolist() == [2, 0]
     assert ts["mean_dest_dist_m"].iloc[0] == pytest.approx(175.0)
     assert np.isnan(ts["mean_dest_dist_m"].iloc[1])
+
+
+def test_a_cas_without_a_table_or_network_has_empty_keys_for_them():
+    """The key columns hold "" (not None) where nothing is flown: stored keys compare and
+    hash as before (a None would move every No CAS, MVP and VICAS result key)."""
+    for cas, table, network in (("nocas", False, False), ("mvp", False, False),
+                                ("vicas_multi", True, False), ("corrected_closest", True, True)):
+        keys = results.result_keys(compose([f"cas={cas}"]))
+        assert all(isinstance(v, str) for v in keys.values()), keys
+        assert (keys["table_key"] != "") == table and (keys["network_key"] != "") == network
