@@ -213,20 +213,12 @@ def _cells(cmd: list[str]) -> int:
 
 def check(cfg, overrides: list[str]) -> None:
     """Validate one cell of every command of every rate before anything runs."""
-    jobs = []
+    commands = []
     for rate in settings(cfg)["rates"]:
         stages = [*rate_commands(cfg, overrides, rate).values(),
                   casim_commands(cfg, overrides, rate, None)]
-        for cmds in stages:
-            for cmd in cmds:
-                cell = []
-                for arg in cmd[3:]:
-                    if "=" not in arg or arg.startswith(("hydra", "sweep_id")):
-                        continue
-                    key, value = arg.split("=", 1)
-                    cell.append(f"{key}={value.split(',')[0]}")
-                jobs.append(cell)
-    check_jobs(jobs)
+        commands += [cmd for cmds in stages for cmd in cmds]
+    _check(commands)
 
 
 def tuned_weights(choice: dict, rate) -> dict:
