@@ -265,8 +265,9 @@ EXPECTED = {  # notebook -> figures it must write from the fixture
                           "reward_slices"],
     "08_frontiers": ["frontier"],
     "09_replay": [],    # needs a solved table and a network: skips on the fixture
+    "10_surveillance": [],   # the fixture has no surveillance rows: skips
 }
-MAY_SKIP = {"09_replay"}
+MAY_SKIP = {"09_replay", "10_surveillance"}
 TABLES = {"01_airspace": ["performance", "encounter_distribution"], "03_stress": ["severity"],
           "07_reward_weights": ["reward_grid", "reward_dominance", "reward_trials"],
           "08_frontiers": ["frontier", "frontier_dominance", "frontier_tuned",
