@@ -200,3 +200,27 @@ def test_the_reproduce_plan_lists_every_stage_and_defers_what_needs_an_export(tm
     cmd = next(c for s in all_stages for c in s["commands"] if "chosen_w_c.corrected_closest"
                in c)
     assert "cas.w_c=0.05" in reproduce.command_argv(cmd, tmp_path, [])
+
+
+def test_a_committed_corrected_cell_flown_again_with_its_committed_network_gives_its_row(
+        tmp_path):
+    """The smoke study's first CorrectedClosest airspace row of our mode: its committed
+    network restored into an empty cache, the cell composed from the row's own overrides and
+    flown in process gives the committed metrics exactly (nothing is trained)."""
+    from dac.analysis.results import result_keys
+    from dac.core.config import compose
+    from dac.correction.policy import flown_train_cfg, network_is_cached
+    from dac.sim import run_experiment
+
+    rows = pd.read_parquet(tables.experiment_dir("smoke") / "airspace.parquet")
+    row = rows[(rows["cas"] == "corrected_closest") & ~rows["casim_shared_sensor"]].iloc[0]
+    publish.restore("smoke", tmp_path / "artifacts")
+    tokens = [t for t in row["overrides"].split() if not t.startswith("hydra")]
+    cfg = compose([*tokens, f"paths.outputs={tmp_path}",
+                   f"paths.artifacts={tmp_path / 'artifacts'}"])
+    assert result_keys(cfg)["result_key"] == row["result_key"]
+    assert network_is_cached(flown_train_cfg(cfg)), "no committed network of the cell's key"
+    again = run_experiment(cfg).iloc[0]
+    for col in ("nmac_paper", "nmac_events_per_fh", "route_len_norm", "alert_frac",
+                "flights_created", "flights_arrived", "mean_airborne", "locked_pairs"):
+        assert again[col] == row[col], col
