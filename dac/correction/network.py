@@ -7,6 +7,7 @@ with Q_lo the max-min fusion of the pairwise Q rows over the intruders in the ne
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -47,6 +48,24 @@ class CorrectionNet(nn.Module):
         adv = F.linear(z, self.advantage.weight, self.advantage.bias)
         return F.linear(z, self.value.weight, self.value.bias) + adv - adv.mean(dim=-1,
                                                                               keepdim=True)
+
+
+    def export_arrays(self) -> tuple:
+        """The weights as float32 numpy arrays for `dac.correction.kernels.mlp_forward`
+        (copied: later training does not change them): (trunk weights transposed (in, out),
+        trunk biases, head weight transposed, head bias, dueling), the dueling head as one
+        matrix of the value column then the advantages."""
+        def arr(t):
+            return np.ascontiguousarray(t.detach().cpu().numpy(), dtype=np.float32).copy()
+
+        weights = tuple(arr(layer.weight.T) for layer in self._linears)
+        biases = tuple(arr(layer.bias) for layer in self._linears)
+        if self.dueling:
+            head_w = arr(torch.cat([self.value.weight, self.advantage.weight]).T)
+            head_b = arr(torch.cat([self.value.bias, self.advantage.bias]))
+        else:
+            head_w, head_b = arr(self.head.weight.T), arr(self.head.bias)
+        return weights, biases, head_w, head_b, bool(self.dueling)
 
 
 # what the network is trained on (correction.target): the weighted sum

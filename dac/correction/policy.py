@@ -38,6 +38,12 @@ _KEY_DEFAULTS = {"target": "weighted"}
 _DQN_KEY_DEFAULTS = {"chooser": "joint"}
 # the value of cas.w_c that flies the network's stored training weight (correction.w_c)
 TRAINING_WC = "training"
+# the corrected CAS's network forward (cas.forward): torch (the network module; the default,
+# which an absent key means) | numba (dac.correction.kernels.mlp_forward)
+FORWARDS = ("torch", "numba")
+# a flight `airspace_step` saw at the previous step moved one step's flight (speed x dt) to
+# this relative rounding (about 1e-14 at 10 km): a new run's flight under a reused id does not
+TRACK_TOLERANCE = 1e-9
 
 
 def network_key(cfg) -> dict:
@@ -165,14 +171,37 @@ class CorrectedCAS:
     """VICASMulti plus the deep correction; `advise(obs)` follows the `dac.cas.base` interface.
 
     dest_scale "fixed": the destination inputs are divided by the encoder's scale (10 km);
-    "route": by each flight's nominal route length `obs.route_len` (m), as CASIM does."""
+    "route": by each flight's nominal route length `obs.route_len` (m), as CASIM does.
+
+    backend "numpy": the reference (`corrected_values`: the numpy encoding, the table's
+    lookups, the network). "numba": the compiled kernels of `dac.correction.kernels` for the
+    slots, the input and Q_lo (the same values bit for bit, up to which of two intruders at
+    exactly the same range fills a slot), and in the airspace its whole step without pair
+    arrays (`airspace_step`). forward "torch": the network's own forward; "numba": the
+    compiled float32 forward (`kernels.mlp_forward`: torch's values to about 1e-7 relative,
+    not bit for bit, so an advisory can differ where two corrected values are that close).
+    """
 
     Q_LO = ("slots", "all")
 
     def __init__(self, name: str, table, encoder: Encoder, net: CorrectionNet, w_c: float,
                  device: str = "cpu", coc_when_clear: bool = True, q_lo: str = "slots",
-                 dest_scale: str = "fixed"):
+                 dest_scale: str = "fixed", backend: str = "numpy", forward: str = "torch",
+                 dt: float | None = None):
         require(q_lo in self.Q_LO, "cas.q_lo", f"must be one of {', '.join(self.Q_LO)}", q_lo)
+        require(backend in ("numba", "numpy"), "backend", "must be numba or numpy", backend)
+        require(forward in FORWARDS, "cas.forward", f"must be one of {', '.join(FORWARDS)}",
+                forward)
+        # numba (the compiled kernels, dac.correction.kernels) needs a solved QTable on the
+        # numba backend; anything else (a test's stand-in table) flies the numpy reference
+        self.backend = backend if getattr(table, "backend", None) == "numba" and hasattr(
+            table, "grid") else "numpy"
+        self.forward = forward
+        # the airspace step's length (s): `airspace_step` tells a flight it saw at the
+        # previous step (moved one step's flight) from a new one; None: no airspace_step
+        self.dt = None if dt is None else float(dt)
+        self._weights = net.export_arrays() if forward == "numba" else None
+        self.reset()
         require(dest_scale in DEST_SCALES, "sim.casim.dest_scale",
                 f"must be one of {', '.join(DEST_SCALES)}", dest_scale)
         self.dest_scale = dest_scale
@@ -184,6 +213,13 @@ class CorrectedCAS:
         self.w_c = float(w_c)
         self.device = torch.device(device)
         self.coc_when_clear = coc_when_clear
+        # the airspace's StageTimer (dac.sim.airspace), to mark this CAS's own stages within
+        # the step's "decide" (benchmarks/speed/profile_corrected.py); None: off
+        self.timer = None
+
+    def _mark(self, stage: str) -> None:
+        if self.timer is not None:
+            self.timer.mark(stage)
 
     def corrected_values(self, pair_states, owner, n_own, dest_features, route_len=None
                          ) -> tuple[np.ndarray, np.ndarray]:
@@ -191,35 +227,150 @@ class CorrectedCAS:
 
         route_len (n_own,) m: each flight's nominal route length (used under dest_scale
         "route")."""
-        scale = None
+        scale = self._dest_scale(n_own, route_len) if self.dest_scale == "route" else None
+        x, slots, present = self.encoder.encode(pair_states, owner, n_own, dest_features,
+                                                scale)
+        self._mark("encoding (slots + scaling)")
+        if self.q_lo == "slots":
+            q_lo = slot_q_lo(self.table, slots, present)
+        else:
+            q_lo = all_q_lo(self.table, pair_states, owner, n_own, self.encoder.sensing_range)
+        self._mark("Q_lo")
+        return self._corrected(x, q_lo, n_own), present.any(axis=1)
+
+    def _corrected(self, x, q_lo, n_own) -> np.ndarray:
+        """(1 - w_c) Q_lo + w_c delta(x), or Q_lo alone at w_c = 0."""
+        if not (self.w_c > 0.0 and n_own):
+            return q_lo
+        if self.forward == "numba":
+            from dac.correction.kernels import mlp_forward
+
+            delta = mlp_forward(x, *self._weights).astype(np.float64)
+            self._mark("network forward (numba)")
+        else:
+            with torch.no_grad():
+                delta = self.net(torch.as_tensor(x, device=self.device)).double().cpu().numpy()
+            self._mark("network forward (torch)")
+        return (1.0 - self.w_c) * q_lo + self.w_c * delta
+
+    def _advisories(self, q, sensed) -> np.ndarray:
+        adv = np.argmax(q, axis=1).astype(np.int64)
+        if self.coc_when_clear:
+            adv[~sensed] = COC
+        self._mark("corrected sum + argmax")
+        return adv
+
+    def _dest_scale(self, n, route_len) -> np.ndarray:
+        """(n,) what the destination distances are divided by (`Encoder.encode`)."""
         if self.dest_scale == "route":
             if route_len is None:
                 raise ConfigError("sim.casim.dest_scale=route needs each flight's nominal route "
                                   "length, which only the airspace simulator has; valid "
                                   f"here: fixed (choices: {', '.join(DEST_SCALES)})")
-            scale = route_len
-        x, slots, present = self.encoder.encode(pair_states, owner, n_own, dest_features,
-                                                scale)
-        if self.q_lo == "slots":
-            q_lo = slot_q_lo(self.table, slots, present)
-        else:
-            q_lo = all_q_lo(self.table, pair_states, owner, n_own, self.encoder.sensing_range)
-        if self.w_c > 0.0 and n_own:
-            with torch.no_grad():
-                delta = self.net(torch.as_tensor(x, device=self.device)).double().cpu().numpy()
-            q = (1.0 - self.w_c) * q_lo + self.w_c * delta
-        else:
-            q = q_lo
-        return q, present.any(axis=1)
+            return np.ascontiguousarray(route_len, dtype=np.float64)
+        return np.full(n, self.encoder.dest_scale)
+
+    def _table_args(self, speed) -> tuple:
+        """The table arrays the kernels interpolate: the (rho, theta, psi) sub-table of the
+        speeds' nodes where every aircraft flies one node speed (as `QTable.q_values`
+        takes it; the same rows bit for bit either way), else the whole table."""
+        table = self.table
+        speed = np.asarray(speed, dtype=np.float64)
+        probe = np.zeros((1 if speed.size and (speed == speed[0]).all() else 0, 5))
+        probe[:, 3:] = speed[:1, None]
+        sub = table._speed_slice(probe)
+        grid, q = sub if sub is not None else (table.grid, table.q)
+        return (q, *table._axes(grid), float(table.grid.rho_max),
+                np.asarray(table.q_terminal, dtype=np.float64))
+
+    def compiled_values(self, states, starts, dest_features, speed, route_len=None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """What `corrected_values` gives, from the compiled kernels: the pairs of ownship i
+        are rows starts[i]:starts[i + 1] of `states` (m, 5); speed (n,) m/s."""
+        from dac.correction.kernels import encode_q_lo
+
+        enc = self.encoder
+        n = starts.shape[0] - 1
+        scale = np.array([enc.rho_scale, enc.angle_scale, enc.angle_scale, enc.speed_scale,
+                          enc.speed_scale])
+        x, q_lo, sensed = encode_q_lo(
+            np.ascontiguousarray(states, dtype=np.float64).reshape(-1, 5),
+            np.ascontiguousarray(starts, dtype=np.int64),
+            np.ascontiguousarray(dest_features, dtype=np.float64).reshape(n, 3),
+            self._dest_scale(n, route_len), float(enc.sensing_range), enc.scheme == "closest",
+            self.q_lo == "all", scale, *self._table_args(speed))
+        self._mark("encoding + Q_lo (numba)")
+        return self._corrected(x, q_lo, n), sensed
 
     def advise(self, obs) -> np.ndarray:
+        self._mark("decide")   # the boundary of this CAS's own stages
         dest = destination_features(obs.xy, obs.heading, obs.dest, obs.prev_dist)
-        q, sensed = self.corrected_values(obs.states, obs.own, obs.n, dest,
-                                          getattr(obs, "route_len", None))
-        adv = np.argmax(q, axis=1).astype(np.int64)
-        if self.coc_when_clear:
-            adv[~sensed] = COC
-        return adv
+        self._mark("destination features")
+        route_len = getattr(obs, "route_len", None)
+        if self.backend == "numba":
+            starts = np.append(obs.starts, obs.own.shape[0]).astype(np.int64)
+            q, sensed = self.compiled_values(obs.states, starts, dest, obs.speed, route_len)
+        else:
+            q, sensed = self.corrected_values(obs.states, obs.own, obs.n, dest, route_len)
+        return self._advisories(q, sensed)
+
+    # -- the airspace's whole step ---------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the flights seen (`airspace_step`'s memory)."""
+        self._seen_ids = np.empty(0, dtype=np.int64)
+        self._seen = np.empty((0, 5))    # x, y, distance to destination, route length, step
+
+    def _track(self, ids, xy, speed, dist_now) -> tuple[np.ndarray, np.ndarray]:
+        """(previous distance to destination, nominal route length) of each flight, m, as
+        the airspace keeps them: a flight seen at the previous step that moved one step's
+        flight since (to TRACK_TOLERANCE) has the distance seen then and the route length
+        seen first; any other has just taken off (it is at its origin), so both are its
+        distance now. Remembers this step's."""
+        seen_ids, seen = self._seen_ids, self._seen
+        prev, route = dist_now.copy(), dist_now.copy()
+        if seen_ids.size and ids.size:
+            pos = np.minimum(np.searchsorted(seen_ids, ids), seen_ids.size - 1)
+            old = seen[pos]
+            moved = np.hypot(xy[:, 0] - old[:, 0], xy[:, 1] - old[:, 1])
+            same = (seen_ids[pos] == ids) & (np.abs(moved - old[:, 4])
+                                              <= TRACK_TOLERANCE * old[:, 4])
+            prev[same], route[same] = old[same, 2], old[same, 3]
+        order = np.argsort(ids, kind="stable") if ids.size > 1 and not (
+            ids[1:] > ids[:-1]).all() else slice(None)
+        self._seen_ids = np.asarray(ids, dtype=np.int64)[order]
+        self._seen = np.column_stack([xy, dist_now, route, speed * self.dt])[order]
+        return prev, route
+
+    def airspace_step(self, xy, heading, speed, sensing_range: float, nmac_radius: float,
+                      ids=None, dest=None):
+        """`dac.cas.base.OneStep` (counts, close pairs, advisory, nearest intruder) of a whole
+        airspace step in the compiled kernels (`dac.correction.kernels`, no k-d tree, no
+        sort): the advisories `advise` gives the airspace's observations, with the previous
+        distances and route lengths tracked by id (`_track`). None on the numpy backend, or
+        without `dt` (then the simulator senses, observes and calls `advise`)."""
+        if self.backend != "numba" or self.dt is None or ids is None or dest is None:
+            return None
+        from dac.cas.base import OneStep
+        from dac.correction.kernels import pair_rows, sensed_pairs
+
+        xy = np.ascontiguousarray(xy, dtype=np.float64)
+        heading = np.ascontiguousarray(heading, dtype=np.float64)
+        speed = np.ascontiguousarray(speed, dtype=np.float64)
+        dest = np.asarray(dest, dtype=np.float64)
+        ids = np.asarray(ids, dtype=np.int64)
+        self._mark("decide")
+        starts, intr, dx, dy, close, nearest = sensed_pairs(xy, float(sensing_range),
+                                                            float(nmac_radius))
+        self._mark("sensing (numba)")
+        # numpy's arctan2, as `traffic.observe` takes it (its SIMD loop is not libm's)
+        states = pair_rows(starts, intr, dx, dy, np.arctan2(dy, dx), heading, speed)
+        self._mark("pair states (numba)")
+        dist_now = np.hypot(*(dest - xy).T)     # as the airspace's Observations.dest_dist
+        prev, route = self._track(ids, xy, speed, dist_now)
+        dest_f = destination_features(xy, heading, dest, prev)
+        self._mark("destination features")
+        q, sensed = self.compiled_values(states, starts, dest_f, speed, route)
+        return OneStep(np.diff(starts), close, self._advisories(q, sensed), nearest)
 
 
 def flown_train_cfg(cfg):
@@ -261,7 +412,7 @@ def flown_w_c(cfg, path=None) -> float:
 
 def corrected_cas(cfg) -> CorrectedCAS:
     """Factory for `cas=corrected_sector` / `cas=corrected_closest` (the dac.cas.base registry)."""
-    from dac.table.vi import table_from_config
+    from dac.table.vi import check_backend, table_from_config
 
     cas = cfg.cas
     if str(cas.encoding) != str(cfg.correction.encoding):
@@ -277,7 +428,10 @@ def corrected_cas(cfg) -> CorrectedCAS:
     net, path, _ = load_or_train(train_cfg, table, progress=bool(cfg.get("sim", {}).get(
         "progress", True)), allow_train=bool(cas.get("train_if_missing", True)))
     dest_scale = str(cfg.get("sim", {}).get("casim", {}).get("dest_scale", "fixed"))
+    sim = cfg.get("sim", {})
     return CorrectedCAS(str(cas.name), table, Encoder.from_config(cfg.correction), net,
                         flown_w_c(cfg, path), str(cfg.device),
                         bool(cas.get("coc_when_clear", True)), str(cas.get("q_lo", "slots")),
-                        dest_scale)
+                        dest_scale, check_backend(str(cfg.get("backend", "numba"))),
+                        str(cas.get("forward", "torch")),
+                        float(sim["dt"]) if "dt" in sim else None)

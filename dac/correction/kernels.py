@@ -1,0 +1,289 @@
+"""Compiled kernels of the corrected CAS's airspace step (sense, encode, Q_lo, forward).
+
+The reference (`CorrectedCAS` on `backend=numpy`, and its numpy encoding `dac.cas.encoding`)
+is: the k-d tree's sensed pairs, `traffic.observe`'s pairwise states, `Encoder.encode`'s slot
+selection and scaling, `slot_q_lo` (or `all_q_lo`) over the table's lookups, the torch
+network and an argmax. Here:
+
+- `sensed_pairs` lists every aircraft's sensed intruders from the cell grid of
+  `dac.table.kernels_airspace` (no k-d tree, no sort): the offsets (dx, dy) = intruder minus
+  ownship, each ownship's rows contiguous; also the counts, the NMAC pairs and the nearest
+  intruder the step's metrics and recorder take;
+- `pair_rows` forms their states as `kernels.pair_states` + `pair_theta` do (rho by libm's
+  hypot, psi and theta wrapped by `wrap_2pi_diff`), theta from the bearings np.arctan2 gave
+  (numpy's, as `geometry.relative_state` takes them: its SIMD atan2 is not libm's);
+- `encode_q_lo` selects the slots, scales them into the float32 network input and fuses the
+  slots' (or every sensed intruder's) Q rows by the min, with `kernels.corners` and
+  `corner_row`: the arithmetic of `kernels.q_rows`, so the same rows bit for bit;
+- `mlp_forward` is the network's forward in float32 loops (weights copied out of the torch
+  module once), an alternative to torch's (`cas.forward`): the same function, not the same
+  rounding (torch's sgemm sums in another order), so its values differ from torch's in the
+  last bits (about 1e-7 relative) and an advisory can differ where two corrected action
+  values are that close.
+
+Per ownship, the slots, Q_lo and the input are those of the reference bit for bit, up to the
+order of the intruders within an ownship, which decides only between intruders at exactly
+the same range (tests/test_correction_kernels.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from dac.table.kernels import MAX_CORNERS, corner_row, corners, wrap_2pi_diff
+from dac.table.kernels_airspace import (
+    SCAN_CELLS,
+    _close_pairs,
+    cell_grid,
+    cell_positions,
+    scan_candidates,
+)
+
+N_SLOTS = 4
+SLOT_DIM = 5
+N_ACT = 6
+HALF_PI = np.pi / 2
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def sensed_pairs(xy, sensing_range, nmac_radius):
+    """Every aircraft's sensed intruders (range <= sensing_range, as `traffic.sense_pairs`).
+
+    Returns (starts (n + 1,), intruder (m,), dx (m,), dy (m,), close (k, 2), nearest (n,)):
+    the intruders of ownship i are rows starts[i]:starts[i + 1], in the order the cell scan
+    finds them, with their offsets intruder minus ownship (m); close: the pairs i < j closer
+    than nmac_radius, by i then j; nearest: each ownship's nearest sensed intruder by
+    hypot range (-1 for none; on an exact tie, the first found)."""
+    n = xy.shape[0]
+    starts = np.zeros(n + 1, dtype=np.int64)
+    nearest = np.full(n, -1, dtype=np.int64)
+    n_close = np.zeros(n, dtype=np.int64)
+    if n == 0:
+        return (starts, np.empty(0, dtype=np.int64), np.empty(0), np.empty(0),
+                np.empty((0, 2), dtype=np.int64), nearest)
+    ncx, ncy, size, x0, y0, start, members = cell_grid(xy, sensing_range / SCAN_CELLS)
+    reach = int(math.ceil(sensing_range / size))
+    cell_x, cell_y = cell_positions(xy, members)
+    far = sensing_range * sensing_range * (1.0 + 1e-9)
+    inner = sensing_range * sensing_range * (1.0 - 1e-9)
+    nmac_lo = nmac_radius * nmac_radius * (1.0 - 1e-9)
+    nmac_hi = nmac_radius * nmac_radius * (1.0 + 1e-9)
+    cand_t = np.empty(n, dtype=np.int64)
+    cand_d2 = np.empty(n)
+    cand_dx = np.empty(n)
+    cand_dy = np.empty(n)
+    cap = 8 * n + 16
+    intr = np.empty(cap, dtype=np.int64)
+    out_dx = np.empty(cap)
+    out_dy = np.empty(cap)
+    rows = 0
+    for i in range(n):
+        xi, yi = xy[i, 0], xy[i, 1]
+        cx = min(int((xi - x0) / size), ncx - 1)
+        cy = min(int((yi - y0) / size), ncy - 1)
+        m = scan_candidates(xi, yi, cx, cy, reach, ncx, ncy, size, x0, y0, far, start, cell_x,
+                            cell_y, cand_t, cand_dx, cand_dy, cand_d2)
+        if rows + m > cap:
+            while rows + m > cap:
+                cap *= 2
+            intr2 = np.empty(cap, dtype=np.int64)
+            dx2 = np.empty(cap)
+            dy2 = np.empty(cap)
+            intr2[:rows] = intr[:rows]
+            dx2[:rows] = out_dx[:rows]
+            dy2[:rows] = out_dy[:rows]
+            intr, out_dx, out_dy = intr2, dx2, dy2
+        near = math.inf
+        first = rows
+        nc = 0
+        for p in range(m):
+            j = members[cand_t[p]]
+            if j == i:
+                continue
+            d2, dx, dy = cand_d2[p], cand_dx[p], cand_dy[p]
+            if d2 > inner and math.hypot(dx, dy) > sensing_range:
+                continue
+            if d2 < nmac_hi and j > i and (d2 < nmac_lo or math.hypot(dx, dy) < nmac_radius):
+                nc += 1
+            near = min(near, d2)
+            intr[rows] = j
+            out_dx[rows] = dx
+            out_dy[rows] = dy
+            rows += 1
+        starts[i + 1] = rows
+        n_close[i] = nc
+        if rows > first:
+            best = math.inf
+            for r in range(first, rows):
+                if out_dx[r] * out_dx[r] + out_dy[r] * out_dy[r] <= near * (1.0 + 1e-12):
+                    rho = math.hypot(out_dx[r], out_dy[r])
+                    if rho < best:
+                        nearest[i], best = intr[r], rho
+    close = _close_pairs(xy, n_close, nmac_radius, ncx, ncy, size, x0, y0, start, members,
+                         cell_x, cell_y)
+    return starts, intr[:rows].copy(), out_dx[:rows].copy(), out_dy[:rows].copy(), close, nearest
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def pair_rows(starts, intr, dx, dy, bearing, heading, speed):
+    """The pairwise states (m, 5) [rho, theta, psi, v_own, v_int] of `sensed_pairs`' rows, as
+    `kernels.pair_states` + `pair_theta` form them (bearing: np.arctan2(dy, dx))."""
+    m = intr.shape[0]
+    states = np.empty((m, 5))
+    for i in range(starts.shape[0] - 1):
+        for r in range(starts[i], starts[i + 1]):
+            j = intr[r]
+            states[r, 0] = math.hypot(dx[r], dy[r])
+            states[r, 1] = wrap_2pi_diff(bearing[r] - heading[i])
+            states[r, 2] = wrap_2pi_diff(heading[j] - heading[i])
+            states[r, 3] = speed[i]
+            states[r, 4] = speed[j]
+    return states
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def encode_q_lo(states, starts, dest, dest_scale, sensing_range, closest, all_q, scale, q, lo,
+                hi, sp, nn, per, strides, rho_max, q_term):
+    """Network input (n, 23) float32, Q_lo (n, 6) and whether any slot is filled (n,).
+
+    The rows of ownship i are states[starts[i]:starts[i + 1]] (any order; those beyond
+    `sensing_range` are skipped). closest: the 4 nearest, nearest first (else sector: the
+    nearest whose theta lies in each quarter, `encoding.select_slots`); a tie of ranges goes
+    to the earlier row. scale (5,): the slot scales; dest (n, 3) the destination features
+    (`encoding.destination_features`), its distances divided by dest_scale (n,). Q_lo: the
+    min over the filled slots (all_q: over every sensed intruder) of their Q rows, `q_term`
+    where there is none; rows beyond rho_max are `q_term` (`kernels.q_rows`)."""
+    n = starts.shape[0] - 1
+    x = np.zeros((n, N_SLOTS * SLOT_DIM + 3), dtype=np.float32)
+    q_lo = np.empty((n, N_ACT))
+    sensed = np.zeros(n, dtype=np.bool_)
+    idx = np.empty(MAX_CORNERS, dtype=np.int64)
+    w = np.empty(MAX_CORNERS)
+    pick = np.empty(N_SLOTS, dtype=np.int64)
+    for i in range(n):
+        for k in range(N_SLOTS):
+            pick[k] = -1
+        s0, s1 = starts[i], starts[i + 1]
+        if closest:
+            # the 4 nearest by selection, each the first of the least range left
+            for k in range(N_SLOTS):
+                best, br = -1, math.inf
+                for r in range(s0, s1):
+                    rho = states[r, 0]
+                    if rho > sensing_range or rho >= br:
+                        continue
+                    taken = False
+                    for kk in range(k):
+                        if pick[kk] == r:
+                            taken = True
+                    if not taken:
+                        best, br = r, rho
+                pick[k] = best
+        else:
+            for r in range(s0, s1):
+                rho = states[r, 0]
+                if rho > sensing_range:
+                    continue
+                g = min(int(states[r, 1] // HALF_PI), N_SLOTS - 1)
+                if pick[g] < 0 or rho < states[pick[g], 0]:
+                    pick[g] = r
+        f0 = f1 = f2 = f3 = f4 = f5 = math.inf
+        any_slot = False
+        for k in range(N_SLOTS):
+            r = pick[k]
+            if r < 0:
+                continue
+            any_slot = True
+            for c in range(SLOT_DIM):
+                x[i, k * SLOT_DIM + c] = states[r, c] / scale[c]
+            if not all_q:
+                a0, a1, a2, a3, a4, a5 = _row(states, r, q, lo, hi, sp, nn, per, strides,
+                                              rho_max, q_term, idx, w)
+                f0, f1, f2 = min(f0, a0), min(f1, a1), min(f2, a2)
+                f3, f4, f5 = min(f3, a3), min(f4, a4), min(f5, a5)
+        if all_q:
+            for r in range(s0, s1):
+                if states[r, 0] > sensing_range:
+                    continue
+                a0, a1, a2, a3, a4, a5 = _row(states, r, q, lo, hi, sp, nn, per, strides,
+                                              rho_max, q_term, idx, w)
+                f0, f1, f2 = min(f0, a0), min(f1, a1), min(f2, a2)
+                f3, f4, f5 = min(f3, a3), min(f4, a4), min(f5, a5)
+        if not any_slot:
+            f0, f1, f2, f3, f4, f5 = q_term[0], q_term[1], q_term[2], q_term[3], q_term[4], \
+                q_term[5]
+        sensed[i] = any_slot
+        q_lo[i, 0], q_lo[i, 1], q_lo[i, 2] = f0, f1, f2
+        q_lo[i, 3], q_lo[i, 4], q_lo[i, 5] = f3, f4, f5
+        x[i, N_SLOTS * SLOT_DIM] = dest[i, 0] / np.pi
+        x[i, N_SLOTS * SLOT_DIM + 1] = dest[i, 1] / dest_scale[i]
+        x[i, N_SLOTS * SLOT_DIM + 2] = dest[i, 2] / dest_scale[i]
+    return x, q_lo, sensed
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _row(states, r, q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w):
+    """The Q row of state r as six scalars (`kernels.q_rows`' arithmetic)."""
+    if states[r, 0] > rho_max:
+        return q_term[0], q_term[1], q_term[2], q_term[3], q_term[4], q_term[5]
+    k = corners(states[r], lo, hi, sp, nn, per, strides, idx, w)
+    return corner_row(q, idx, w, k)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def mlp_forward(x, weights, biases, head_w, head_b, dueling):
+    """The correction network's output (n, 6) float32 at inputs x (n, d) float32.
+
+    weights / biases: the trunk's layers (W transposed, (in, out), and (out,)), ReLU after
+    each; head_w (width, 7) and head_b (7,): the value column 0 then the 6 advantages
+    (dueling: value + advantage - mean advantage), or (width, 6) / (6,) for a plain head."""
+    n = x.shape[0]
+    width = 0
+    for wt in weights:
+        width = max(width, wt.shape[1])
+    width = max(width, x.shape[1])
+    out = np.empty((n, N_ACT), dtype=np.float32)
+    z = np.empty(width, dtype=np.float32)
+    y = np.empty(width, dtype=np.float32)
+    h = np.empty(head_w.shape[1], dtype=np.float32)
+    for i in range(n):
+        d = x.shape[1]
+        for k in range(d):
+            z[k] = x[i, k]
+        for layer in range(len(weights)):
+            wt = weights[layer]
+            b = biases[layer]
+            m = wt.shape[1]
+            for j in range(m):
+                y[j] = 0.0
+            for k in range(d):
+                zk = z[k]
+                for j in range(m):
+                    y[j] += wt[k, j] * zk
+            for j in range(m):
+                v = y[j] + b[j]
+                z[j] = v if v > 0.0 else np.float32(0.0)
+            d = m
+        mh = head_w.shape[1]
+        for j in range(mh):
+            h[j] = 0.0
+        for k in range(d):
+            zk = z[k]
+            for j in range(mh):
+                h[j] += head_w[k, j] * zk
+        for j in range(mh):
+            h[j] += head_b[j]
+        if dueling:
+            mean = np.float32(0.0)
+            for a in range(N_ACT):
+                mean += h[1 + a]
+            mean = mean / np.float32(N_ACT)
+            for a in range(N_ACT):
+                out[i, a] = h[0] + h[1 + a] - mean
+        else:
+            for a in range(N_ACT):
+                out[i, a] = h[a]
+    return out
