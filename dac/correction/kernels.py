@@ -14,12 +14,13 @@ network and an argmax. Here:
   (numpy's, as `geometry.relative_state` takes them: its SIMD atan2 is not libm's);
 - `encode_q_lo` selects the slots, scales them into the float32 network input and fuses the
   slots' (or every sensed intruder's) Q rows by the min, with `kernels.corners` and
-  `corner_row`: the arithmetic of `kernels.q_rows`, so the same rows bit for bit;
-- `mlp_forward` is the network's forward in float32 loops (weights copied out of the torch
-  module once), an alternative to torch's (`cas.forward`): the same function, not the same
-  rounding (torch's sgemm sums in another order), so its values differ from torch's in the
-  last bits (about 1e-7 relative) and an advisory can differ where two corrected action
-  values are that close.
+  `corner_row` (on a (rho, theta, psi) sub-table `kernels_airspace._interp3`, the same
+  arithmetic unrolled): that of `kernels.q_rows`, so the same rows bit for bit;
+- `mlp_forward` is the network's forward in float32, one sgemm per layer (weights copied
+  out of the torch module once), an alternative to torch's (`cas.forward`): the same
+  function, not the same rounding (the bias is added after the sum, the sums run in BLAS's
+  order), so its values differ from torch's in the last bits (about 1e-7 relative) and an
+  advisory can differ where two corrected action values are that close.
 
 Per ownship, the slots, Q_lo and the input are those of the reference bit for bit, up to the
 order of the intruders within an ownship, which decides only between intruders at exactly
@@ -37,6 +38,7 @@ from dac.table.kernels import MAX_CORNERS, corner_row, corners, wrap_2pi_diff
 from dac.table.kernels_airspace import (
     SCAN_CELLS,
     _close_pairs,
+    _interp3,
     cell_grid,
     cell_positions,
     scan_candidates,
@@ -229,6 +231,9 @@ def _row(states, r, q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w):
     """The Q row of state r as six scalars (`kernels.q_rows`' arithmetic)."""
     if states[r, 0] > rho_max:
         return q_term[0], q_term[1], q_term[2], q_term[3], q_term[4], q_term[5]
+    if lo.shape[0] == 3:   # the (rho, theta, psi) sub-table: the unrolled 8 corners
+        return _interp3(q, states[r, 0], states[r, 1], states[r, 2], lo, hi, sp, nn, per,
+                        strides)
     k = corners(states[r], lo, hi, sp, nn, per, strides, idx, w)
     return corner_row(q, idx, w, k)
 
@@ -239,51 +244,30 @@ def mlp_forward(x, weights, biases, head_w, head_b, dueling):
 
     weights / biases: the trunk's layers (W transposed, (in, out), and (out,)), ReLU after
     each; head_w (width, 7) and head_b (7,): the value column 0 then the 6 advantages
-    (dueling: value + advantage - mean advantage), or (width, 6) / (6,) for a plain head."""
+    (dueling: value + advantage - mean advantage), or (width, 6) / (6,) for a plain head.
+    Each layer is one BLAS sgemm (np.dot) over the whole batch, then its bias."""
     n = x.shape[0]
-    width = 0
-    for wt in weights:
-        width = max(width, wt.shape[1])
-    width = max(width, x.shape[1])
+    z = np.ascontiguousarray(x)
+    for layer in range(len(weights)):
+        y = np.dot(z, weights[layer])
+        b = biases[layer]
+        for i in range(n):
+            for j in range(y.shape[1]):
+                v = y[i, j] + b[j]
+                y[i, j] = v if v > 0.0 else np.float32(0.0)
+        z = y
+    h = np.dot(z, head_w)
     out = np.empty((n, N_ACT), dtype=np.float32)
-    z = np.empty(width, dtype=np.float32)
-    y = np.empty(width, dtype=np.float32)
-    h = np.empty(head_w.shape[1], dtype=np.float32)
     for i in range(n):
-        d = x.shape[1]
-        for k in range(d):
-            z[k] = x[i, k]
-        for layer in range(len(weights)):
-            wt = weights[layer]
-            b = biases[layer]
-            m = wt.shape[1]
-            for j in range(m):
-                y[j] = 0.0
-            for k in range(d):
-                zk = z[k]
-                for j in range(m):
-                    y[j] += wt[k, j] * zk
-            for j in range(m):
-                v = y[j] + b[j]
-                z[j] = v if v > 0.0 else np.float32(0.0)
-            d = m
-        mh = head_w.shape[1]
-        for j in range(mh):
-            h[j] = 0.0
-        for k in range(d):
-            zk = z[k]
-            for j in range(mh):
-                h[j] += head_w[k, j] * zk
-        for j in range(mh):
-            h[j] += head_b[j]
         if dueling:
             mean = np.float32(0.0)
             for a in range(N_ACT):
-                mean += h[1 + a]
+                mean += h[i, 1 + a] + head_b[1 + a]
             mean = mean / np.float32(N_ACT)
+            value = h[i, 0] + head_b[0]
             for a in range(N_ACT):
-                out[i, a] = h[0] + h[1 + a] - mean
+                out[i, a] = value + (h[i, 1 + a] + head_b[1 + a]) - mean
         else:
             for a in range(N_ACT):
-                out[i, a] = h[a]
+                out[i, a] = h[i, a] + head_b[a]
     return out

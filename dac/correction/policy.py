@@ -201,6 +201,9 @@ class CorrectedCAS:
         # previous step (moved one step's flight) from a new one; None: no airspace_step
         self.dt = None if dt is None else float(dt)
         self._weights = net.export_arrays() if forward == "numba" else None
+        self._table_cache: dict = {}   # one speed (m/s) or None -> `_table_args`
+        self._scale = np.array([encoder.rho_scale, encoder.angle_scale, encoder.angle_scale,
+                                encoder.speed_scale, encoder.speed_scale])
         self.reset()
         require(dest_scale in DEST_SCALES, "sim.casim.dest_scale",
                 f"must be one of {', '.join(DEST_SCALES)}", dest_scale)
@@ -248,7 +251,8 @@ class CorrectedCAS:
             delta = mlp_forward(x, *self._weights).astype(np.float64)
             self._mark("network forward (numba)")
         else:
-            with torch.no_grad():
+            # inference mode: the same kernels as no_grad, less bookkeeping per op
+            with torch.inference_mode():
                 delta = self.net(torch.as_tensor(x, device=self.device)).double().cpu().numpy()
             self._mark("network forward (torch)")
         return (1.0 - self.w_c) * q_lo + self.w_c * delta
@@ -270,35 +274,41 @@ class CorrectedCAS:
             return np.ascontiguousarray(route_len, dtype=np.float64)
         return np.full(n, self.encoder.dest_scale)
 
-    def _table_args(self, speed) -> tuple:
-        """The table arrays the kernels interpolate: the (rho, theta, psi) sub-table of the
-        speeds' nodes where every aircraft flies one node speed (as `QTable.q_values`
-        takes it; the same rows bit for bit either way), else the whole table."""
+    def _table_args(self, states) -> tuple:
+        """The table arrays the kernels interpolate at `states` (m, 5): the (rho, theta,
+        psi) sub-table of their speeds' nodes where every pair flies the same node speeds
+        (as `QTable.q_values` takes it; the same rows bit for bit either way), else the
+        whole table."""
         table = self.table
-        speed = np.asarray(speed, dtype=np.float64)
-        probe = np.zeros((1 if speed.size and (speed == speed[0]).all() else 0, 5))
-        probe[:, 3:] = speed[:1, None]
-        sub = table._speed_slice(probe)
-        grid, q = sub if sub is not None else (table.grid, table.q)
-        return (q, *table._axes(grid), float(table.grid.rho_max),
-                np.asarray(table.q_terminal, dtype=np.float64))
+        v = np.asarray(states, dtype=np.float64).reshape(-1, 5)[:, 3:5]
+        one = bool(v.shape[0]) and bool((v == v[0]).all())
+        key = (float(v[0, 0]), float(v[0, 1])) if one else None
+        if key not in self._table_cache:
+            probe = np.zeros((1 if one else 0, 5))
+            probe[:, 3:] = v[:1]
+            sub = table._speed_slice(probe)
+            grid, q = sub if sub is not None else (table.grid, table.q)
+            if len(self._table_cache) >= 64:   # bounded: random speeds would never repeat
+                self._table_cache.clear()
+            self._table_cache[key] = (q, *table._axes(grid), float(table.grid.rho_max),
+                                      np.asarray(table.q_terminal, dtype=np.float64))
+        return self._table_cache[key]
 
-    def compiled_values(self, states, starts, dest_features, speed, route_len=None
+    def compiled_values(self, states, starts, dest_features, route_len=None
                         ) -> tuple[np.ndarray, np.ndarray]:
         """What `corrected_values` gives, from the compiled kernels: the pairs of ownship i
-        are rows starts[i]:starts[i + 1] of `states` (m, 5); speed (n,) m/s."""
+        are rows starts[i]:starts[i + 1] of `states` (m, 5)."""
         from dac.correction.kernels import encode_q_lo
 
         enc = self.encoder
         n = starts.shape[0] - 1
-        scale = np.array([enc.rho_scale, enc.angle_scale, enc.angle_scale, enc.speed_scale,
-                          enc.speed_scale])
+        states = np.ascontiguousarray(states, dtype=np.float64).reshape(-1, 5)
         x, q_lo, sensed = encode_q_lo(
-            np.ascontiguousarray(states, dtype=np.float64).reshape(-1, 5),
+            states,
             np.ascontiguousarray(starts, dtype=np.int64),
             np.ascontiguousarray(dest_features, dtype=np.float64).reshape(n, 3),
             self._dest_scale(n, route_len), float(enc.sensing_range), enc.scheme == "closest",
-            self.q_lo == "all", scale, *self._table_args(speed))
+            self.q_lo == "all", self._scale, *self._table_args(states))
         self._mark("encoding + Q_lo (numba)")
         return self._corrected(x, q_lo, n), sensed
 
@@ -308,8 +318,12 @@ class CorrectedCAS:
         self._mark("destination features")
         route_len = getattr(obs, "route_len", None)
         if self.backend == "numba":
-            starts = np.append(obs.starts, obs.own.shape[0]).astype(np.int64)
-            q, sensed = self.compiled_values(obs.states, starts, dest, obs.speed, route_len)
+            states, own = obs.states, np.asarray(obs.own, dtype=np.int64).reshape(-1)
+            if own.size > 1 and not (own[1:] >= own[:-1]).all():   # rows not by ownship
+                order = np.argsort(own, kind="stable")
+                states, own = np.asarray(states).reshape(-1, 5)[order], own[order]
+            starts = np.searchsorted(own, np.arange(obs.n + 1))
+            q, sensed = self.compiled_values(states, starts, dest, route_len)
         else:
             q, sensed = self.corrected_values(obs.states, obs.own, obs.n, dest, route_len)
         return self._advisories(q, sensed)
@@ -369,7 +383,7 @@ class CorrectedCAS:
         prev, route = self._track(ids, xy, speed, dist_now)
         dest_f = destination_features(xy, heading, dest, prev)
         self._mark("destination features")
-        q, sensed = self.compiled_values(states, starts, dest_f, speed, route)
+        q, sensed = self.compiled_values(states, starts, dest_f, route)
         return OneStep(np.diff(starts), close, self._advisories(q, sensed), nearest)
 
 
