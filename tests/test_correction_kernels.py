@@ -89,9 +89,23 @@ def test_encoding_and_q_lo_are_the_numpy_reference_bit_for_bit(small_table, sche
         np.testing.assert_array_equal(sensed, present.any(axis=1))
 
 
+class Recorder(torch.nn.Module):
+    """Wraps a network and keeps every input batch it sees."""
+
+    def __init__(self, net):
+        super().__init__()
+        self.net, self.inputs = net, []
+
+    def forward(self, x):
+        self.inputs.append(x.clone())
+        return self.net(x)
+
+
 def fly_both(cfg, fast, ref, steps):
     """Fly the compiled and the reference CAS on the same traffic; return the step the
-    states first differ at (None: never) and how often the compiled step ran."""
+    states or the network inputs first differ at (None: never), whether the compiled step
+    ran at each step, and both airspaces."""
+    fast.net, ref.net = Recorder(fast.net), Recorder(ref.net)
     calls = []
     step = fast.airspace_step
 
@@ -105,8 +119,10 @@ def fly_both(cfg, fast, ref, steps):
     for t in range(steps):
         a.step()
         b.step()
+        x_a, x_b = fast.net.inputs, ref.net.inputs
         if not (np.array_equal(a.ids, b.ids) and np.array_equal(a.xy, b.xy)
-                and np.array_equal(a.heading, b.heading)):
+                and np.array_equal(a.heading, b.heading) and len(x_a) == len(x_b)
+                and (not x_a or torch.equal(x_a[-1], x_b[-1]))):
             return t, calls, a, b
     return None, calls, a, b
 

@@ -27,3 +27,13 @@ cas:
   coc_when_clear: true
   # torch threads for the network's forward pass (1: faster than more for this small net)
   threads: 1
+  # How the step is computed follows the top-level `backend`: numba (the default) flies the
+  # compiled step of dac.correction.kernels (sensing, slots, input, Q_lo: the numpy
+  # reference's advisories bit for bit, so the result keys are unchanged); numpy flies the
+  # numpy reference (the numpy encoding over the table's lookups and the k-d tree's pairs).
+  # The network's forward is torch's unless `+cas.forward=numba` is given: the compiled
+  # float32 forward (one sgemm per layer), about 2x cheaper per flight hour at rates 20-60
+  # but not torch's rounding (advisories differ only where two corrected values are within
+  # ~1e-6), so it is not the default and, given, enters the result key
+  # (docs/reproduce/benchmarks.md "Corrected CAS step"). It is left out of this file so
+  # that the default's result key stays the one of the results already flown.

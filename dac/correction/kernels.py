@@ -34,6 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
+from dac.core.geometry import TWO_PI
 from dac.table.kernels import MAX_CORNERS, corner_row, corners, wrap_2pi_diff
 from dac.table.kernels_airspace import (
     SCAN_CELLS,
@@ -271,3 +272,64 @@ def mlp_forward(x, weights, biases, head_w, head_b, dueling):
             for a in range(N_ACT):
                 out[i, a] = h[i, a] + head_b[a]
     return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def track_destinations(ids, xy, heading, dest, bearing, step, seen_ids, seen, tolerance):
+    """Each flight's destination features (n, 3) (`encoding.destination_features`, bearing:
+    np.arctan2 of dest - xy), its nominal route length (n,) and the memory of this step.
+
+    The previous distance and route length of a flight come from `seen` (rows (x, y, distance
+    to destination, route length, one step's flight), ids `seen_ids`, both ascending by id)
+    where the flight is there and moved one step's flight since (to `tolerance`, relative);
+    any other flight has just taken off: both are its distance now. ids ascending; step (n,)
+    m: the flight each flies this step (speed x dt)."""
+    n = ids.shape[0]
+    feats = np.empty((n, 3))
+    route = np.empty(n)
+    memory = np.empty((n, 5))
+    p = 0
+    for i in range(n):
+        ex = dest[i, 0] - xy[i, 0]
+        ey = dest[i, 1] - xy[i, 1]
+        dist = math.hypot(ex, ey)
+        prev, length = dist, dist
+        while p < seen_ids.shape[0] and seen_ids[p] < ids[i]:
+            p += 1
+        if p < seen_ids.shape[0] and seen_ids[p] == ids[i]:
+            moved = math.hypot(xy[i, 0] - seen[p, 0], xy[i, 1] - seen[p, 1])
+            if abs(moved - seen[p, 4]) <= tolerance * seen[p, 4]:
+                prev, length = seen[p, 2], seen[p, 3]
+        feats[i, 0] = (heading[i] - bearing[i] + np.pi) % TWO_PI - np.pi   # geometry.wrap_pi
+        feats[i, 1] = dist
+        feats[i, 2] = prev
+        route[i] = length
+        memory[i, 0], memory[i, 1] = xy[i, 0], xy[i, 1]
+        memory[i, 2], memory[i, 3], memory[i, 4] = dist, length, step[i]
+    return feats, route, memory
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def corrected_advice(q_lo, delta, w_c, sensed, coc_when_clear, coc):
+    """Advisories (n,): argmax (the first on ties, a NaN first, as np.argmax) of
+    (1 - w_c) Q_lo + w_c delta (delta float32, taken to float64; none: Q_lo alone), COC
+    where nothing is sensed if coc_when_clear."""
+    n = q_lo.shape[0]
+    adv = np.empty(n, dtype=np.int64)
+    keep = 1.0 - w_c
+    for i in range(n):
+        if coc_when_clear and not sensed[i]:
+            adv[i] = coc
+            continue
+        best, best_v = 0, -math.inf
+        for a in range(N_ACT):
+            v = q_lo[i, a]
+            if delta.shape[0]:
+                v = keep * v + w_c * np.float64(delta[i, a])
+            if v != v:
+                best = a
+                break
+            if a == 0 or v > best_v:
+                best, best_v = a, v
+        adv[i] = best
+    return adv

@@ -294,23 +294,39 @@ class CorrectedCAS:
                                       np.asarray(table.q_terminal, dtype=np.float64))
         return self._table_cache[key]
 
-    def compiled_values(self, states, starts, dest_features, route_len=None
-                        ) -> tuple[np.ndarray, np.ndarray]:
-        """What `corrected_values` gives, from the compiled kernels: the pairs of ownship i
-        are rows starts[i]:starts[i + 1] of `states` (m, 5)."""
-        from dac.correction.kernels import encode_q_lo
+    def _delta(self, x, n_own) -> np.ndarray:
+        """The network's correction (n, 6) float32 at x, or (0, 6) where unused (w_c = 0)."""
+        if not (self.w_c > 0.0 and n_own):
+            return np.empty((0, 6), dtype=np.float32)
+        if self.forward == "numba":
+            from dac.correction.kernels import mlp_forward
+
+            delta = mlp_forward(x, *self._weights)
+            self._mark("network forward (numba)")
+            return delta
+        with torch.inference_mode():
+            delta = self.net(torch.as_tensor(x, device=self.device)).cpu().numpy()
+        self._mark("network forward (torch)")
+        return np.ascontiguousarray(delta, dtype=np.float32)
+
+    def compiled_advice(self, states, starts, dest_features, route_len=None) -> np.ndarray:
+        """What `advise` gives on the numpy reference, from the compiled kernels: the pairs
+        of ownship i are rows starts[i]:starts[i + 1] of `states` (m, 5)."""
+        from dac.correction.kernels import corrected_advice, encode_q_lo
 
         enc = self.encoder
         n = starts.shape[0] - 1
         states = np.ascontiguousarray(states, dtype=np.float64).reshape(-1, 5)
         x, q_lo, sensed = encode_q_lo(
-            states,
-            np.ascontiguousarray(starts, dtype=np.int64),
+            states, np.ascontiguousarray(starts, dtype=np.int64),
             np.ascontiguousarray(dest_features, dtype=np.float64).reshape(n, 3),
             self._dest_scale(n, route_len), float(enc.sensing_range), enc.scheme == "closest",
             self.q_lo == "all", self._scale, *self._table_args(states))
         self._mark("encoding + Q_lo (numba)")
-        return self._corrected(x, q_lo, n), sensed
+        adv = corrected_advice(q_lo, self._delta(x, n), self.w_c, sensed,
+                               bool(self.coc_when_clear), COC)
+        self._mark("corrected sum + argmax")
+        return adv
 
     def advise(self, obs) -> np.ndarray:
         self._mark("decide")   # the boundary of this CAS's own stages
@@ -322,10 +338,9 @@ class CorrectedCAS:
             if own.size > 1 and not (own[1:] >= own[:-1]).all():   # rows not by ownship
                 order = np.argsort(own, kind="stable")
                 states, own = np.asarray(states).reshape(-1, 5)[order], own[order]
-            starts = np.searchsorted(own, np.arange(obs.n + 1))
-            q, sensed = self.compiled_values(states, starts, dest, route_len)
-        else:
-            q, sensed = self.corrected_values(obs.states, obs.own, obs.n, dest, route_len)
+            return self.compiled_advice(states, np.searchsorted(own, np.arange(obs.n + 1)),
+                                        dest, route_len)
+        q, sensed = self.corrected_values(obs.states, obs.own, obs.n, dest, route_len)
         return self._advisories(q, sensed)
 
     # -- the airspace's whole step ---------------------------------------------------------
@@ -334,38 +349,18 @@ class CorrectedCAS:
         self._seen_ids = np.empty(0, dtype=np.int64)
         self._seen = np.empty((0, 5))    # x, y, distance to destination, route length, step
 
-    def _track(self, ids, xy, speed, dist_now) -> tuple[np.ndarray, np.ndarray]:
-        """(previous distance to destination, nominal route length) of each flight, m, as
-        the airspace keeps them: a flight seen at the previous step that moved one step's
-        flight since (to TRACK_TOLERANCE) has the distance seen then and the route length
-        seen first; any other has just taken off (it is at its origin), so both are its
-        distance now. Remembers this step's."""
-        seen_ids, seen = self._seen_ids, self._seen
-        prev, route = dist_now.copy(), dist_now.copy()
-        if seen_ids.size and ids.size:
-            pos = np.minimum(np.searchsorted(seen_ids, ids), seen_ids.size - 1)
-            old = seen[pos]
-            moved = np.hypot(xy[:, 0] - old[:, 0], xy[:, 1] - old[:, 1])
-            same = (seen_ids[pos] == ids) & (np.abs(moved - old[:, 4])
-                                              <= TRACK_TOLERANCE * old[:, 4])
-            prev[same], route[same] = old[same, 2], old[same, 3]
-        order = np.argsort(ids, kind="stable") if ids.size > 1 and not (
-            ids[1:] > ids[:-1]).all() else slice(None)
-        self._seen_ids = np.asarray(ids, dtype=np.int64)[order]
-        self._seen = np.column_stack([xy, dist_now, route, speed * self.dt])[order]
-        return prev, route
-
     def airspace_step(self, xy, heading, speed, sensing_range: float, nmac_radius: float,
                       ids=None, dest=None):
         """`dac.cas.base.OneStep` (counts, close pairs, advisory, nearest intruder) of a whole
         airspace step in the compiled kernels (`dac.correction.kernels`, no k-d tree, no
         sort): the advisories `advise` gives the airspace's observations, with the previous
-        distances and route lengths tracked by id (`_track`). None on the numpy backend, or
-        without `dt` (then the simulator senses, observes and calls `advise`)."""
+        distances and route lengths tracked by id (`kernels.track_destinations`). None on the
+        numpy backend, or without `dt` (then the simulator senses, observes and calls
+        `advise`)."""
         if self.backend != "numba" or self.dt is None or ids is None or dest is None:
             return None
         from dac.cas.base import OneStep
-        from dac.correction.kernels import pair_rows, sensed_pairs
+        from dac.correction.kernels import pair_rows, sensed_pairs, track_destinations
 
         xy = np.ascontiguousarray(xy, dtype=np.float64)
         heading = np.ascontiguousarray(heading, dtype=np.float64)
@@ -379,12 +374,20 @@ class CorrectedCAS:
         # numpy's arctan2, as `traffic.observe` takes it (its SIMD loop is not libm's)
         states = pair_rows(starts, intr, dx, dy, np.arctan2(dy, dx), heading, speed)
         self._mark("pair states (numba)")
-        dist_now = np.hypot(*(dest - xy).T)     # as the airspace's Observations.dest_dist
-        prev, route = self._track(ids, xy, speed, dist_now)
-        dest_f = destination_features(xy, heading, dest, prev)
+        # the destination features with the previous distances and route lengths tracked by
+        # id: a flight seen at the previous step that moved one step's flight since has the
+        # distance seen then and the route length seen first; any other has just taken off
+        # (it is at its origin, as the airspace's previous distance and route length say)
+        if ids.size > 1 and not (ids[1:] > ids[:-1]).all():
+            raise ValueError("airspace_step: ids must be ascending (the airspace's order)")
+        d = dest - xy
+        dest_f, route, self._seen = track_destinations(
+            ids, xy, heading, dest, np.arctan2(d[:, 1], d[:, 0]), speed * self.dt,
+            self._seen_ids, self._seen, TRACK_TOLERANCE)
+        self._seen_ids = ids.copy()
         self._mark("destination features")
-        q, sensed = self.compiled_values(states, starts, dest_f, route)
-        return OneStep(np.diff(starts), close, self._advisories(q, sensed), nearest)
+        adv = self.compiled_advice(states, starts, dest_f, route)
+        return OneStep(np.diff(starts), close, adv, nearest)
 
 
 def flown_train_cfg(cfg):
