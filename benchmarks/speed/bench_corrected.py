@@ -111,17 +111,17 @@ def main():
           f"{'airb':>5s} {'wall/fh':>8s} {'cpu/fh':>7s} {'x cpu':>6s} {'x wall':>6s} {'load':>5s}")
     for rate in args.rates:
         for rep in range(args.repeats):
-            base = None
+            done = []
             for label, over, _ in plan:
                 r = fly(built[label], over, rate, args)
                 r.update(cell=label, repeat=rep)
-                if label == "vicas_multi tuned":
-                    base = r
+                done.append(r)
+            base = next(r for r in done if r["cell"] == "vicas_multi tuned")
+            for r in done:
                 for clock in ("cpu", "wall"):
-                    r[f"ratio_{clock}_to_vicas"] = (r[f"{clock}_per_fh"] / base[f"{clock}_per_fh"]
-                                                    if base else float("nan"))
+                    r[f"ratio_{clock}_to_vicas"] = r[f"{clock}_per_fh"] / base[f"{clock}_per_fh"]
                 rows.append(r)
-                print(f"{label:32s} {rate:4g} {rep:3d} {r['wall_s']:7.2f} {r['cpu_s']:6.2f} "
+                print(f"{r['cell']:32s} {rate:4g} {rep:3d} {r['wall_s']:7.2f} {r['cpu_s']:6.2f} "
                       f"{r['flight_hours']:6.1f} {r['mean_airborne']:5.0f} "
                       f"{r['wall_per_fh']:8.4f} {r['cpu_per_fh']:7.4f} "
                       f"{r['ratio_cpu_to_vicas']:6.2f} {r['ratio_wall_to_vicas']:6.2f} "

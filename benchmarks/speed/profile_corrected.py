@@ -1,7 +1,7 @@
 """Where the time of a corrected-CAS airspace run goes, stage by stage (issue 35, item 2).
 
     python benchmarks/speed/profile_corrected.py [--duration 1000] [--rate 40]
-        [--cas corrected_closest] [hydra overrides ..., e.g. cas.backend=torch]
+        [--cas corrected_closest] [--reference] [hydra overrides ..., e.g. +cas.forward=numba]
 
 Runs `Airspace.step` with its stage timer on (`dac.sim.airspace.StageTimer`) and the corrected
 CAS marking its own stages within "decide" (`CorrectedCAS.timer`): the reference path's
@@ -62,6 +62,9 @@ def main():
     ap.add_argument("--warmup", type=int, default=20,
                     help="steps of a throwaway run first (the compiled kernels' load from "
                          "numba's cache, ~0.5-1 s per process, is left out of the profile)")
+    ap.add_argument("--reference", action="store_true",
+                    help="fly the numpy reference encoding over the table's lookups (the "
+                         "default path before the compiled step), on backend=numba")
     ap.add_argument("--clock", default="cpu", choices=("cpu", "wall"),
                     help="stage times on this thread's CPU clock (default) or the wall clock")
     ap.add_argument("overrides", nargs="*")
@@ -69,6 +72,8 @@ def main():
     cfg = compose([f"cas={args.cas}", f"rate={args.rate}", f"sim.duration_s={args.duration}",
                    "sim.progress=false", *args.overrides])
     cas = make_cas(cfg)
+    if args.reference:
+        cas.backend = "numpy"
     warm_up(cfg, cas, args.warmup)
     timer = CpuStageTimer() if args.clock == "cpu" else StageTimer()
     cas.timer = timer
@@ -86,7 +91,8 @@ def main():
     total = sum(acc.values())
     steps = sim.aircraft_steps
     fh = steps * float(cfg.sim.dt) / 3600.0
-    print(f"cas={args.cas} backend={cfg.cas.get('backend', '-')} rate={args.rate:g} "
+    path = "reference" if args.reference else f"{cfg.backend} forward={cfg.cas.get('forward', 'torch')}"
+    print(f"cas={args.cas} path={path} rate={args.rate:g} "
           f"duration={args.duration:g}s wall={wall:.2f}s cpu={cpu:.2f}s "
           f"aircraft-steps={steps} s/fh={wall / fh:.4f} airborne mean={np.mean(airborne):.0f} "
           f"load before={load0[0]:.2f} after={os.getloadavg()[0]:.2f}")

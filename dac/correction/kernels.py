@@ -239,6 +239,13 @@ def _row(states, r, q, lo, hi, sp, nn, per, strides, rho_max, q_term, idx, w):
     return corner_row(q, idx, w, k)
 
 
+# rows per sgemm of `mlp_forward`: OpenBLAS shares a product among its threads once
+# rows x in x out passes its threshold (64 x 64 x 64 = 262,144), and on busy cores its
+# threads only contend; 96 rows keep every layer of the default network (in, out <= 64)
+# below it, on one thread
+MLP_ROWS = 96
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def mlp_forward(x, weights, biases, head_w, head_b, dueling):
     """The correction network's output (n, 6) float32 at inputs x (n, d) float32.
@@ -246,31 +253,33 @@ def mlp_forward(x, weights, biases, head_w, head_b, dueling):
     weights / biases: the trunk's layers (W transposed, (in, out), and (out,)), ReLU after
     each; head_w (width, 7) and head_b (7,): the value column 0 then the 6 advantages
     (dueling: value + advantage - mean advantage), or (width, 6) / (6,) for a plain head.
-    Each layer is one BLAS sgemm (np.dot) over the whole batch, then its bias."""
+    Each layer is one BLAS sgemm (np.dot) per MLP_ROWS rows, then its bias."""
     n = x.shape[0]
-    z = np.ascontiguousarray(x)
-    for layer in range(len(weights)):
-        y = np.dot(z, weights[layer])
-        b = biases[layer]
-        for i in range(n):
-            for j in range(y.shape[1]):
-                v = y[i, j] + b[j]
-                y[i, j] = v if v > 0.0 else np.float32(0.0)
-        z = y
-    h = np.dot(z, head_w)
     out = np.empty((n, N_ACT), dtype=np.float32)
-    for i in range(n):
-        if dueling:
-            mean = np.float32(0.0)
-            for a in range(N_ACT):
-                mean += h[i, 1 + a] + head_b[1 + a]
-            mean = mean / np.float32(N_ACT)
-            value = h[i, 0] + head_b[0]
-            for a in range(N_ACT):
-                out[i, a] = value + (h[i, 1 + a] + head_b[1 + a]) - mean
-        else:
-            for a in range(N_ACT):
-                out[i, a] = h[i, a] + head_b[a]
+    for r0 in range(0, n, MLP_ROWS):
+        r1 = min(r0 + MLP_ROWS, n)
+        z = np.ascontiguousarray(x[r0:r1])
+        for layer in range(len(weights)):
+            y = np.dot(z, weights[layer])
+            b = biases[layer]
+            for i in range(r1 - r0):
+                for j in range(y.shape[1]):
+                    v = y[i, j] + b[j]
+                    y[i, j] = v if v > 0.0 else np.float32(0.0)
+            z = y
+        h = np.dot(z, head_w)
+        for i in range(r1 - r0):
+            if dueling:
+                mean = np.float32(0.0)
+                for a in range(N_ACT):
+                    mean += h[i, 1 + a] + head_b[1 + a]
+                mean = mean / np.float32(N_ACT)
+                value = h[i, 0] + head_b[0]
+                for a in range(N_ACT):
+                    out[r0 + i, a] = value + (h[i, 1 + a] + head_b[1 + a]) - mean
+            else:
+                for a in range(N_ACT):
+                    out[r0 + i, a] = h[i, a] + head_b[a]
     return out
 
 
