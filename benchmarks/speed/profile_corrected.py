@@ -91,7 +91,8 @@ def main():
     total = sum(acc.values())
     steps = sim.aircraft_steps
     fh = steps * float(cfg.sim.dt) / 3600.0
-    path = "reference" if args.reference else f"{cfg.backend} forward={cfg.cas.get('forward', 'torch')}"
+    forward = cfg.cas.get("forward", "torch")
+    path = "reference" if args.reference else f"{cfg.backend} forward={forward}"
     print(f"cas={args.cas} path={path} rate={args.rate:g} "
           f"duration={args.duration:g}s wall={wall:.2f}s cpu={cpu:.2f}s "
           f"aircraft-steps={steps} s/fh={wall / fh:.4f} airborne mean={np.mean(airborne):.0f} "
