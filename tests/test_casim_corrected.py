@@ -56,9 +56,10 @@ ROUTE = np.array([3000.0, 8000.0, 5000.0])
 
 
 def airspace_cfg(small_outputs, dest_scale: str, *extra):
+    # the torch forward: these tests read the inputs the network module is called with
     cfg = compose(["sim=airspace", "mdp=small", "cas=corrected_closest", "cas.w_c=0.5",
                    f"sim.casim.dest_scale={dest_scale}", f"paths.outputs={small_outputs}",
-                   *extra])
+                   "cas.forward=torch", *extra])
     cfg.sim.n_initial = 0
     return cfg
 

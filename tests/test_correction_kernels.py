@@ -135,7 +135,7 @@ def fly_both(cfg, fast, ref, steps):
 ])
 def test_compiled_airspace_step_flies_the_reference_bit_for_bit(small_outputs, small_table,
                                                                   cas, extra):
-    cfg = airspace_cfg(small_outputs, cas, *extra)
+    cfg = airspace_cfg(small_outputs, cas, "cas.forward=torch", *extra)
     write_network(cfg)
     fast = corrected_cas(cfg)
     assert fast.backend == "numba" and fast.forward == "torch"
@@ -211,9 +211,18 @@ def test_compiled_forward_gives_torch_advisories_away_from_ties(small_outputs, s
     assert seen["ties"] < seen["checked"] // 100
 
 
-def test_default_keeps_its_result_key_and_the_compiled_forward_is_keyed_apart(small_outputs):
-    cfg = airspace_cfg(small_outputs)
-    assert "forward" not in cfg.cas and "backend" not in cfg.cas   # no key added
-    fwd = airspace_cfg(small_outputs, "corrected_closest", "+cas.forward=numba")
-    assert result_keys(fwd)["result_key"] != result_keys(cfg)["result_key"]
-    assert result_keys(fwd)["network_key"] == result_keys(cfg)["network_key"]
+def test_the_torch_forward_keeps_the_earlier_result_key_and_the_compiled_one_is_apart(
+        small_outputs):
+    """The default (compiled) forward is keyed apart; `cas.forward=torch` has the result key
+    of a config without the key (every corrected result flown before it existed)."""
+    from omegaconf import OmegaConf, open_dict
+
+    fwd = airspace_cfg(small_outputs)
+    assert fwd.cas.forward == "numba"
+    torch_cfg = airspace_cfg(small_outputs, "corrected_closest", "cas.forward=torch")
+    earlier = OmegaConf.create(OmegaConf.to_container(torch_cfg))
+    with open_dict(earlier):
+        del earlier.cas["forward"]
+    assert result_keys(torch_cfg)["result_key"] == result_keys(earlier)["result_key"]
+    assert result_keys(fwd)["result_key"] != result_keys(torch_cfg)["result_key"]
+    assert result_keys(fwd)["network_key"] == result_keys(torch_cfg)["network_key"]

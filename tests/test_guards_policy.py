@@ -232,7 +232,7 @@ def test_corrected_cas_factory_honours_threads_and_dest_scale(monkeypatch):
     monkeypatch.setattr(policy, "load_or_train",
                         lambda cfg, table, progress=True, allow_train=True: (net, None, True))
     cfg = compose(["sim=airspace", "cas=corrected_closest", "cas.w_c=0.5", "cas.threads=2",
-                   "sim.casim.dest_scale=route"])
+                   "sim.casim.dest_scale=route", "cas.forward=torch"])   # the recorder's forward
     before = torch.get_num_threads()
     try:
         cas = policy.corrected_cas(cfg)
@@ -348,7 +348,8 @@ def test_factory_flies_coc_when_clear_by_default(monkeypatch, over, clear_is_coc
     monkeypatch.setattr(policy, "load_or_train",
                         lambda cfg, table, progress=True, allow_train=True:
                         (KnownDelta(DELTA), None, True))
-    cas = policy.corrected_cas(compose(["cas=corrected_closest", "cas.w_c=0.5", *over]))
+    cas = policy.corrected_cas(compose(["cas=corrected_closest", "cas.w_c=0.5",
+                                        "cas.forward=torch", *over]))   # a stand-in net
     want = "COC" if clear_is_coc else "MAINTAIN"
     assert cas.advise(_clear_sky_obs(3)).tolist() == [ACTION_NAMES.index(want)] * 3
 

@@ -13,8 +13,9 @@ CorrectedClosest and CorrectedSector each three ways:
   the k-d tree's pairs and `observe` (`CorrectedCAS.corrected_values`: the default path
   before the compiled one);
 - `numba`: the compiled step (`dac.correction.kernels`: sensing, encoding, Q_lo) with the
-  torch forward, the default (`backend=numba`): the reference's advisories bit for bit;
-- `numba+nn`: the same with the compiled forward (`+cas.forward=numba`).
+  torch forward (`backend=numba`): the reference's advisories bit for bit;
+- `numba+nn`: the same with the compiled forward (`cas.forward=numba`, the default; the
+  other two fly `cas.forward=torch`).
 
 Each CAS is built once (its table loaded, its network loaded or trained once: pass
 `--net` overrides of a small training, e.g. the default's 20,000 steps, into a scratch
@@ -50,8 +51,7 @@ def cells(args) -> list[tuple[str, list[str], str | None]]:
     for cas in args.corrected:
         for variant in ("reference", "numba", "numba+nn"):
             over = [f"cas={cas}", *args.net]
-            if variant == "numba+nn":
-                over.append("+cas.forward=numba")
+            over.append("cas.forward=numba" if variant == "numba+nn" else "cas.forward=torch")
             out.append((f"{cas} {variant}", over, variant))
     return out
 

@@ -1,7 +1,7 @@
 """Where the time of a corrected-CAS airspace run goes, stage by stage (issue 35, item 2).
 
     python benchmarks/speed/profile_corrected.py [--duration 1000] [--rate 40]
-        [--cas corrected_closest] [--reference] [hydra overrides ..., e.g. +cas.forward=numba]
+        [--cas corrected_closest] [--reference] [hydra overrides ..., e.g. cas.forward=numba]
 
 Runs `Airspace.step` with its stage timer on (`dac.sim.airspace.StageTimer`) and the corrected
 CAS marking its own stages within "decide" (`CorrectedCAS.timer`): the reference path's

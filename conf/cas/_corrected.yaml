@@ -31,9 +31,12 @@ cas:
   # compiled step of dac.correction.kernels (sensing, slots, input, Q_lo: the numpy
   # reference's advisories bit for bit, so the result keys are unchanged); numpy flies the
   # numpy reference (the numpy encoding over the table's lookups and the k-d tree's pairs).
-  # The network's forward is torch's unless `+cas.forward=numba` is given: the compiled
-  # float32 forward (one sgemm per layer), about 2x cheaper per flight hour at rates 20-60
-  # but not torch's rounding (advisories differ only where two corrected values are within
-  # ~1e-6), so it is not the default and, given, enters the result key
-  # (docs/reproduce/benchmarks.md "Corrected CAS step"). It is left out of this file so
-  # that the default's result key stays the one of the results already flown.
+  # The network's forward: numba (the default) is the compiled float32 forward (one sgemm
+  # per layer, dac.correction.kernels.mlp_forward), about 2x cheaper per flight hour at rates
+  # 20-60 than torch's; its values are torch's to float32 rounding, so an advisory can differ
+  # where the two best corrected values are within ~1e-6 (under 1 % of the states of a dense
+  # airspace; tests/test_correction_kernels.py). torch: the network module's own forward, the
+  # reference, and what every corrected result before this key flew: at torch the key is left
+  # out of the result key (dac.analysis.results.DEFAULT_FREE_KEYS), so those keep theirs
+  # (docs/reproduce/benchmarks.md "Corrected CAS step").
+  forward: numba

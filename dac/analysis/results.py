@@ -61,6 +61,8 @@ WC_SELECTION_DIR = "wc_selection"
 # (the chooser's default is also left out of the network key: correction.policy)
 DEFAULT_FREE_KEYS = {
     "cas.q_dtype": "float64", "correction.dqn.chooser": "joint",
+    # the corrected CAS's network forward: torch, what every earlier corrected result flew
+    "cas.forward": "torch",
     # perfect surveillance and every flight equipped (dac.sim.surveillance)
     "sim.surveillance": {"name": "ideal", "pos_sigma_m": 0.0, "heading_sigma_deg": 0.0,
                          "speed_sigma_ms": 0.0, "latency_steps": 0, "dropout_p": 0.0,

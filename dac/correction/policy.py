@@ -38,8 +38,9 @@ _KEY_DEFAULTS = {"target": "weighted"}
 _DQN_KEY_DEFAULTS = {"chooser": "joint"}
 # the value of cas.w_c that flies the network's stored training weight (correction.w_c)
 TRAINING_WC = "training"
-# the corrected CAS's network forward (cas.forward): torch (the network module; the default,
-# which an absent key means) | numba (dac.correction.kernels.mlp_forward)
+# the corrected CAS's network forward (cas.forward, conf/cas/_corrected.yaml): numba (the
+# compiled float32 forward, dac.correction.kernels.mlp_forward; the default) | torch (the
+# network module's own, the reference; what a config without the key flies)
 FORWARDS = ("torch", "numba")
 # a flight `airspace_step` saw at the previous step moved one step's flight (speed x dt) to
 # this relative rounding (about 1e-14 at 10 km): a new run's flight under a reused id does not
