@@ -37,7 +37,8 @@ from dac.core.provenance import code_state
 
 # the kinds kept per experiment (the training logs travel with the networks)
 KINDS = tuple(k for k in analysis.KINDS if k != "training")
-NETWORK_FILES = (".pt", ".json", ".log.csv")
+# a network, its key config (dac.core.artifacts) and its training log
+NETWORK_FILES = (".pt", ".pt.json", ".log.csv")
 
 
 def machine() -> dict:

@@ -141,11 +141,14 @@ def wc_selection(name: str, root: Path | None = None) -> str:
     rows = []
     for (cas, w), g in sel.groupby(["cas", "w_c"]):
         n, r = g["nmac_paper"].to_numpy(float), g["route_len_norm"].to_numpy(float)
-        se = np.sqrt(len(n))
+
+        def se(x):
+            return x.std(ddof=1) / np.sqrt(x.size) if x.size > 1 else float("nan")
+
         rows.append({"_o": plotting.cas_sort_key(cas), "CAS": plotting.cas_label(cas),
                      "w_c": f"{w:g}", "runs": len(n),
-                     "NMAC rate (×10⁻³)": plotting.fmt_pm(n.mean(), n.std(ddof=1) / se, 3),
-                     "route length": plotting.fmt_pm(r.mean(), r.std(ddof=1) / se, 3),
+                     "NMAC rate (×10⁻³)": plotting.fmt_pm(n.mean(), se(n), 3),
+                     "route length": plotting.fmt_pm(r.mean(), se(r), 3),
                      "chosen": "yes" if chosen.get(cas) == w else ""})
     df = pd.DataFrame(rows).sort_values(["_o", "w_c"]).drop(columns="_o")
     return plotting.to_markdown(df)
