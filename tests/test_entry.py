@@ -58,8 +58,12 @@ BAD = [
 
 @pytest.mark.parametrize("module, args, key, allowed", BAD,
                          ids=[f"{m} {' '.join(a)}" for m, a, _, _ in BAD])
-def test_bad_value_one_line_exit_2_nothing_run(module, args, key, allowed, tmp_path):
-    out = cli(module, [*args, "sweep_id=bad"] if module == "dac.run" else args, tmp_path)
+def test_bad_value_one_line_exit_2_nothing_run(module, args, key, allowed, tmp_path,
+                                               in_process):
+    # in process: the check runs before Hydra or any job starts (the subprocess case below
+    # is the same check from a fresh `python -m dac.run`)
+    out = in_process(module, [*args, "sweep_id=bad"] if module == "dac.run" else args,
+                     tmp_path)
     assert out.returncode == 2, (out.stdout, out.stderr)
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, out.stderr
@@ -68,9 +72,21 @@ def test_bad_value_one_line_exit_2_nothing_run(module, args, key, allowed, tmp_p
     assert not list(tmp_path.rglob("*")), "a rejected command wrote files"
 
 
+def test_bad_value_from_a_fresh_command_is_one_line_and_exit_2(tmp_path):
+    """The same check as a user meets it (one subprocess): one line on stderr, exit 2, no
+    traceback, nothing written."""
+    module, args, key, allowed = BAD[8]        # a multirun, its second job's value
+    out = cli(module, [*args, "sweep_id=bad"], tmp_path)
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and key in lines[0] and allowed in lines[0], out.stderr
+    assert "Traceback" not in out.stderr + out.stdout
+    assert not list(tmp_path.rglob("*")), "a rejected command wrote files"
+
+
 @pytest.mark.parametrize("module", ["dac.run", "dac.solve", "dac.train", "dac.study"])
-def test_help_of_every_command(module, tmp_path):
-    out = cli(module, ["--help"], tmp_path)
+def test_help_of_every_command(module, tmp_path, in_process):
+    out = in_process(module, ["--help"], tmp_path)
     assert out.returncode == 0, out.stderr
     assert f"python -m {module}" in out.stdout and "cas: " in out.stdout
     assert "Traceback" not in out.stderr + out.stdout
@@ -99,8 +115,8 @@ def test_two_concurrent_single_runs_never_share_a_folder(tmp_path):
     assert sorted(found) == sorted(seeds)
 
 
-def test_parquet_stores_its_keys(tmp_path):
-    out = cli("dac.run", ["cas=nocas", *TINY], tmp_path)
+def test_parquet_stores_its_keys(tmp_path, in_process):
+    out = in_process("dac.run", ["cas=nocas", *TINY], tmp_path)
     assert out.returncode == 0, out.stderr
     (path,) = (tmp_path / "runs").rglob("airspace.parquet")
     df = pd.read_parquet(path)
@@ -111,19 +127,21 @@ def test_parquet_stores_its_keys(tmp_path):
     assert len(keys["result_key"]) == 16 and keys["table_key"] == "" and keys["network_key"] == ""
 
 
-def sweep(args, outputs, sweep_id="r", python_prefix=None):
-    base = ["-m", "cas=nocas,vicas_multi", "mdp=small", "rate=20", *TINY, f"sweep_id={sweep_id}"]
-    if python_prefix is None:
-        return cli("dac.run", [*base, *args], outputs)
-    env = dict(os.environ, DAC_OUTPUTS=str(outputs), PYTHONPATH=str(ROOT))
-    code = (f"{python_prefix}; import sys; sys.argv = ['dac.run', *{[*base, *args]!r}]; "
-            "from dac.run import cli; cli()")
-    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=300)
+def sweep(args, outputs, sweep_id="r"):
+    """A two-cell sweep (No CAS, VICASMulti on the small table), in process under Hydra's
+    basic launcher (the launcher is no part of a cell: joblib's workers are tested by
+    `test_sigterm_ends_a_joblib_sweep_and_its_workers_and_a_rerun_resumes`)."""
+    from conftest import run_command
+
+    base = ["-m", "cas=nocas,vicas_multi", "mdp=small", "rate=20", *TINY, f"sweep_id={sweep_id}",
+            "hydra/launcher=basic"]
+    return run_command("dac.run", [*base, *args], outputs)
 
 
-def test_resume_ignores_paths_and_notices_a_changed_model_version(tmp_path):
-    first = sweep([], tmp_path / "p3")
+def test_resume_ignores_paths_and_notices_a_changed_model_version(tmp_path, monkeypatch,
+                                                                  small_outputs, small_table):
+    shared = [f"paths.artifacts={small_outputs / 'artifacts'}"]   # the session's small table
+    first = sweep(shared, tmp_path / "p3")
     assert first.returncode == 0, first.stderr
     files = sorted((tmp_path / "p3" / "multirun" / "r").rglob("*.parquet"))
     assert len(files) == 2
@@ -131,13 +149,14 @@ def test_resume_ignores_paths_and_notices_a_changed_model_version(tmp_path):
                  for f in files}
     # the same sweep from a moved folder, named with a trailing slash: nothing re-simulated
     (tmp_path / "p3").rename(tmp_path / "p4")
-    again = sweep([], str(tmp_path / "p4") + "/")
+    again = sweep(shared, str(tmp_path / "p4") + "/")
     assert again.returncode == 0, again.stderr
     assert again.stdout.count("complete, skipped") == 2, again.stdout
     # a new MODEL_VERSION changes the table key: the table-flying cell runs again, No CAS not
-    # (in-process jobs: the bump is made in the launching process only)
-    bumped = sweep(["hydra/launcher=basic"], tmp_path / "p4",
-                   python_prefix="import dac.table.vi as v; v.MODEL_VERSION += 1")
+    import dac.table.vi as vi
+
+    monkeypatch.setattr(vi, "MODEL_VERSION", vi.MODEL_VERSION + 1)
+    bumped = sweep([f"paths.artifacts={tmp_path / 'bumped'}"], tmp_path / "p4")
     assert bumped.returncode == 0, bumped.stderr
     assert bumped.stdout.count("complete, skipped") == 1, bumped.stdout
     assert "airspace cas=nocas seed=0 rate=20: complete, skipped" in bumped.stdout
@@ -148,9 +167,11 @@ def test_resume_ignores_paths_and_notices_a_changed_model_version(tmp_path):
     assert new["vicas_multi"] != table_key["vicas_multi"] != ""
 
 
-def test_done_cells_are_skipped_before_a_job_starts(tmp_path):
+def test_done_cells_are_skipped_before_a_job_starts(tmp_path, in_process):
     # a job writes its .hydra/ folder when it starts: a done cell's must stay untouched
+    # (in process: one pending cell at a time runs in the launching process anyway)
     args = ["-m", "cas=nocas", "rate=20", *TINY, "sweep_id=d"]
+    cli = in_process
     first = cli("dac.run", [*args, "seed=0"], tmp_path)
     assert first.returncode == 0, first.stderr
     (done,) = (tmp_path / "multirun" / "d").rglob(".hydra/hydra.yaml")
@@ -171,11 +192,12 @@ def test_done_cells_are_skipped_before_a_job_starts(tmp_path):
     assert basic.stdout.count("complete, skipped") == 1 and done.stat().st_mtime_ns != stamp
 
 
-def test_a_lone_pending_cell_runs_in_the_launching_process(tmp_path):
+def test_a_lone_pending_cell_runs_in_the_launching_process(tmp_path, in_process):
     """Under the default joblib launcher a multirun with one cell left to run runs it in the
     launching process (Hydra's basic launcher), and one with two starts joblib's workers:
-    both write their cells."""
+    both write their cells. (The launching process is this one; the workers are real.)"""
     args = ["-m", "cas=nocas", "rate=20", *TINY, "sweep_id=p"]
+    cli = in_process
     one = cli("dac.run", [*args, "seed=0"], tmp_path)
     assert one.returncode == 0, one.stderr
     log = one.stdout + one.stderr
@@ -186,24 +208,28 @@ def test_a_lone_pending_cell_runs_in_the_launching_process(tmp_path):
     assert len(list((tmp_path / "multirun" / "p").rglob("airspace.parquet"))) == 3
 
 
-def test_study_settings_stay_out_of_cells_and_an_added_seed_runs_only_new_cells(tmp_path):
+def test_study_settings_stay_out_of_cells_and_an_added_seed_runs_only_new_cells(
+        tmp_path, small_outputs, small_table):
     from dac.study import stage_commands
 
     commands = stage_commands(["experiment=smoke", "study.seeds=[0,1,2]", "study.jobs=1"])
     for stage in ("solve", "train", "sweep"):
         for cmd in commands[stage]:
             assert not any(a.startswith("study.") for a in cmd), cmd
-    one = sweep(["seed=0", "study.seeds=[0]"], tmp_path, sweep_id="s")
+    shared = [f"paths.artifacts={small_outputs / 'artifacts'}"]   # the session's small table
+    one = sweep(["seed=0", "study.seeds=[0]", *shared], tmp_path, sweep_id="s")
     assert one.returncode == 0, one.stderr
-    two = sweep(["seed=0,1", "study.seeds=[0,1]"], tmp_path, sweep_id="s")
+    two = sweep(["seed=0,1", "study.seeds=[0,1]", *shared], tmp_path, sweep_id="s")
     assert two.returncode == 0, two.stderr
     assert two.stdout.count("complete, skipped") == 2, two.stdout
     dirs = {p.parent.name for p in (tmp_path / "multirun" / "s").rglob("*.parquet")}
     assert len(dirs) == 4 and not any("study" in d for d in dirs), dirs
 
 
-def test_cell_written_with_another_config_is_replaced_saying_so(tmp_path):
-    assert sweep([], tmp_path, sweep_id="w").returncode == 0
+def test_cell_written_with_another_config_is_replaced_saying_so(tmp_path, small_outputs,
+                                                               small_table):
+    shared = [f"paths.artifacts={small_outputs / 'artifacts'}"]   # the session's small table
+    assert sweep(shared, tmp_path, sweep_id="w").returncode == 0
     paths = sorted((tmp_path / "multirun" / "w").rglob("*.parquet"))
     nocas, vicas = sorted(paths, key=lambda p: "vicas" in str(p))
     # as a file of an older writer (no keys), and one of another config (other result key)
@@ -211,7 +237,7 @@ def test_cell_written_with_another_config_is_replaced_saying_so(tmp_path):
     results.write_parquet(df.drop(columns=list(results.KEY_COLUMNS)), nocas)
     keys = dict(results.read_keys(vicas), result_key="0" * 16)
     results.write_parquet(pd.read_parquet(vicas), vicas, keys=keys)
-    out = sweep([], tmp_path, sweep_id="w")
+    out = sweep(shared, tmp_path, sweep_id="w")
     assert out.returncode == 0, out.stderr
     assert f"{nocas}: no keys; running the cell again and replacing it" in out.stderr
     assert f"{vicas}: changed: config; running the cell again and replacing it" in out.stderr

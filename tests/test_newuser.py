@@ -1,5 +1,7 @@
-"""What a new user hits, driven as a user would (subprocess): resume keys, hints, damaged
-checkpoints, unwritable outputs, early validation (issue 22)."""
+"""What a new user hits, driven as a user would: resume keys, hints, damaged checkpoints,
+unwritable outputs, early validation (issue 22). The commands run in process
+(`conftest.run_command`: the same console script, without a fresh interpreter's start-up)
+but where separate processes are the point (two identical sweeps started together)."""
 
 from __future__ import annotations
 
@@ -13,10 +15,11 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def cli(module, args, outputs, timeout=300, **env):
-    env = dict(os.environ, DAC_OUTPUTS=str(outputs), **env)
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+def cli(module, args, outputs, timeout=None, **env):
+    """The command in process (`timeout` is the subprocess's, kept for the callers)."""
+    from conftest import run_command
+
+    return run_command(module, args, outputs, **env)
 
 
 def skipped_cells(out) -> set[str]:
@@ -24,13 +27,15 @@ def skipped_cells(out) -> set[str]:
             for line in out.stdout.splitlines() if "complete, skipped" in line}
 
 
-def test_resume_reruns_only_the_cells_that_fly_a_change(tmp_path):
+def test_resume_reruns_only_the_cells_that_fly_a_change(tmp_path, small_outputs, small_table):
     """No CAS flies no table and no network; VICASMulti flies the table, not the network."""
     base = ["-m", "sim=airspace", "mdp=small", "rate=20", "seed=1", "sim.duration_s=20",
             "sim.n_initial=10", "sweep_id=resume",
+            f"paths.artifacts={small_outputs / 'artifacts'}",    # the session's small table
             # one folder per CAS whatever the other overrides: as if the change were made in
             # conf/ (an override would otherwise name a new folder)
-            "hydra.sweep.subdir=${cas.name}"]
+            "hydra.sweep.subdir=${cas.name}",
+            "hydra/launcher=basic"]    # the launcher is no part of a cell
     first = cli("dac.run", base + ["cas=nocas,vicas_multi"], tmp_path)
     assert first.returncode == 0, first.stderr
     # a change to the correction: neither cell flies it
@@ -152,6 +157,8 @@ def test_run_refuses_an_unknown_added_top_level_key(tmp_path):
 
 
 def test_identical_concurrent_sweeps_compute_each_cell_once(tmp_path):
+    """Two processes (the point of it): each cell computed by one of them, skipped by the
+    other."""
     args = ["-m", "sim=airspace", "cas=nocas", "seed=0,1,2", "rate=20", "sim.duration_s=30",
             "sim.n_initial=10", "sweep_id=twins"]
     env = dict(os.environ, DAC_OUTPUTS=str(tmp_path))
@@ -226,27 +233,19 @@ def test_read_only_outputs_are_one_line_naming_the_folder(tmp_path):
         subprocess.run(["chattr", "-i", str(outputs)], check=True)
 
 
-FULL_DISK = """
-import errno, sys
-import pyarrow.parquet as pq
+def test_full_disk_mid_run_is_one_line_and_leaves_no_partial_file(tmp_path, monkeypatch):
+    import errno
 
-def full(table, where, **kwargs):   # the disk fills up halfway through the result file
-    with open(where, "wb") as f:
-        f.write(b"PAR1 half a file")
-    raise OSError(errno.ENOSPC, "No space left on device", str(where))
+    import pyarrow.parquet as pq
 
-pq.write_table = full
-from dac.run import cli
-cli()
-"""
+    def full(table, where, **kwargs):   # the disk fills up halfway through the result file
+        with open(where, "wb") as f:
+            f.write(b"PAR1 half a file")
+        raise OSError(errno.ENOSPC, "No space left on device", str(where))
 
-
-def test_full_disk_mid_run_is_one_line_and_leaves_no_partial_file(tmp_path):
+    monkeypatch.setattr(pq, "write_table", full)
     outputs = tmp_path / "outputs"
-    env = dict(os.environ, DAC_OUTPUTS=str(outputs))
-    out = subprocess.run([sys.executable, "-c", FULL_DISK, "sim=airspace", "cas=nocas",
-                          "sim.duration_s=5"], cwd=ROOT, env=env, capture_output=True,
-                         text=True, timeout=120)
+    out = cli("dac.run", ["sim=airspace", "cas=nocas", "sim.duration_s=5"], outputs)
     assert out.returncode == 2, out.stderr[-2000:]
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: could not write "), lines
