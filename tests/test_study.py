@@ -28,23 +28,17 @@ def test_every_option_composes(group):
         assert cfg.rate > 0 and "mdp" in cfg and "sim" in cfg
 
 
-@pytest.mark.parametrize("cas", group_options("cas"))
-def test_every_cas_flies_a_smoke_cell(cas, tmp_path):
-    from dac.sim import run_experiment
-
-    cfg = compose([f"cas={cas}", *TINY, f"paths.outputs={tmp_path}", "rate=40"])
-    df = run_experiment(cfg)
-    assert len(df) == 1 and df.cas.iloc[0] == cfg.cas.name
-    assert df.flights_created.iloc[0] > 0 and df.nmac_paper.iloc[0] >= 0
-    if cas == "nocas":
-        assert df.alert_frac.iloc[0] == 0.0
-
-
-def test_cas_all_multirun_one_parquet_per_cell_and_resume(tmp_path):
+def test_cas_all_multirun_one_parquet_per_cell_and_resume(tmp_path, in_process, small_outputs,
+                                                          small_table):
+    """Every CAS flies a smoke cell at two rates (this sweep is also what was
+    `test_every_cas_flies_a_smoke_cell`, one `run_experiment` per CAS). In process under the
+    basic launcher (the launchers have their own test below), on the session's small table
+    (the corrected CAS train their smoke networks once per session)."""
     out = tmp_path / "outputs"
-    args = ["dac.run", "-m", "cas=all", "rate=5,60", *TINY, f"paths.outputs={out}",
-            "sweep_id=t"]
-    res = run_cli(args)
+    args = ["-m", "cas=all", "rate=5,60", *TINY, f"paths.outputs={out}",
+            f"paths.artifacts={small_outputs / 'artifacts'}", "sweep_id=t",
+            "hydra/launcher=basic"]
+    res = in_process("dac.run", args)
     assert res.returncode == 0, res.stderr[-2000:]
     files = sorted((out / "multirun" / "t").rglob("*.parquet"))
     n_cas = len(group_options("cas"))
@@ -55,11 +49,14 @@ def test_cas_all_multirun_one_parquet_per_cell_and_resume(tmp_path):
     assert sorted(set(df.rate)) == [5, 60]
     for col in ("nmac_paper", "route_len_norm", "enc_1", "enc_6plus", "choice_cas"):
         assert col in df
+    assert df.groupby(["choice_cas", "rate"]).size().eq(1).all()   # one row per cell
+    assert (df.flights_created > 0).all() and (df.nmac_paper >= 0).all()
+    assert (df.loc[df.choice_cas == "nocas", "alert_frac"] == 0.0).all()
     # interrupt: lose one cell, then rerun the same sweep: only that cell is redone
     lost = files[0]
     kept = {p: p.stat().st_mtime_ns for p in files[1:]}
     lost.unlink()
-    res = run_cli(args)
+    res = in_process("dac.run", args)
     assert res.returncode == 0, res.stderr[-2000:]
     assert lost.exists()
     assert all(p.stat().st_mtime_ns == t for p, t in kept.items())
@@ -84,11 +81,11 @@ def test_racing_jobs_build_the_table_once(tmp_path):
 @pytest.mark.parametrize("bad, key", [("cas=bogus", "cas"), ("rate=-5", "rate"),
                                       ("rate=abc", "rate"), ("rate=5,-1", "rate"),
                                       ("sim=nope", "sim")])
-def test_bad_overrides_fail_before_any_job(bad, key, tmp_path):
+def test_bad_overrides_fail_before_any_job(bad, key, tmp_path, in_process):
     with pytest.raises(ConfigError, match=key):
         check_overrides([bad])
-    res = run_cli(["dac.run", "-m", bad, "rate=5" if key != "rate" else "seed=0",
-                   f"paths.outputs={tmp_path}", "sweep_id=bad"])
+    res = in_process("dac.run", ["-m", bad, "rate=5" if key != "rate" else "seed=0",
+                                 f"paths.outputs={tmp_path}", "sweep_id=bad"])
     assert res.returncode != 0
     assert f"{key}" in res.stderr and "Traceback" not in res.stderr
     assert not (tmp_path / "multirun").exists()
@@ -129,14 +126,15 @@ def test_study_commands_cover_every_stage():
 @pytest.mark.parametrize("launcher", [None, "basic",
                                       pytest.param("joblib", marks=pytest.mark.slow),
                                       "submitit_local"])
-def test_sweep_runs_under_hydra_launchers(launcher, tmp_path):
+def test_sweep_runs_under_hydra_launchers(launcher, tmp_path, in_process):
     # the cluster launchers run the same jobs; submitit's local executor stands in for SLURM;
     # None: the default launcher (joblib, one job per core), as Hydra recorded it
     from omegaconf import OmegaConf
 
     pick = [] if launcher is None else [f"hydra/launcher={launcher}"]
-    res = run_cli(["dac.run", "-m", "cas=nocas,vicas_closest", "rate=5", *TINY, *pick,
-                   f"paths.outputs={tmp_path}", "sweep_id=l"])
+    # the launching process is this one; the launcher's workers or jobs are real processes
+    res = in_process("dac.run", ["-m", "cas=nocas,vicas_closest", "rate=5", *TINY, *pick,
+                                 f"paths.outputs={tmp_path}", "sweep_id=l"])
     assert res.returncode == 0, res.stderr[-2000:]
     df = load_results(tmp_path / "multirun" / "l")
     assert sorted(df.cas) == ["nocas", "vicas_closest"]
@@ -208,7 +206,7 @@ def test_study_starts_no_solve_or_train_whose_artifact_is_cached(tmp_path, small
     path.unlink()
 
 
-def test_study_starts_no_sweep_command_whose_cells_are_all_done(tmp_path, capsys):
+def test_study_starts_no_sweep_command_whose_cells_are_all_done(tmp_path, capsys, in_process):
     """`dac.study.all_done` counts a sweep command's cells as its own launching process
     would (same expansion, same done check): all done -> the command is not started."""
     from dac.study import all_done, run_stage
@@ -218,7 +216,9 @@ def test_study_starts_no_sweep_command_whose_cells_are_all_done(tmp_path, capsys
              "sweep_id=s"]
     cmd = [sys.executable, "-m", "dac.run", "--multirun", *sweep]
     assert all_done(cmd) == ""                    # nothing run yet
-    res = run_cli(cmd[2:])
+    # in process, under the basic launcher (no part of a cell); the stage below is a real one
+    res = in_process("dac.run", [*cmd[3:], "hydra/launcher=basic"])
+    capsys.readouterr()
     assert res.returncode == 0, res.stderr[-2000:]
     files = sorted((out / "multirun" / "s").rglob("airspace.parquet"))
     assert len(files) == 2
