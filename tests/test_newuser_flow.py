@@ -214,9 +214,10 @@ def test_default_sweep_folder_is_named_by_its_overrides():
         ["-m", "experiment=reward_grid"]
 
 
-def test_the_same_multirun_typed_twice_does_the_work_once(tmp_path):
+def test_the_same_multirun_typed_twice_does_the_work_once(tmp_path, in_process):
     args = ["-m", "cas=nocas", "rate=5,10", "mdp=small", "sim.duration_s=20",
             "sim.n_initial=10", "hydra.launcher.n_jobs=1"]
+    cli = in_process
     first = cli("dac.run", args, tmp_path)
     assert first.returncode == 0, first.stderr
     assert first.stdout.count(" -> ") == 2 and "complete, skipped" not in first.stdout

@@ -42,16 +42,19 @@ def write(root, name, rows, overrides=""):
 
 @pytest.fixture(scope="module")
 def sweep_dir(tmp_path_factory):
-    """Two real No CAS cells from `python -m dac.run -m`."""
+    """Two real No CAS cells from the `dac.run -m` command (in process)."""
+    from conftest import run_command
+
     out = tmp_path_factory.mktemp("outputs")
-    res = py(["-m", "dac.run", "-m", "cas=nocas", "seed=0,1", "sim.duration_s=20",
-              "sim.n_initial=5", "sweep_id=t"], outputs=out)
+    res = run_command("dac.run", ["-m", "cas=nocas", "seed=0,1", "sim.duration_s=20",
+                                  "sim.n_initial=5", "sweep_id=t", "hydra/launcher=basic"], out)
     assert res.returncode == 0, res.stderr
     return out
 
 
 @pytest.mark.xdist_group("results_sweep")  # one worker runs the module fixture's sweep
-def test_truncated_parquet_is_reported_and_fails_by_default(sweep_dir, tmp_path):
+def test_truncated_parquet_is_reported_and_fails_by_default(sweep_dir, tmp_path, capsys,
+                                                            in_process):
     import shutil
 
     root = tmp_path / "multirun"
@@ -60,31 +63,30 @@ def test_truncated_parquet_is_reported_and_fails_by_default(sweep_dir, tmp_path)
     bad = files[0]
     bad.write_bytes(bad.read_bytes()[: bad.stat().st_size // 2])
     # the library: raises naming the file; strict=False skips it with a warning
-    code = ("from dac.analysis.results import load_results\nimport sys\n"
-            f"try:\n    load_results({str(root)!r})\nexcept Exception as e:\n"
-            "    print(type(e).__name__, e)\n"
-            f"df = load_results({str(root)!r}, strict=False)\nprint('rows', len(df))")
-    out = py(["-c", code])
-    assert out.returncode == 0, out.stderr
-    assert f"[error] cannot read {bad}" in out.stderr and f"[warn] cannot read {bad}" in out.stderr
-    assert "ResultsError 1 unreadable result file(s)" in out.stdout and str(bad) in out.stdout
-    assert "rows 1" in out.stdout
+    capsys.readouterr()
+    with pytest.raises(results.ResultsError) as err:
+        results.load_results(root)
+    assert "1 unreadable result file(s)" in str(err.value) and str(bad) in str(err.value)
+    df = results.load_results(root, strict=False)
+    assert len(df) == 1
+    printed = capsys.readouterr().err
+    assert f"[error] cannot read {bad}" in printed and f"[warn] cannot read {bad}" in printed
     # the report: names the file, exit 2, no notebook run, no traceback
-    rep = py(["-m", "dac.report", "--results", str(root), "--figures", str(tmp_path / "f"),
-              "--inprocess", "--only", "airspace"])
+    rep = in_process("dac.report", ["--results", str(root), "--figures", str(tmp_path / "f"),
+                                    "--inprocess", "--only", "airspace"])
     assert rep.returncode == 2, rep.stdout + rep.stderr
     assert str(bad) in rep.stderr and "Traceback" not in rep.stderr
     assert not (tmp_path / "f").exists()
     # the sweep, run again: the damaged cell is redone, the other skipped
-    again = py(["-m", "dac.run", "-m", "cas=nocas", "seed=0,1", "sim.duration_s=20",
-                "sim.n_initial=5", "sweep_id=t"], outputs=tmp_path)
+    again = in_process("dac.run", ["-m", "cas=nocas", "seed=0,1", "sim.duration_s=20",
+                                   "sim.n_initial=5", "sweep_id=t"], tmp_path)
     assert again.returncode == 0, again.stderr
     assert again.stdout.count("complete, skipped") == 1 and f"{bad}: unreadable" in again.stderr
     assert len(results.load_results(root)) == 2
 
 
 @pytest.mark.parametrize("make", ["missing", "empty", "no_parquet"])
-def test_empty_or_missing_folder_is_an_error_naming_it(tmp_path, make):
+def test_empty_or_missing_folder_is_an_error_naming_it(tmp_path, make, in_process):
     folder = tmp_path / "res"
     if make != "missing":
         folder.mkdir()
@@ -94,8 +96,8 @@ def test_empty_or_missing_folder_is_an_error_naming_it(tmp_path, make):
         results.load_results(folder)
     with pytest.raises(results.ResultsError, match=str(folder)):
         analysis.load_kind(folder, "airspace")
-    rep = py(["-m", "dac.report", "--results", str(folder), "--figures", str(tmp_path / "f"),
-              "--inprocess"])
+    rep = in_process("dac.report", ["--results", str(folder), "--figures",
+                                    str(tmp_path / "f"), "--inprocess"])
     assert rep.returncode == 2 and str(folder) in rep.stderr and "Traceback" not in rep.stderr
 
 
@@ -154,21 +156,25 @@ def test_paths_resolve_against_the_project_not_the_current_folder(tmp_path):
 
 
 @pytest.mark.xdist_group("results_sweep")  # one worker runs the module fixture's sweep
-def test_report_and_load_table_honour_dac_outputs_from_notebooks_folder(sweep_dir, tmp_path):
+def test_report_and_load_table_honour_dac_outputs_from_notebooks_folder(
+        sweep_dir, tmp_path, in_process, small_outputs, small_table):
     import shutil
 
     out = tmp_path / "out"
     shutil.copytree(sweep_dir / "multirun", out / "multirun")
-    rep = py(["-m", "dac.report", "--inprocess", "--only", "airspace"], outputs=out,
-             cwd=ROOT / "notebooks")
+    # the session's small table copied in: found there (its path is the check), not solved
+    shutil.copytree(small_outputs / "artifacts" / "qtable", out / "artifacts" / "qtable")
+    rep = in_process("dac.report", ["--inprocess", "--only", "airspace"], out,
+                     cwd=ROOT / "notebooks", MPLBACKEND="Agg")
     assert rep.returncode == 0, rep.stdout + rep.stderr
     assert (out / "figures" / "performance.md").exists()
-    code = ["-c", "from dac.table.vi import load_table;"
-                  " t = load_table(['mdp=small'], progress=False);"
-                  " print(t.meta['path'])"]
-    lt = py(code, outputs=out, cwd=ROOT / "notebooks")
-    assert lt.returncode == 0, lt.stderr
-    assert lt.stdout.strip().splitlines()[-1].startswith(str(out / "artifacts" / "qtable"))
+    from dac.table.vi import load_table
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("DAC_OUTPUTS", str(out))
+        mp.chdir(ROOT / "notebooks")
+        table = load_table(["mdp=small"], progress=False)
+    assert str(table.meta["path"]).startswith(str(out / "artifacts" / "qtable"))
     assert not (ROOT / "notebooks" / "outputs").exists()
 
 
