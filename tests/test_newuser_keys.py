@@ -6,9 +6,6 @@ network, result, multirun folder, report variant); an unknown key gets the neare
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
@@ -24,10 +21,11 @@ from dac.table.vi import table_key
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def cli(module, args, outputs, timeout=300):
-    env = dict(os.environ, DAC_OUTPUTS=str(outputs))
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+def cli(module, args, outputs, timeout=None):
+    """The command in process (`conftest.run_command`)."""
+    from conftest import run_command
+
+    return run_command(module, args, outputs)
 
 
 def all_keys(overrides):

@@ -157,18 +157,17 @@ def test_every_committed_experiment_names_an_ancestor_commit():
             assert r.returncode == 0, f"{m}: {state['code_commit']} is not an ancestor of HEAD"
 
 
-def test_a_real_cell_exports_and_its_key_is_checked_against_todays_code(tmp_path, monkeypatch):
+def test_a_real_cell_exports_and_its_key_is_checked_against_todays_code(tmp_path, monkeypatch,
+                                                                        in_process):
     """One airspace cell flown by dac.run, exported: its sampled row recomposes to the same
     result key; a row whose stored key differs (code that flew something else) is stale."""
-    import sys
 
     from dac.analysis.summary import load_kind
 
     out = tmp_path / "out"
-    run = subprocess.run([sys.executable, "-m", "dac.run", "-m", "sim=airspace", "cas=nocas",
-                          "sim.duration_s=20", "seed=0", "experiment=smoke", "sweep_id=cell",
-                          f"paths.outputs={out}"], cwd=PROJECT_ROOT, capture_output=True,
-                         text=True, timeout=300)
+    run = in_process("dac.run", ["-m", "sim=airspace", "cas=nocas", "sim.duration_s=20",
+                                 "seed=0", "experiment=smoke", "sweep_id=cell",
+                                 f"paths.outputs={out}"])
     assert run.returncode == 0, run.stderr[-2000:]
     exported = publish.export("cell", [out / "multirun" / "cell"], out / "artifacts",
                               ["dac.run ..."], root=tmp_path / "results")

@@ -9,8 +9,6 @@ config's weights, the job parquet files' own rows, a brute-force Pareto front.
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -27,10 +25,11 @@ ROOT = Path(__file__).resolve().parent.parent
 SHORT = ["mdp=small", "sim.duration_s=60", "sim.n_initial=15"]
 
 
-def run_cli(args, outputs, timeout=300):
-    env = dict(os.environ, DAC_OUTPUTS=str(outputs))
-    return subprocess.run([sys.executable, "-m", "dac.run", *args], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+def run_cli(args, outputs, timeout=None):
+    """`dac.run args` in process (`conftest.run_command`; the launcher's workers are real)."""
+    from conftest import run_command
+
+    return run_command("dac.run", args, outputs)
 
 
 def hydra_compose(overrides):

@@ -45,12 +45,12 @@ def test_same_config_and_seed_give_identical_rows(artifacts):
     assert a["alert_frac"].iloc[0] > 0 and a["flights_created"].iloc[0] > 60
 
 
-def test_cli_writes_one_parquet_with_columns_and_config(tmp_path, artifacts):
+def test_cli_writes_one_parquet_with_columns_and_config(tmp_path, artifacts, in_process):
     args = ["sim=airspace", "cas=vicas_closest", "mdp=small", f"paths.artifacts={artifacts}",
             "rate=20", "seed=1", "sim.duration_s=100", "sim.n_initial=30"]
     out1 = run_cli(args, tmp_path / "a")
     assert out1.returncode == 0, out1.stderr
-    out2 = run_cli(args, tmp_path / "b")
+    out2 = in_process("dac.run", args, tmp_path / "b")    # the same command, in process
     assert out2.returncode == 0, out2.stderr
     (p1,), (p2,) = parquets(tmp_path / "a"), parquets(tmp_path / "b")
     line = out1.stdout.strip().splitlines()[-1]
@@ -77,8 +77,8 @@ def test_cli_writes_one_parquet_with_columns_and_config(tmp_path, artifacts):
     (["cas=vicas_multi", "cas.q_dtype=float16"],
      r"cas\.q_dtype='float16': must be one of float64, float32"),
 ])
-def test_bad_input_fails_clearly_and_writes_nothing(tmp_path, args, message):
-    out = run_cli(args, tmp_path)
+def test_bad_input_fails_clearly_and_writes_nothing(tmp_path, args, message, in_process):
+    out = in_process("dac.run", args, tmp_path)
     assert out.returncode != 0
 
     assert re.search(message, out.stderr), out.stderr
