@@ -268,6 +268,7 @@ def verdict_settings(cfg) -> dict:
             "must be networks of study.verdict.networks (only those are trained)", sorted(extra))
     require(len(vd["seeds"]) >= 2, "study.verdict.seeds",
             "needs at least 2 reported seeds (the paired intervals)", vd["seeds"])
+    verdict_stages(vd)
     for cas, setting in vd.get("paper_settings", {}).items():
         require(cas in vd["grids"], "study.verdict.paper_settings",
                 f"has no grid; valid: {', '.join(vd['grids'])}", cas)
@@ -290,17 +291,20 @@ def _tables(grid: dict) -> list:
     return list(grid.get("mdp.reward.w_conflict", [None]))
 
 
-def verdict_train_commands(cfg, overrides: list[str]) -> list[list[str]]:
-    """`dac.train` of every network the corrected CAS fly: per encoding, table and network."""
+def verdict_train_commands(cfg, overrides: list[str], networks=None) -> list[list[str]]:
+    """`dac.train` of every network the corrected CAS fly (or of `networks` only), network
+    by network: per network seed, every encoding and table."""
     vd = verdict_settings(cfg)
     child = child_overrides(overrides)
+    encodings = {cas: str(compose([f"cas={cas}"]).cas.encoding)
+                 for cas in _corrected(vd["grids"])}
     cmds = []
-    for cas in _corrected(vd["grids"]):
-        enc = str(compose([f"cas={cas}"]).cas.encoding)
-        for table in _tables(vd["grids"][cas]):
-            weights = [] if table is None else [f"mdp.reward.w_conflict={_fmt(table)}"]
-            cmds += [PY + ["dac.train", f"correction={enc}", *child, *weights, f"seed={k}"]
-                     for k in vd["networks"]]
+    for k in (vd["networks"] if networks is None else networks):
+        for cas, enc in encodings.items():
+            for table in _tables(vd["grids"][cas]):
+                weights = [] if table is None else [f"mdp.reward.w_conflict={_fmt(table)}"]
+                cmds.append(PY + ["dac.train", f"correction={enc}", *child, *weights,
+                                  f"seed={k}"])
     return cmds
 
 
@@ -389,12 +393,37 @@ def verdict_plan(cfg, overrides: list[str]) -> dict:
             "estimated_hours_at_most": round(seconds / 3600, 1)}
 
 
-def write_verdict_settings(cfg) -> Path:
-    """`<root>/verdict.json`: the run's grids, seeds, networks, budgets and paper settings."""
+VERDICT_STAGES = ("train", "tune", "report", "analysis")
+
+
+def verdict_stages(vd: dict) -> list[str]:
+    """The stages `study.verdict.stages` runs (all by default), checked."""
+    stages = list(vd.get("stages", VERDICT_STAGES))
+    bad = [s for s in stages if s not in VERDICT_STAGES]
+    require(not bad, "study.verdict.stages", f"valid: {', '.join(VERDICT_STAGES)}", bad)
+    return stages
+
+
+def verdict_network_keys(cfg, overrides: list[str]) -> list[str]:
+    """The artifact keys of every network the train stage trains (`dac.publish export`
+    keeps those that exist, so a partly run verdict keeps the networks it trained)."""
+    from dac.core.artifacts import config_hash
+    from dac.core.config import compose_many
+    from dac.correction.policy import network_key
+
+    jobs = [cmd[len(PY) + 1:] for cmd in verdict_train_commands(cfg, overrides)]
+    return [config_hash(network_key(job_cfg)) for _, job_cfg, _ in compose_many(jobs)]
+
+
+def write_verdict_settings(cfg, overrides: list[str]) -> Path:
+    """`<root>/verdict.json`: the run's grids, seeds, networks (and their artifact keys),
+    budgets and paper settings."""
     vd = verdict_settings(cfg)
     out = Path(cfg.paths.multirun) / str(cfg.study.name) / "verdict.json"
+    settings_ = {k: v for k, v in vd.items() if k != "budgets"}
+    settings_["network_keys"] = verdict_network_keys(cfg, overrides)
     with atomic_write(out) as tmp:
-        tmp.write_text(json.dumps({k: v for k, v in vd.items() if k != "budgets"}, indent=2))
+        tmp.write_text(json.dumps(settings_, indent=2))
     return out
 
 
@@ -420,19 +449,34 @@ def verdict_main(cfg, argv: list[str], want_plan: bool) -> dict:
         return size
     _check([c for r in vd["rates"] for c in verdict_tune_commands(cfg, argv, r)])
     entry.handle_signals()
-    root = write_verdict_settings(cfg).parent
+    root = write_verdict_settings(cfg, argv).parent
     carry = pareto.knob_columns(vd["grids"])
-    timings = {"train_s": round(run_stage("train", verdict_train_commands(cfg, argv),
-                                          int(cfg.study.jobs)), 1)}
+    stages = verdict_stages(vd)
+    later = [k for k in vd["networks"] if k not in vd["tune_networks"]]
+    timings = {}
+    if "train" in stages:   # the networks the tuning flies first, the others before a report
+        timings["train_tune_networks_s"] = round(run_stage(
+            "train (tune networks)", verdict_train_commands(cfg, argv, vd["tune_networks"]),
+            int(cfg.study.jobs)), 1)
     for rate in vd["rates"]:
-        timings[f"tune_rate{rate:g}_s"] = round(run_stage(
-            f"tune rate {rate:g}", verdict_tune_commands(cfg, argv, rate), 1), 1)
+        if "tune" in stages:
+            timings[f"tune_rate{rate:g}_s"] = round(run_stage(
+                f"tune rate {rate:g}", verdict_tune_commands(cfg, argv, rate), 1), 1)
+        if "train" in stages and later and "train_other_networks_s" not in timings:
+            timings["train_other_networks_s"] = round(run_stage(
+                "train (the other networks)", verdict_train_commands(cfg, argv, later),
+                int(cfg.study.jobs)), 1)
+        if "report" not in stages:
+            continue
         rows = budget.load_rows(root, vd["grids"])
         choices = budget.choose(rows[rows["rate"] == rate],
                                 {d: {rate: b[rate]} for d, b in vd["budgets"].items()}, carry)
         points = chosen_points(vd, choices, rate)
         timings[f"report_rate{rate:g}_s"] = round(run_stage(
             f"report rate {rate:g}", verdict_report_commands(cfg, argv, rate, points), 1), 1)
+    if "analysis" not in stages:
+        print(json.dumps(timings))
+        return timings
     t0 = time.perf_counter()
     budget.report(root, Path(cfg.paths.figures) / str(cfg.study.name))
     timings["analysis_s"] = round(time.perf_counter() - t0, 1)

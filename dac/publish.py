@@ -4,6 +4,7 @@
     python -m dac.publish pages            # rewrite every generated block of README and docs/
     python -m dac.publish pages --check    # exit 1 on a stale block or a hand-typed table
     python -m dac.publish restore paper    # the committed networks into the artifact cache
+    python -m dac.publish restore verdict --runs   # and its rows as done cells: it resumes
     python -m dac.publish verify paper     # do the committed rows' keys match today's code?
 
 `export` keeps, per experiment, the compact per-run rows of every kind (no time series), the
@@ -90,6 +91,18 @@ def _load_sources(sources: list[Path]) -> dict[str, pd.DataFrame]:
     return {k: pd.concat(v, ignore_index=True) for k, v in frames.items()}
 
 
+def _trained_not_flown(sources, artifacts: Path, flown: set) -> set:
+    """Networks a staged run trained but has not flown yet (a verdict's `network_keys` in
+    its verdict.json whose file exists), so the next sitting restores instead of retraining."""
+    keys = set()
+    for source in sources:
+        settings = source / "verdict.json"
+        if settings.exists():
+            keys |= set(json.loads(settings.read_text()).get("network_keys", []))
+    return {k for k in keys - flown
+            if (artifacts / "correction" / f"{k}{NETWORK_FILES[0]}").exists()}
+
+
 def export(name: str, sources, artifacts: Path, commands: list[str],
            root: Path = tables.RESULTS_DIR, extra: dict | None = None) -> Path:
     """Write results/<name>/ from the sweep folder(s) `sources` (atomically: a temp folder
@@ -105,6 +118,8 @@ def export(name: str, sources, artifacts: Path, commands: list[str],
     rows = pd.concat(frames.values(), ignore_index=True)
     net_keys = {k for k in rows.get("network_key", pd.Series(dtype=str)).dropna() if k}
     nets = _network_files(net_keys, Path(artifacts))
+    trained = _trained_not_flown(sources, Path(artifacts), net_keys)
+    nets += _network_files(trained, Path(artifacts))
     final = Path(root) / name
     tmp = final.with_name(f".{name}.tmp")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -117,7 +132,8 @@ def export(name: str, sources, artifacts: Path, commands: list[str],
     for f in nets:
         shutil.copy2(f, tmp / "networks" / f.name)
     found = {}
-    for fname, key in (("timings.json", "timings"), ("wc_selection.json", "wc_selection")):
+    for fname, key in (("timings.json", "timings"), ("wc_selection.json", "wc_selection"),
+                       ("verdict.json", "verdict")):
         for source in sources:
             if (source / fname).exists() and key not in found:
                 found[key] = json.loads((source / fname).read_text())
@@ -127,7 +143,8 @@ def export(name: str, sources, artifacts: Path, commands: list[str],
         "exported_by": code_state(),
         "code_states": analysis.code_states(rows).to_dict("records"),
         "kinds": {k: len(v) for k, v in frames.items()},
-        "networks": sorted(net_keys), "machine": machine(), **found, **(extra or {}),
+        "networks": sorted(net_keys), "networks_not_yet_flown": sorted(trained),
+        "machine": machine(), **found, **(extra or {}),
     }
     (tmp / tables.MANIFEST).write_text(json.dumps(manifest, indent=1, default=str) + "\n")
     if final.exists():
@@ -166,6 +183,36 @@ def stale_rows(name: str, root: Path = tables.RESULTS_DIR, per_group: int = 1) -
                 out.append({"file": str(f.relative_to(folder)), "overrides": row.overrides,
                             "stored": row.result_key, "now": now})
     return out
+
+
+def restore_runs(name: str, outputs: Path, root: Path = tables.RESULTS_DIR) -> list[Path]:
+    """Write the committed rows of `name` back as the result files of their cells under
+    `outputs` (the folder the export's sources sat in: `source` is relative to it), each
+    with its stored keys, so a staged experiment resumes on another machine: the sweeps skip
+    those cells as done. Files already there are kept. Time series are not committed, so a
+    cell that wants one flies again."""
+    from dac.analysis.results import KEY_COLUMNS, write_parquet
+
+    folder = tables.experiment_dir(name, root)
+    done = []
+    for f in sorted(folder.rglob("*.parquet")):
+        if "networks" in f.relative_to(folder).parts:
+            continue
+        df = pd.read_parquet(f)
+        if "source" not in df or not set(KEY_COLUMNS) <= set(df):
+            continue
+        for source, rows in df.groupby("source", sort=True):
+            target = Path(outputs) / str(source)
+            if target.exists():
+                continue
+            rows = rows.drop(columns="source").dropna(axis=1, how="all")
+            keys = {k: ("" if pd.isna(rows[k].iloc[0]) else str(rows[k].iloc[0]))
+                    for k in KEY_COLUMNS if k in rows}
+            for k in KEY_COLUMNS:
+                keys.setdefault(k, "")
+            write_parquet(rows.reset_index(drop=True), target, keys=keys)
+            done.append(target)
+    return done
 
 
 def restore(name: str, artifacts: Path, root: Path = tables.RESULTS_DIR) -> list[Path]:
@@ -231,6 +278,9 @@ def main(argv: list[str] | None = None) -> int:
     rs = sub.add_parser("restore", help="the committed networks into the artifact cache")
     rs.add_argument("name")
     rs.add_argument("--artifacts", default=None)
+    rs.add_argument("--runs", nargs="?", const="", default=None, metavar="OUTPUTS",
+                    help="also write the committed rows back as cell result files under "
+                         "OUTPUTS (default paths.multirun), so the run resumes")
     args = ap.parse_args(argv)
     try:
         if args.what == "export":
@@ -247,6 +297,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.what == "restore":
             done = restore(args.name, Path(args.artifacts or paths()["artifacts"]))
             print(f"restored {len(done)} network file(s) of {args.name}")
+            if args.runs is not None:
+                cells = restore_runs(args.name, Path(args.runs or paths()["multirun"]))
+                print(f"restored {len(cells)} cell result file(s) of {args.name}")
             return 0
         return render_pages(PROJECT_ROOT, tables.RESULTS_DIR, args.check)
     except (ConfigError, ResultsError, pages.PageError) as err:

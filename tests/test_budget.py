@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from dac.analysis import budget, stats
+from dac.analysis.results import result_keys
 from dac.core.config import ConfigError, compose
 
 X, Y = budget.X, budget.Y
@@ -322,6 +323,20 @@ def test_the_verdict_preset_plan_and_commands():
     assert size["runs"]["tune"] == 5 * 4 * (3 * 7 + 12 + 2 * 28 * 2)
     train = frontier.verdict_train_commands(cfg, ["experiment=verdict"])
     assert len(train) == 40 and all(c[-1].startswith("seed=") for c in train)
+    # network by network: the tuning's two networks of every (encoding, table) come first
+    assert {c[-1] for c in train[:16]} == {"seed=0", "seed=1"}
+    assert len({tuple(c) for c in train}) == 40
+    assert frontier.verdict_train_commands(cfg, ["experiment=verdict"], [2]) == train[16:24]
+    two = ["experiment=verdict", "study.verdict.networks=[0,1]", "study.verdict.tune_networks=[0]"]
+    keys = frontier.verdict_network_keys(compose(two), two)
+    assert len(set(keys)) == 16     # as the airspace cells key the network they fly:
+    flown = compose(["experiment=verdict", "sim=airspace", "cas=corrected_closest",
+                     "mdp.reward.w_conflict=50.0", "cas.train_seed=0", "rate=40"])
+    assert result_keys(flown)["network_key"] in keys
+    assert frontier.verdict_stages(vd) == ["train", "tune", "report", "analysis"]
+    with pytest.raises(ConfigError, match="study.verdict.stages"):
+        frontier.verdict_settings(compose(["experiment=verdict",
+                                           "study.verdict.stages=[train,fly]"]))
     tune = frontier.verdict_tune_commands(cfg, ["experiment=verdict"], 40)
     assert len(tune) == len(vd["grids"])
     for cmd in tune:

@@ -182,6 +182,39 @@ def test_a_real_cell_exports_and_its_key_is_checked_against_todays_code(tmp_path
     assert len(back) == 1 and back["cas"].iloc[0] == "nocas"
 
 
+def test_a_staged_run_restored_on_an_empty_machine_resumes_without_flying(tmp_path,
+                                                                          in_process):
+    """A sweep exported (with a network its verdict.json says was trained but not yet
+    flown), then restored into empty outputs: the network is back in the cache, the cell's
+    result file is back with its keys, and the same sweep run there skips the cell."""
+    out, fresh = tmp_path / "out", tmp_path / "fresh"
+    argv = ["-m", "sim=airspace", "cas=nocas", "sim.duration_s=20", "seed=0",
+            "experiment=smoke", "sweep_id=stage/tune"]
+    assert in_process("dac.run", [*argv, f"paths.outputs={out}"]).returncode == 0
+    nets = out / "artifacts" / "correction"
+    nets.mkdir(parents=True)
+    for suffix in publish.NETWORK_FILES:
+        (nets / f"trained{suffix}").write_text(suffix)
+    (out / "multirun" / "stage" / "verdict.json").write_text(json.dumps(
+        {"network_keys": ["trained", "not_trained_yet"]}))
+    exported = publish.export("stage", [out / "multirun" / "stage"], out / "artifacts",
+                              ["dac.run ..."], root=tmp_path / "results")
+    manifest = json.loads((exported / tables.MANIFEST).read_text())
+    assert manifest["networks_not_yet_flown"] == ["trained"]
+    publish.restore("stage", fresh / "artifacts", root=exported.parent)
+    assert (fresh / "artifacts" / "correction" / "trained.pt").exists()
+    cells = publish.restore_runs("stage", fresh / "multirun", root=exported.parent)
+    original = next((out / "multirun" / "stage" / "tune").rglob("airspace.parquet"))
+    assert [c.relative_to(fresh / "multirun") for c in cells] == \
+        [original.relative_to(out / "multirun")]
+    assert results.read_keys(cells[0]) == results.read_keys(original)
+    again = in_process("dac.run", [*argv, f"paths.outputs={fresh}"])
+    assert again.returncode == 0 and "complete, skipped" in again.stdout, again.stdout[-800:]
+    assert pd.read_parquet(cells[0])["nmac_paper"].iloc[0] == \
+        pd.read_parquet(original)["nmac_paper"].iloc[0]
+    assert publish.restore_runs("stage", fresh / "multirun", root=exported.parent) == []
+
+
 def test_the_reproduce_plan_lists_every_stage_and_defers_what_needs_an_export(tmp_path,
                                                                               capsys):
     from dac import reproduce

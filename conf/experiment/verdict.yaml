@@ -15,6 +15,10 @@ study:
   verdict:
     # the rates in the order they run: 40 and 60 (where the paper makes its claim) first
     rates: [40, 60, 20, 10, 5]
+    # the stages run (a sitting can run part: `study.verdict.stages=[train,tune]`, and
+    # `dac.publish export` keeps what finished): train (the tune networks first, the others
+    # before the first report), tune, report (per rate, after its tune), analysis
+    stages: [train, tune, report, analysis]
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]          # reported
     tune_seeds: [100, 101, 102, 103]                # held out: every choice is made on these
     # the corrected CAS's networks (cas.train_seed) per (encoding, table): the report flies
