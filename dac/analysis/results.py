@@ -68,6 +68,8 @@ DEFAULT_FREE_KEYS = {
                          "speed_sigma_ms": 0.0, "latency_steps": 0, "dropout_p": 0.0,
                          "hold_steps": 0},
     "sim.equipage": {"fraction": 0.0},
+    # the correction's training environment: the paper's ring (dac.correction.env)
+    "correction.env.kind": "ring",
 }
 # CAS options that fly no solved table (every other one is keyed by the table it reads)
 TABLE_FREE_CAS = ("nocas", "mvp")

@@ -44,8 +44,9 @@ def fail(message: str, code: int = EXIT_BAD_INPUT):
 
 
 # nested config groups also reachable with a dot, as their keys are (`sim.surveillance=adsb`
-# is `sim/surveillance=adsb`; `sim.surveillance.pos_sigma_m=5` stays a key override)
-GROUP_ALIASES = {"sim.surveillance": "sim/surveillance"}
+# is `sim/surveillance=adsb`, `correction.env=airspace` is `correction/env=airspace`;
+# `sim.surveillance.pos_sigma_m=5` stays a key override)
+GROUP_ALIASES = {"sim.surveillance": "sim/surveillance", "correction.env": "correction/env"}
 
 
 def expand_all(argv: list[str]) -> list[str]:

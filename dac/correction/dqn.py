@@ -45,6 +45,7 @@ from tqdm.auto import tqdm
 
 from dac.core.artifacts import atomic_write
 from dac.core.config import check_values, require
+from dac.correction.airspace_env import AirspaceBatch
 from dac.correction.env import EnvParams, TrafficBatch
 from dac.correction.network import TARGETS, CorrectionNet, corrected_q
 from dac.correction.replay import make_buffer
@@ -53,6 +54,10 @@ from dac.table.mdp import N_ACTIONS
 LOG_COLUMNS = ("step", "updates", "episodes", "episode_return", "episode_length",
                "nmac_per_episode", "arrival_rate", "alert_fraction", "td_loss", "q_mean",
                "epsilon", "steps_per_s", "updates_per_s", "wall_s")
+
+
+# the training environments (correction.env.kind): the paper's ring | the airspace itself
+ENV_KINDS = ("ring", "airspace")
 
 
 def linear_schedule(start: float, end: float, duration: float, t: float) -> float:
@@ -290,9 +295,14 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     chooser = str(dqn.get("chooser", "joint"))
     require(chooser in CHOOSERS, "correction.dqn.chooser", f"must be one of {', '.join(CHOOSERS)}",
             chooser)
+    kind = str(corr.env.get("kind", "ring"))
+    require(kind in ENV_KINDS, "correction.env.kind", f"must be one of {', '.join(ENV_KINDS)}",
+            kind)
+    # rows stepped per iteration: the ring's fixed environments; the airspace's airborne
+    # aircraft (a number that changes, so the loop counts transitions, not iterations)
     n_envs = int(corr.env.n_envs)
     total_steps = int(dqn.total_steps)
-    n_iters = math.ceil(total_steps / n_envs)
+    stop = math.ceil(total_steps / n_envs) * n_envs if kind == "ring" else total_steps
     eps_start, eps_end = float(dqn.eps_start), float(dqn.eps_end)
     eps_steps = float(dqn.eps_fraction) * total_steps
     grad_clip = float(dqn.grad_clip)
@@ -306,10 +316,11 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     torch.manual_seed(seed)
     env_rng, act_rng, buf_rng = (np.random.default_rng(s)
                                  for s in np.random.SeedSequence(seed).spawn(3))
-    envs = TrafficBatch(EnvParams.from_config(cfg), table, n_envs, env_rng)
+    envs = TrafficBatch(EnvParams.from_config(cfg), table, n_envs, env_rng) if kind == "ring" \
+        else AirspaceBatch(cfg, table, env_rng)
     q_net, target_net, optimizer = make_networks(dqn, device)
     buffer = make_buffer(dqn, buf_rng, str(device))
-    it0, updates, update_credit = 0, 0, 0.0
+    step0, updates, update_credit = 0, 0, 0.0
     envs.reset()
     if ckpt_every and checkpoint_key is None:
         raise ValueError("train: a checkpoint_path needs its checkpoint_key")
@@ -319,24 +330,25 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
         state.load_state_dict(resume)
         envs = state.envs
         envs.table = table
-        it0, updates, update_credit = state.iteration, state.updates, state.credit
-    resumed_from = it0 * n_envs
+        step0, updates, update_credit = state.step, state.updates, state.credit
+    resumed_from = step0
     if resume is not None:   # said whether or not a progress bar shows it (a piped log)
         print(f"[resume] training {corr.name} seed={seed} resumes from its partial checkpoint "
-              f"{checkpoint_path} at step {resumed_from:,} of {n_iters * n_envs:,}",
+              f"{checkpoint_path} at step {resumed_from:,} of {stop:,}",
               file=sys.stderr, flush=True)
     log = TrainLog(log_path, resumed_from)
     stepper = FusedAdamStep(optimizer, q_net.parameters())   # after the resume: its state
 
     t0 = t_log = time.perf_counter()
     step_log, upd_log = resumed_from, updates
-    bar = tqdm(total=n_iters * n_envs, initial=resumed_from, desc=f"train {corr.name}",
+    bar = tqdm(total=stop, initial=resumed_from, desc=f"train {corr.name}",
                unit="step", unit_scale=True, mininterval=2.0,
                disable=None if progress else True)   # None: only on a terminal
     try:
-        for it in range(it0, n_iters):
-            step = it * n_envs                 # environment steps before this iteration
-            next_step = step + n_envs
+        step = step0                           # transitions before this iteration
+        while step < stop:
+            n_rows = envs.obs.shape[0]
+            next_step = step + n_rows
             # 1. act: epsilon-greedy on the corrected value
             epsilon = linear_schedule(eps_start, eps_end, eps_steps, step)
             obs, q_lo = envs.obs, envs.q_lo
@@ -344,20 +356,20 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                 greedy = corrected_q(q_net, torch.as_tensor(obs, device=device),
                                      torch.as_tensor(q_lo, dtype=torch.float32, device=device),
                                      w_c, target).argmax(dim=1).cpu().numpy()
-            explore = act_rng.random(n_envs) < epsilon
-            actions = np.where(explore, act_rng.integers(0, N_ACTIONS, n_envs), greedy)
+            explore = act_rng.random(n_rows) < epsilon
+            actions = np.where(explore, act_rng.integers(0, N_ACTIONS, n_rows), greedy)
 
             # 2. step every environment, store the transitions, restart finished episodes
             reward, terminated, truncated, info = envs.step(actions)
-            buffer.add(obs, q_lo, actions, reward, envs.obs, envs.q_lo, terminated)
+            buffer.add(obs, q_lo, actions, reward, envs.next_obs, envs.next_q_lo, terminated)
             log.episode_ends(info)
-            if info["_episode"].any():
+            if info["_episode"].any() or info.get("window_end", False):
                 envs.reset(info["_episode"])
 
             # 3. learn: one gradient step per `train_freq` environment steps, and a target
             #    copy every `target_update` steps
             if next_step > learning_starts and len(buffer) >= batch_size:
-                update_credit += n_envs / train_freq
+                update_credit += n_rows / train_freq
                 while update_credit >= 1.0:
                     batch = buffer.sample(batch_size)
                     loss, q_mean, td = gradient_step(batch, q_net, target_net, optimizer, w_c,
@@ -371,8 +383,8 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                     target_net.load_state_dict(q_net.state_dict())
 
             # 4. log, checkpoint
-            bar.update(n_envs)
-            if next_step // log_every > step // log_every or it == n_iters - 1:
+            bar.update(n_rows)
+            if next_step // log_every > step // log_every or next_step >= stop:
                 now = time.perf_counter()
                 dt = max(now - t_log, 1e-9)
                 row = log.write(next_step, updates, epsilon, (next_step - step_log) / dt,
@@ -382,18 +394,20 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
                                 loss=f"{row['td_loss']:.2e}", eps=f"{epsilon:.2f}",
                                 refresh=False)
                 t_log, step_log, upd_log = now, next_step, updates
-            if ckpt_every and next_step // ckpt_every > step // ckpt_every and it < n_iters - 1:
-                state.envs, state.iteration, state.updates, state.credit = \
-                    envs, it + 1, updates, update_credit
+            if ckpt_every and next_step // ckpt_every > step // ckpt_every \
+                    and next_step < stop:
+                state.envs, state.step, state.updates, state.credit = \
+                    envs, next_step, updates, update_credit
                 _save_checkpoint(checkpoint_path, checkpoint_key, state)
             if on_step is not None:
                 on_step(next_step)
+            step = next_step
     finally:
         bar.close()
         log.close()
     wall = time.perf_counter() - t0
     q_net.eval()
-    return TrainResult(q_net, log.frame(), n_iters * n_envs, updates, wall, buffer,
+    return TrainResult(q_net, log.frame(), step, updates, wall, buffer,
                        resumed_from)
 
 
@@ -401,20 +415,20 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
 class TrainState:
     """Everything a resumed training needs to continue step for step: networks, optimiser,
     replay buffer, the environments mid-episode, the exploration RNG (and torch's), the
-    iteration to run next, gradient updates so far and the update credit."""
+    transitions stepped so far, gradient updates so far and the update credit."""
 
     q_net: CorrectionNet
     target_net: CorrectionNet
     optimizer: torch.optim.Optimizer
     buffer: object
-    envs: TrafficBatch
+    envs: TrafficBatch | AirspaceBatch
     act_rng: np.random.Generator
-    iteration: int = 0
+    step: int = 0
     updates: int = 0
     credit: float = 0.0
 
     def state_dict(self) -> dict:
-        return {"iteration": self.iteration, "updates": self.updates, "credit": self.credit,
+        return {"step": self.step, "updates": self.updates, "credit": self.credit,
                 "q_net": self.q_net.state_dict(), "target_net": self.target_net.state_dict(),
                 "optimizer": self.optimizer.state_dict(), "buffer": self.buffer.state_dict(),
                 "envs": self.envs, "act_rng": self.act_rng.bit_generator.state,
@@ -429,7 +443,7 @@ class TrainState:
         self.envs = state["envs"]
         self.act_rng.bit_generator.state = state["act_rng"]
         torch.set_rng_state(state["torch_rng"])
-        self.iteration, self.updates = int(state["iteration"]), int(state["updates"])
+        self.step, self.updates = int(state["step"]), int(state["updates"])
         self.credit = float(state["credit"])
 
 

@@ -327,6 +327,15 @@ class TrafficBatch:
                             "arrived": arrived[done].copy()}}
         return reward, terminated, truncated, info
 
+    # the next states of the rows just stepped: each environment's own (before any reset)
+    @property
+    def next_obs(self) -> np.ndarray:
+        return self.obs
+
+    @property
+    def next_q_lo(self) -> np.ndarray:
+        return self.q_lo
+
     # -- checkpointing: everything but the (shared, rebuildable) Q table -----------------
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()

@@ -56,6 +56,10 @@ def network_key(cfg) -> dict:
     corr = without(subtree(cfg, "correction"), NON_RESULT_KEYS + NAME_KEYS, "correction")
     corr = {k: v for k, v in corr.items()
             if not (k in _KEY_DEFAULTS and v == _KEY_DEFAULTS[k])}
+    env = corr.get("env")
+    if isinstance(env, dict) and env.get("kind") == "ring":
+        # the paper's environment: keyed as before the option existed
+        corr["env"] = {k: v for k, v in env.items() if k != "kind"}
     if isinstance(corr.get("dqn"), dict):
         corr["dqn"] = {k: v for k, v in corr["dqn"].items()
                        if not (k in _DQN_KEY_DEFAULTS and v == _DQN_KEY_DEFAULTS[k])}
