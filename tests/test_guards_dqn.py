@@ -46,8 +46,8 @@ def loop_run(tmp_path_factory):
                                        dqn_mod.gradient_step)
     real_add = ReplayBuffer.add
 
-    def make_networks(dqn, device):
-        rec["nets"] = real_make(dqn, device)
+    def make_networks(dqn, device, *args):
+        rec["nets"] = real_make(dqn, device, *args)
         return rec["nets"]
 
     def gradient_step(batch, q_net, target_net, optimizer, w_c, gamma, *args):

@@ -20,6 +20,7 @@ CAS_LABELS = {
     "vicas_sum": "VICASSum",
     "corrected_sector": "CorrectedSector",
     "corrected_closest": "CorrectedClosest",
+    "corrected_attention": "CorrectedAttention",
     "mvp": "MVP",
 }
 # the paper's colours (black, blue, red, magenta, pink), a little darker so they print
@@ -30,6 +31,7 @@ CAS_COLORS = {
     "vicas_sum": "#2ca02c",
     "corrected_sector": "#c000c0",
     "corrected_closest": "#ff7fbf",
+    "corrected_attention": "#00827f",
     "mvp": "#e69f00",
 }
 _EXTRA_COLORS = ("#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#ff7f0e", "#9467bd")

@@ -61,6 +61,8 @@ WC_SELECTION_DIR = "wc_selection"
 # (the chooser's default is also left out of the network key: correction.policy)
 DEFAULT_FREE_KEYS = {
     "cas.q_dtype": "float64", "correction.dqn.chooser": "joint",
+    # the paper's MLP (dac.correction.network.NETWORKS; only correction=attention sets it)
+    "correction.dqn.network": "mlp",
     # the corrected CAS's network forward: torch, what every earlier corrected result flew
     "cas.forward": "torch",
     # perfect surveillance and every flight equipped (dac.sim.surveillance)

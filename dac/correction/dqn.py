@@ -46,7 +46,7 @@ from tqdm.auto import tqdm
 from dac.core.artifacts import atomic_write
 from dac.core.config import check_values, require
 from dac.correction.env import EnvParams, TrafficBatch
-from dac.correction.network import TARGETS, CorrectionNet, corrected_q
+from dac.correction.network import TARGETS, CorrectionNet, build_network, corrected_q
 from dac.correction.replay import make_buffer
 from dac.table.mdp import N_ACTIONS
 
@@ -62,9 +62,11 @@ def linear_schedule(start: float, end: float, duration: float, t: float) -> floa
     return start + (end - start) * min(t / duration, 1.0)
 
 
-def make_networks(dqn, device) -> tuple[CorrectionNet, CorrectionNet, torch.optim.Optimizer]:
-    """Online network, its target copy and the Adam optimizer."""
-    q_net = CorrectionNet(hidden=tuple(dqn.hidden), dueling=bool(dqn.dueling)).to(device)
+def make_networks(dqn, device, encoder=None
+                  ) -> tuple[CorrectionNet, CorrectionNet, torch.optim.Optimizer]:
+    """Online network (`dqn.network`, for the input of `encoder`; None: the paper's 23
+    values), its target copy and the Adam optimizer."""
+    q_net = build_network(dqn, encoder).to(device)
     target = copy.deepcopy(q_net)
     # the fused Adam kernel is several times faster than the per-tensor loop on a small net
     optimizer = torch.optim.Adam(q_net.parameters(), lr=float(dqn.lr), eps=float(dqn.adam_eps),
@@ -307,8 +309,8 @@ def train(cfg, table, progress: bool = True, log_path: str | os.PathLike | None 
     env_rng, act_rng, buf_rng = (np.random.default_rng(s)
                                  for s in np.random.SeedSequence(seed).spawn(3))
     envs = TrafficBatch(EnvParams.from_config(cfg), table, n_envs, env_rng)
-    q_net, target_net, optimizer = make_networks(dqn, device)
-    buffer = make_buffer(dqn, buf_rng, str(device))
+    q_net, target_net, optimizer = make_networks(dqn, device, envs.p.encoder)
+    buffer = make_buffer(dqn, buf_rng, str(device), envs.p.encoder.obs_dim)
     it0, updates, update_credit = 0, 0, 0.0
     envs.reset()
     if ckpt_every and checkpoint_key is None:

@@ -25,7 +25,6 @@ import numpy as np
 from dac.cas.encoding import (
     DEST_DIM,
     N_SLOTS,
-    OBS_DIM,
     SLOT_DIM,
     Encoder,
     destination_features,
@@ -73,6 +72,11 @@ class EnvParams:
     @property
     def sensing_range(self) -> float:
         return self.encoder.sensing_range
+
+    @property
+    def obs_dim(self) -> int:
+        """Length of the network input (`Encoder.obs_dim`)."""
+        return self.encoder.obs_dim
 
     @property
     def dt(self) -> float:
@@ -137,6 +141,10 @@ def correction_reward(params: EnvParams, actions: np.ndarray, slots: np.ndarray,
     + w_dest 1{arrived}; all divided by the MDP's normaliser.
     """
     p, m = params, params.reward_model
+    # the attention encoding's K slots are the K nearest, nearest first: its first 4 are the
+    # closest encoding's 4 slots, so its reward is the closest encoding's on the same state
+    # (the reward's meaning does not change with the encoder; tests/test_attention.py)
+    slots, present = slots[:, :N_SLOTS], present[:, :N_SLOTS]
     r = -m.action_penalty()[np.asarray(actions, dtype=np.int64)]
     close = np.where(present, m.closeness(slots[..., 0]), 0.0)
     r = r - close.sum(axis=1) / N_SLOTS
@@ -172,10 +180,11 @@ class TrafficBatch:
         self.int_v = np.zeros((E, K))
         self.int_goal = np.zeros((E, K, 2))
         self.alive = np.zeros((E, K), dtype=bool)
-        self.obs = np.zeros((E, OBS_DIM), dtype=np.float32)
+        enc = params.encoder
+        self.obs = np.zeros((E, enc.obs_dim), dtype=np.float32)
         self.q_lo = np.zeros((E, N_ACTIONS))
-        self.slots = np.zeros((E, N_SLOTS, SLOT_DIM))
-        self.present = np.zeros((E, N_SLOTS), dtype=bool)
+        self.slots = np.zeros((E, enc.n_slots, SLOT_DIM))
+        self.present = np.zeros((E, enc.n_slots), dtype=bool)
         self.dest_feat = np.zeros((E, DEST_DIM))
 
     # -- episode start -------------------------------------------------------------------
@@ -346,7 +355,8 @@ class TrafficBatch:
 
 
 class CorrectionEnv(gym.Env):
-    """Gymnasium view of one training environment (observation: the 23-value network input).
+    """Gymnasium view of one training environment (observation: the network input,
+    `Encoder.obs_dim` values: 23 for the paper's encodings).
 
     `info["q_lo"]` carries the max-min low-fidelity Q row (6,) of the observation and
     `info["nmac"]` the number of intruders within the NMAC radius after the step.
@@ -364,8 +374,9 @@ class CorrectionEnv(gym.Env):
                    v_max / enc.speed_scale]
         d_hi = (params.dest_range + params.max_steps * params.own_speed * params.dt
                 + params.arrival_radius) / enc.dest_scale
-        low = np.array([0.0] * (N_SLOTS * SLOT_DIM) + [-1.0, 0.0, 0.0], dtype=np.float32)
-        high = np.array(slot_hi * N_SLOTS + [1.0, d_hi, d_hi], dtype=np.float32)
+        k, flags = enc.n_slots, [1.0] * enc.n_slots if enc.has_flags else []
+        low = np.array([0.0] * (k * SLOT_DIM + len(flags)) + [-1.0, 0.0, 0.0], dtype=np.float32)
+        high = np.array(slot_hi * k + flags + [1.0, d_hi, d_hi], dtype=np.float32)
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         self._batch: TrafficBatch | None = None

@@ -26,7 +26,14 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
-from dac.cas.encoding import DEST_SCALES, Encoder, destination_features, empty_q, slot_q_lo
+from dac.cas.encoding import (
+    DEST_SCALES,
+    SLOT_ENCODINGS,
+    Encoder,
+    destination_features,
+    empty_q,
+    slot_q_lo,
+)
 from dac.core.artifacts import announce, artifact_path, building, get_or_build
 from dac.core.config import NAME_KEYS, NON_RESULT_KEYS, ConfigError, require, subtree, without
 from dac.correction.network import CorrectionNet, load_network, save_network
@@ -35,7 +42,7 @@ from dac.table.mdp import COC
 # correction keys left out of the network key at these values (the networks trained before the
 # key existed keep their artifacts)
 _KEY_DEFAULTS = {"target": "weighted"}
-_DQN_KEY_DEFAULTS = {"chooser": "joint"}
+_DQN_KEY_DEFAULTS = {"chooser": "joint", "network": "mlp"}
 # the value of cas.w_c that flies the network's stored training weight (correction.w_c)
 TRAINING_WC = "training"
 # the corrected CAS's network forward (cas.forward, conf/cas/_corrected.yaml): numba (the
@@ -216,10 +223,21 @@ class CorrectedCAS:
         require(backend in ("numba", "numpy"), "backend", "must be numba or numpy", backend)
         require(forward in FORWARDS, "cas.forward", f"must be one of {', '.join(FORWARDS)}",
                 forward)
+        arch = getattr(net, "arch", None) or {}
+        require(arch.get("obs_dim", encoder.obs_dim) == encoder.obs_dim, "correction.encoding",
+                f"the network takes {arch.get('obs_dim')} inputs, the {encoder.scheme} encoding "
+                f"gives {encoder.obs_dim} (a network trained with another encoding)",
+                encoder.scheme)
+        mlp = arch.get("network", "mlp") == "mlp"
+        require(forward == "torch" or mlp, "cas.forward",
+                "the compiled forward (numba) is the MLP's; the attention network "
+                "(correction.dqn.network=attention) flies: torch", forward)
         # numba (the compiled kernels, dac.correction.kernels) needs a solved QTable on the
-        # numba backend; anything else (a test's stand-in table) flies the numpy reference
+        # numba backend and a 4-slot encoding (sector, closest); anything else (a test's
+        # stand-in table, the attention encoding) flies the numpy reference: the numpy
+        # encoding over the table's lookups, the simulator's sensed pairs and `advise`
         self.backend = backend if getattr(table, "backend", None) == "numba" and hasattr(
-            table, "grid") else "numpy"
+            table, "grid") and encoder.scheme in SLOT_ENCODINGS else "numpy"
         self.forward = forward
         # the airspace step's length (s): `airspace_step` tells a flight it saw at the
         # previous step (moved one step's flight) from a new one; None: no airspace_step
@@ -339,6 +357,9 @@ class CorrectedCAS:
         from dac.correction.kernels import corrected_advice, encode_q_lo
 
         enc = self.encoder
+        require(enc.scheme in SLOT_ENCODINGS, "correction.encoding",
+                f"the compiled step encodes only {', '.join(SLOT_ENCODINGS)} (backend=numpy "
+                "flies the others)", enc.scheme)
         n = starts.shape[0] - 1
         states = np.ascontiguousarray(states, dtype=np.float64).reshape(-1, 5)
         x, q_lo, sensed = encode_q_lo(
@@ -452,7 +473,8 @@ def flown_w_c(cfg, path=None) -> float:
 
 
 def corrected_cas(cfg) -> CorrectedCAS:
-    """Factory for `cas=corrected_sector` / `cas=corrected_closest` (the dac.cas.base registry)."""
+    """Factory for `cas=corrected_sector` / `corrected_closest` / `corrected_attention` (the
+    dac.cas.base registry)."""
     from dac.table.vi import check_backend, table_from_config
 
     cas = cfg.cas

@@ -23,12 +23,13 @@ class ReplayBuffer:
     so a batch is one gather of whole rows; `obs`, `q_lo`, ... are column views of it.
     """
 
-    def __init__(self, capacity: int, rng: np.random.Generator, device: str = "cpu"):
+    def __init__(self, capacity: int, rng: np.random.Generator, device: str = "cpu",
+                 obs_dim: int = OBS_DIM):
         self.capacity = int(capacity)
         self.rng = rng
         self.device = torch.device(device)
-        widths = {"obs": OBS_DIM, "q_lo": N_ACTIONS, "action": 1, "reward": 1,
-                  "next_obs": OBS_DIM, "next_q_lo": N_ACTIONS, "terminated": 1}
+        widths = {"obs": obs_dim, "q_lo": N_ACTIONS, "action": 1, "reward": 1,
+                  "next_obs": obs_dim, "next_q_lo": N_ACTIONS, "terminated": 1}
         self.columns, col = {}, 0
         for f in FIELDS:
             self.columns[f] = slice(col, col + widths[f])
@@ -105,8 +106,9 @@ class PrioritizedReplayBuffer(ReplayBuffer):
     """
 
     def __init__(self, capacity: int, rng: np.random.Generator, device: str = "cpu",
-                 alpha: float = 0.6, beta: float = 0.4, eps: float = 1e-6):
-        super().__init__(capacity, rng, device)
+                 alpha: float = 0.6, beta: float = 0.4, eps: float = 1e-6,
+                 obs_dim: int = OBS_DIM):
+        super().__init__(capacity, rng, device, obs_dim)
         self.alpha, self.beta, self.eps = float(alpha), float(beta), float(eps)
         self.leaves = 1 << int(np.ceil(np.log2(max(self.capacity, 2))))
         self.depth = int(np.log2(self.leaves))
@@ -158,9 +160,12 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         self.max_priority = float(state["max_priority"])
 
 
-def make_buffer(dqn_cfg, rng: np.random.Generator, device: str = "cpu") -> ReplayBuffer:
+def make_buffer(dqn_cfg, rng: np.random.Generator, device: str = "cpu",
+                obs_dim: int = OBS_DIM) -> ReplayBuffer:
+    """The buffer of `correction.dqn` for network inputs of `obs_dim` values
+    (`Encoder.obs_dim`: 23 for the paper's encodings)."""
     if bool(dqn_cfg.prioritized):
         return PrioritizedReplayBuffer(int(dqn_cfg.buffer_size), rng, device,
                                        float(dqn_cfg.per_alpha), float(dqn_cfg.per_beta),
-                                       float(dqn_cfg.per_eps))
-    return ReplayBuffer(int(dqn_cfg.buffer_size), rng, device)
+                                       float(dqn_cfg.per_eps), obs_dim)
+    return ReplayBuffer(int(dqn_cfg.buffer_size), rng, device, obs_dim)

@@ -1,0 +1,16 @@
+# @package _global_
+# CorrectedAttention (beyond the paper, issue 37): VICASMulti plus a deep correction whose
+# network attends over the 16 nearest sensed intruders (correction=attention). Q_lo
+# (cas.q_lo: slots) fuses the 16 encoded intruders: VICASMulti's max-min wherever at most 16
+# are sensed. Everything else: _corrected.yaml.
+defaults:
+  - _corrected
+  - override /correction: attention
+  - _self_
+cas:
+  name: corrected_attention
+  encoding: attention
+  # the compiled forward (numba) is the MLP's; the attention network has torch's only. The
+  # compiled airspace step covers the 4-slot encodings: this CAS flies the numpy reference
+  # (the simulator's sensed pairs, the numpy encoding, the table's lookups) on any backend
+  forward: torch
