@@ -115,14 +115,14 @@ def _place(intruders, own=(0.0, 0.0)):
 
 def test_encoder_keeps_the_nearest_k_nearest_first():
     """8 sensed intruders and one beyond range: the K = 6 nearest in range, nearest first;
-    a second ownship with 2 fills 2 slots, zeros elsewhere; the layout is K x 5 scaled
+    a second ownship with 2 sensed (and one beyond range) fills 2 slots, zeros elsewhere; the layout is K x 5 scaled
     slots, K flags, 3 destination features. Mutations tried: `rank < N_SLOTS` (4 kept); no
     sensing-range filter; the flags left out of the input."""
     enc = Encoder("attention", sensing_range=1000.0, max_intruders=K)
     ranges = np.array([900.0, 150.0, 1100.0, 700.0, 300.0, 500.0, 820.0, 60.0, 400.0])
     angle = np.linspace(0.3, 5.9, ranges.size)
     a = _place(np.column_stack([ranges * np.cos(angle), ranges * np.sin(angle)]))
-    b = _place([[0.0, 250.0], [0.0, -120.0]])
+    b = _place([[0.0, 250.0], [0.0, -120.0], [1050.0, 0.0]])
     states = np.concatenate([a, b])
     owner = np.r_[np.zeros(len(a), int), np.ones(len(b), int)]
     mix = np.random.default_rng(3).permutation(len(states))       # pairs in any order
@@ -150,9 +150,18 @@ def test_q_lo_is_vicas_multi_max_min_over_the_sensed_intruders(small_table):
     rng = np.random.default_rng(4)
     n_own, m = 6, 40
     enc = Encoder("attention", sensing_range=1000.0, max_intruders=16)
-    own = np.sort(rng.integers(1, n_own, m))           # ownship 0 senses nobody
+    own = np.sort(rng.integers(1, n_own - 1, m))       # ownship 0 senses nobody
     states = np.column_stack([rng.uniform(20, 1300, m), rng.uniform(0, 2 * np.pi, (m, 2)),
                               np.full((m, 2), 50.0)])
+    # the last ownship: 4 near intruders behind, flying away, then a far one head-on (the
+    # most threatening, so the 4 nearest alone give another Q_lo)
+    placed = np.array([[500, np.pi, np.pi, 50, 50], [520, 0.9 * np.pi, np.pi, 50, 50],
+                       [540, 1.1 * np.pi, np.pi, 50, 50], [560, np.pi, 0.95 * np.pi, 50, 50],
+                       [650, 0.0, np.pi, 50, 50]])
+    q5 = small_table.q_values(placed)
+    assert np.abs(q5[:4].min(axis=0) - q5.min(axis=0)).max() > 0.1
+    states = np.concatenate([states, placed])
+    own = np.r_[own, np.full(len(placed), n_own - 1)]
     _, slots, present = enc.encode(states, own, n_own, np.zeros((n_own, 3)))
     got = slot_q_lo(small_table, slots, present)
     q = small_table.q_values(states)
