@@ -36,5 +36,5 @@ def test_unknown_encoding_in_the_config_names_the_key():
     corr = compose(["correction=sector"]).correction
     corr.encoding = "quadrant"
     with pytest.raises(ConfigError, match=r"^correction\.encoding='quadrant': must be one of "
-                                          r"sector, closest$"):
+                                          r"sector, closest, attention$"):
         Encoder.from_config(corr)

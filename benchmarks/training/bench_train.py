@@ -2,6 +2,7 @@
 
     python benchmarks/training/bench_train.py                     # default mdp (mid3) table
     python benchmarks/training/bench_train.py --mdp small --quick
+    python benchmarks/training/bench_train.py --mdp small --correction attention   # issue 37
 
 1. environment steps/s of `TrafficBatch` (random ownship actions), per number of batched envs;
 2. gradient updates/s of `gradient_step` per batch size and torch thread count;
@@ -23,7 +24,7 @@ import time
 import numpy as np
 import torch
 
-from dac.cas.encoding import OBS_DIM
+from dac.cas.encoding import Encoder
 from dac.core.config import compose
 from dac.correction.dqn import gradient_step, make_networks, train
 from dac.correction.env import EnvParams, TrafficBatch
@@ -50,13 +51,13 @@ def bench_env(cfg, table, n_envs: int, seconds: float) -> float:
 def bench_updates(cfg, batch_size: int, threads: int, seconds: float) -> float:
     torch.set_num_threads(threads)
     dqn = cfg.correction.dqn
-    q_net, target, opt = make_networks(dqn, "cpu")
+    enc = Encoder.from_config(cfg.correction)      # the input size of the correction's encoding
+    q_net, target, opt = make_networks(dqn, "cpu", enc)
     rng = np.random.default_rng(0)
-    buf = ReplayBuffer(20000, rng)
-    m = 20000
-    buf.add(rng.random((m, OBS_DIM), dtype=np.float32), -rng.random((m, N_ACTIONS)),
-            rng.integers(0, N_ACTIONS, m), rng.random(m), rng.random((m, OBS_DIM),
-                                                                     dtype=np.float32),
+    buf = ReplayBuffer(20000, rng, obs_dim=enc.obs_dim)
+    m, d = 20000, enc.obs_dim
+    buf.add(rng.random((m, d), dtype=np.float32), -rng.random((m, N_ACTIONS)),
+            rng.integers(0, N_ACTIONS, m), rng.random(m), rng.random((m, d), dtype=np.float32),
             -rng.random((m, N_ACTIONS)), rng.random(m) < 0.01)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
