@@ -277,3 +277,24 @@ def test_corrected_attention_short_airspace_run(tmp_path, in_process):
     df = load_results(tmp_path)
     assert len(df) == 1 and df.cas.iloc[0] == "corrected_attention"
     assert df.flights_created.iloc[0] > 0 and df.nmac_paper.iloc[0] >= 0
+
+
+def test_keys_leave_the_mlp_default_out_and_key_the_attention_network():
+    """`correction.dqn.network: mlp` (absent from sector/closest) changes neither key of a
+    corrected CAS when given; the attention network is keyed by its own keys, apart from
+    closest's; attention's forward default (torch) stays out of its result key. Mutation
+    tried: "network" dropped from _DQN_KEY_DEFAULTS (and from DEFAULT_FREE_KEYS)."""
+    from dac.analysis.results import result_keys
+    from dac.correction.policy import network_key
+
+    base = result_keys(compose(["cas=corrected_closest", "rate=40"]))
+    given = result_keys(compose(["cas=corrected_closest", "rate=40",
+                                 "+correction.dqn.network=mlp"]))
+    assert given == base
+    att = compose(["cas=corrected_attention", "rate=40"])
+    key = network_key(att)["correction"]
+    assert key["encoding"] == "attention" and key["max_intruders"] == 16
+    assert {key["dqn"][k] for k in ("network", "embed", "heads")} == {"attention", 32, 4}
+    assert result_keys(att)["network_key"] != base["network_key"]
+    assert "network" not in network_key(compose(["correction=attention",
+                                                 "correction.dqn.network=mlp"]))["correction"]["dqn"]

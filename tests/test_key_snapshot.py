@@ -1,4 +1,4 @@
-"""The result, table and network keys of 35 configs (every CAS x five settings: each
+"""The result, table and network keys of 40 configs (every CAS x five settings: each
 simulator, a cell key, another table and reward weight, a preset) are the committed ones
 (tests/data/keys.json): a change of layout, a new key at its default, a refactor of the key
 functions must leave every cached table, network and result where it is. A deliberate key
