@@ -298,3 +298,20 @@ def test_keys_leave_the_mlp_default_out_and_key_the_attention_network():
     assert result_keys(att)["network_key"] != base["network_key"]
     assert "network" not in network_key(compose(["correction=attention",
                                                  "correction.dqn.network=mlp"]))["correction"]["dqn"]
+
+
+def test_config_checks_refuse_the_numba_forward_and_a_slot_encoding_before_training():
+    """The command-line checks (`dac.cli.checks.validate`) and the factory refuse
+    cas.forward=numba and the attention network on a 4-slot encoding before any training,
+    naming the key. Mutation tried: `_check_network` not called from `_check_cas`."""
+    from dac.cli.checks import validate
+    from dac.correction.policy import corrected_cas
+
+    validate(compose(["cas=corrected_attention"]))
+    numba = compose(["cas=corrected_attention", "cas.forward=numba"])
+    with pytest.raises(ConfigError, match=r"^cas.forward='numba'.*torch"):
+        validate(numba)
+    with pytest.raises(ConfigError, match=r"^cas.forward='numba'"):
+        corrected_cas(numba)          # before its table and network are built
+    with pytest.raises(ConfigError, match=r"^correction.dqn.network='attention'.*mlp"):
+        validate(compose(["correction=closest", "+correction.dqn.network=attention"]))

@@ -49,6 +49,9 @@ TRAINING_WC = "training"
 # compiled float32 forward, dac.correction.kernels.mlp_forward; the default) | torch (the
 # network module's own, the reference; what a config without the key flies)
 FORWARDS = ("torch", "numba")
+# why cas.forward=numba refuses a network other than the MLP
+FORWARD_MLP_ONLY = ("the compiled forward (numba) is the MLP's; the attention network "
+                    "(correction.dqn.network=attention) flies: torch")
 # a flight `airspace_step` saw at the previous step moved one step's flight (speed x dt) to
 # this relative rounding (about 1e-14 at 10 km): a new run's flight under a reused id does not
 TRACK_TOLERANCE = 1e-9
@@ -229,9 +232,7 @@ class CorrectedCAS:
                 f"gives {encoder.obs_dim} (a network trained with another encoding)",
                 encoder.scheme)
         mlp = arch.get("network", "mlp") == "mlp"
-        require(forward == "torch" or mlp, "cas.forward",
-                "the compiled forward (numba) is the MLP's; the attention network "
-                "(correction.dqn.network=attention) flies: torch", forward)
+        require(forward == "torch" or mlp, "cas.forward", FORWARD_MLP_ONLY, forward)
         # numba (the compiled kernels, dac.correction.kernels) needs a solved QTable on the
         # numba backend and a 4-slot encoding (sector, closest); anything else (a test's
         # stand-in table, the attention encoding) flies the numpy reference: the numpy
@@ -483,6 +484,10 @@ def corrected_cas(cfg) -> CorrectedCAS:
             f"cas={cas.name} flies the {cas.encoding} encoding but correction="
             f"{cfg.correction.name} uses {cfg.correction.encoding}; drop the correction= "
             f"override (cas={cas.name} selects correction={cas.encoding})")
+    # before the network is trained: the compiled forward is the MLP's
+    forward = str(cas.get("forward", "torch"))
+    require(forward == "torch" or str(cfg.correction.dqn.get("network", "mlp")) == "mlp",
+            "cas.forward", FORWARD_MLP_ONLY, forward)
     # a forward pass of this small net is per-op overhead: extra intra-op threads only
     # contend (measured: docs/reproduce/benchmarks.md, "Timings moved out of the code")
     torch.set_num_threads(int(cas.get("threads", 1)))
