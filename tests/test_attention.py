@@ -315,3 +315,20 @@ def test_config_checks_refuse_the_numba_forward_and_a_slot_encoding_before_train
         corrected_cas(numba)          # before its table and network are built
     with pytest.raises(ConfigError, match=r"^correction.dqn.network='attention'.*mlp"):
         validate(compose(["correction=closest", "+correction.dqn.network=attention"]))
+
+
+def test_gymnasium_env_of_the_attention_encoding(small_table):
+    """The single-environment Gymnasium view passes gymnasium's checker with the 99-value
+    input (its bounds hold the presence flags). Mutation tried: the flags left out of the
+    observation space's bounds."""
+    from gymnasium.utils.env_checker import check_env
+
+    from dac.correction.env import make_env
+
+    env = make_env(compose(["experiment=correction_smoke", "correction=attention"]), small_table)
+    assert env.observation_space.shape == (99,)
+    check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    for _ in range(40):
+        obs, *_ = env.step(5)
+        assert env.observation_space.contains(obs)

@@ -38,6 +38,25 @@ def _check_cas(cfg) -> None:
                 f"cas={cas.name} flies the {cas.encoding} encoding; drop the correction= "
                 f"override (cas={cas.name} selects correction={cas.encoding})",
                 str(cfg.correction.name))
+    if "correction" in cfg:
+        _check_network(cfg)
+
+
+def _check_network(cfg) -> None:
+    """The correction network against its encoding and forward, before anything is trained
+    (the same checks as `dac.correction.network.build_network` and `CorrectedCAS`)."""
+    corr = cfg.correction
+    network = str(corr.dqn.get("network", "mlp"))
+    require(network in ("mlp", "attention"), "correction.dqn.network",
+            "must be one of mlp, attention", network)
+    if network == "attention":
+        require(str(corr.encoding) == "attention", "correction.dqn.network",
+                f"attention needs correction.encoding=attention (its input carries the presence "
+                f"flags); the {corr.encoding} encoding takes: mlp", network)
+        forward = str(cfg.cas.get("forward", "torch"))
+        require("encoding" not in cfg.cas or forward == "torch", "cas.forward",
+                "the compiled forward (numba) is the MLP's; the attention network "
+                "(correction.dqn.network=attention) flies: torch", forward)
 
 
 def _check_airborne(cfg) -> None:
