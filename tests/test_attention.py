@@ -115,9 +115,9 @@ def _place(intruders, own=(0.0, 0.0)):
 
 def test_encoder_keeps_the_nearest_k_nearest_first():
     """8 sensed intruders and one beyond range: the K = 6 nearest in range, nearest first;
-    a second ownship with 2 sensed (and one beyond range) fills 2 slots, zeros elsewhere; the layout is K x 5 scaled
-    slots, K flags, 3 destination features. Mutations tried: `rank < N_SLOTS` (4 kept); no
-    sensing-range filter; the flags left out of the input."""
+    a second ownship with 2 sensed (and one beyond range) fills 2 slots, zeros elsewhere;
+    the layout is K x 5 scaled slots, K flags, 3 destination features. Mutations tried:
+    `rank < N_SLOTS` (4 kept); no sensing-range filter; the flags left out of the input."""
     enc = Encoder("attention", sensing_range=1000.0, max_intruders=K)
     ranges = np.array([900.0, 150.0, 1100.0, 700.0, 300.0, 500.0, 820.0, 60.0, 400.0])
     angle = np.linspace(0.3, 5.9, ranges.size)
