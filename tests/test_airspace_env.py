@@ -162,3 +162,23 @@ def test_airspace_training_is_deterministic_and_resumes_step_for_step(tmp_path, 
     net_b, _, _ = load_or_train(ref, small_table, progress=False)
     for p, q in zip(net_a.parameters(), net_b.parameters(), strict=True):
         torch.testing.assert_close(p, q, rtol=0, atol=0)
+
+
+def test_the_attention_encoder_trains_in_the_airspace(tmp_path, small_table):
+    """The encoder over all sensed intruders in the airspace environment: its wider input
+    (max_intruders slots and flags) goes through the batch, the replay and the network."""
+    from dac.correction.network import load_network
+
+    cfg = compose(["experiment=correction_smoke", "correction=attention",
+                   "correction/env=airspace", "correction.env.warmup_s=5",
+                   "correction.env.window_s=5", "correction.dqn.total_steps=800",
+                   "correction.dqn.learning_starts=200", "correction.dqn.batch_size=32",
+                   "correction.dqn.train_freq=32", f"paths.outputs={tmp_path}"])
+    env = AirspaceBatch(cfg, small_table, np.random.default_rng(0))
+    env.reset()
+    k = int(cfg.correction.max_intruders)
+    assert env.obs.shape[1] == 6 * k + 3 and env.slots.shape[1] == k
+    net, path, _ = load_or_train(cfg, small_table, progress=False)
+    loaded, _ = load_network(path)
+    x = torch.as_tensor(env.obs[:5])
+    torch.testing.assert_close(net(x), loaded(x))
