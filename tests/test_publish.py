@@ -256,3 +256,47 @@ def test_a_committed_corrected_cell_flown_again_with_its_committed_network_gives
     for col in ("nmac_paper", "nmac_events_per_fh", "route_len_norm", "alert_frac",
                 "flights_created", "flights_arrived", "mean_airborne", "locked_pairs"):
         assert again[col] == row[col], col
+
+
+def test_the_verdict_choices_table_reads_the_rule_off_the_held_out_rows(tmp_path):
+    """A verdict export whose tune sweep holds three VICASMulti tables on two held-out seeds
+    (and a report row that must not count): within each route budget the lowest-NMAC table
+    whose mean route fits is chosen, worked out by hand below; no table fits route 1.05."""
+    root = tmp_path / "multirun" / "verdict"
+    # w_conflict: (NMAC, route) on seeds 100 and 101
+    cells = {15.0: ((8.0, 1.08), (10.0, 1.10)), 250.0: ((3.0, 1.25), (5.0, 1.35)),
+             1500.0: ((1.0, 1.6), (1.2, 1.8))}
+    for w, per_seed in cells.items():
+        for seed, (nmac, route) in zip((100, 101), per_seed, strict=True):
+            row = pd.DataFrame([{"cas": "vicas_multi", "rate": 40.0, "seed": seed,
+                                 "duration_s": 5000.0, "nmac_paper": nmac,
+                                 "route_len_norm": route, "casim_shared_sensor": False}])
+            over = f"cas=vicas_multi mdp.reward.w_conflict={w} rate=40 seed={seed}".split()
+            results.write_parquet(results.with_config_columns(row, {}, over),
+                                  root / "tune" / f"w={w},seed={seed}" / "airspace.parquet")
+    report = pd.DataFrame([{"cas": "vicas_multi", "rate": 40.0, "seed": 0, "duration_s": 5000.0,
+                            "nmac_paper": 0.001, "route_len_norm": 1.0,
+                            "casim_shared_sensor": False}])
+    results.write_parquet(results.with_config_columns(
+        report, {}, "cas=vicas_multi mdp.reward.w_conflict=15.0 rate=40 seed=0".split()),
+        root / "report" / "w=15,seed=0" / "airspace.parquet")
+    grids = {"vicas_multi": {"mdp.reward.w_conflict": [15.0, 250.0, 1500.0]}}
+    (root / "verdict.json").write_text(json.dumps(
+        {"grids": grids, "route_budgets": [1.05, 1.2, 1.5, 2.0], "nmac_budgets": {"40": [5.0]}}))
+    art = tmp_path / "artifacts"
+    (art / "correction").mkdir(parents=True)
+    exported = publish.export("verdict", [root], art, ["dac.frontier ..."],
+                              root=tmp_path / "results")
+    text = tables.generators(exported.parent)["verdict/verdict_choices"]()
+    got = {}
+    for line in text.splitlines()[2:]:
+        cells_ = [c.strip() for c in line.strip("|").split("|")]
+        got[cells_[1]] = (cells_[3], cells_[4], cells_[5], cells_[6])
+    # mean routes 1.09, 1.30, 1.70; mean NMAC 9.0, 4.0, 1.1
+    assert got["route within 1.05"][0] == "none within the budget"
+    assert got["route within 1.2"][:3] == ("w_conflict=15", "9", "1.090")
+    assert got["route within 1.5"][:3] == ("w_conflict=250", "4", "1.300")
+    assert got["route within 2"][:3] == ("w_conflict=1500", "1.1", "1.700")
+    assert got["route within 2"][3] == "2"                       # tune runs only
+    # NMAC within 5: the shortest route among 250 (4.0) and 1500 (1.1)
+    assert got["NMAC within 5"][:3] == ("w_conflict=250", "4", "1.300")

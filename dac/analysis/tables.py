@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dac.analysis import plotting
+from dac.analysis import budget, pareto, plotting
 from dac.analysis import summary as analysis
 from dac.analysis.pages import PageError
 from dac.core import paper
@@ -192,6 +192,46 @@ def stress(name: str, root: Path | None = None) -> str:
     return plotting.to_markdown(pd.DataFrame(rows))
 
 
+def verdict_choices(name: str, root: Path | None = None) -> str:
+    """The verdict's rule read on its held-out seeds alone (its `tune` sweep, `budget.choose`):
+    per rate, budget and CAS, the setting it will fly on the reported seeds and that setting's
+    held-out means over tune seeds x tune networks. Chosen before any reported seed flies."""
+    vd = manifest(name, root).get("verdict")
+    if not vd:
+        raise PageError(f"experiment {name!r} is not a verdict run (no verdict settings in "
+                        "its manifest)")
+    df = runs(name, root=root)
+    df = df[df["source"].astype(str).str.split("/").str[1] == "tune"]
+    if df.empty:
+        raise PageError(f"experiment {name!r} has no held-out (tune) rows yet")
+    rows = pareto.knob_rows(df, vd["grids"]).assign(split="tune")
+    if "train_seed" not in rows:
+        rows["train_seed"] = np.nan
+    rates = sorted(float(r) for r in rows["rate"].unique())
+    budgets = {"route": budget.budgets_by_rate(vd["route_budgets"], rates),
+               "nmac": budget.budgets_by_rate(vd["nmac_budgets"], rates)}
+    carry = pareto.knob_columns(vd["grids"])
+    chosen = budget.choose(rows, budgets, carry)
+    counts = budget.setting_means(rows, "tune")[["rate", "cas", "knob", "runs"]]
+    chosen = chosen.merge(counts, on=["rate", "cas", "knob"], how="left")
+    what = {"route": "route within", "nmac": "NMAC within"}
+    out = pd.DataFrame({
+        "_o": [(r, d != "route", b, plotting.cas_sort_key(c)) for r, d, b, c in
+               zip(chosen["rate"], chosen["direction"], chosen["budget"], chosen["cas"],
+                   strict=True)],
+        "rate": chosen["rate"].map(lambda r: f"{r:g}"),
+        "budget": [f"{what[d]} {b:g}" for d, b in zip(chosen["direction"], chosen["budget"],
+                                                       strict=True)],
+        "CAS": chosen["cas"].map(plotting.cas_label),
+        "chosen setting": chosen["knob"].fillna("none within the budget"),
+        "held-out NMAC (×10⁻³)": chosen["tune_nmac"].map(lambda v: "" if pd.isna(v) else f"{v:.3g}"),
+        "held-out route": chosen["tune_route"].map(lambda v: "" if pd.isna(v) else f"{v:.3f}"),
+        "runs": chosen["runs"].map(lambda v: "" if pd.isna(v) else f"{int(v)}"),
+        "settings tried": chosen["settings_tried"],
+    })
+    return plotting.to_markdown(out.sort_values("_o", kind="stable").drop(columns="_o"))
+
+
 def surveillance_levels() -> str:
     """The surveillance presets of conf/sim/surveillance, one row each (ideal first)."""
     from omegaconf import OmegaConf
@@ -227,6 +267,8 @@ def generators(root: Path | None = None) -> dict[str, Callable[[], str]]:
             out[f"{name}/wc_selection"] = partial(wc_selection, name, root)
         if "stress" in kinds:
             out[f"{name}/stress"] = partial(stress, name, root)
+        if json.loads(m.read_text()).get("verdict"):
+            out[f"{name}/verdict_choices"] = partial(verdict_choices, name, root)
         if json.loads(m.read_text()).get("timings"):
             out[f"{name}/stage_times"] = partial(stage_times, name, root)
     return out
