@@ -31,10 +31,9 @@ study:
   name: default
   seeds: [0, 1, 2]
   rates: [5, 10, 20, 40, 60]
-  # the CAS options before issue 37 (sorted, as `all` listed them): `all` (every option of
-  # conf/cas) would add corrected_attention, whose network is not yet trained at full size
-  # nor compared (docs/reproduce/training.md); name it here, or study.cas=all, to fly it
-  cas: [corrected_closest, corrected_sector, mvp, nocas, vicas_closest, vicas_multi, vicas_sum]
+  # every CAS option but those marked `cas.in_all: false` (corrected_attention, not yet
+  # trained at full size: name it to fly it), or a list
+  cas: all
   sims: [airspace, stress, alerts, slices, trajectories]
   encodings: [sector, closest]
   # correction networks trained per encoding (training seeds 0..train_seeds-1); every

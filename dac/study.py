@@ -38,7 +38,7 @@ from omegaconf import OmegaConf
 from dac.cli import entry
 from dac.cli.checks import check_jobs
 from dac.core.artifacts import atomic_write
-from dac.core.config import ConfigError, compose, group_options, require, rule_for
+from dac.core.config import ConfigError, compose, group_options, in_all_options, require, rule_for
 
 # experiments that depend on the take-off rate (the others run once per CAS and seed)
 RATE_SIMS = ("airspace",)
@@ -56,7 +56,7 @@ ILLUSTRATION_SIMS = ("slices", "trajectories")
 
 def _cas_list(study) -> list[str]:
     if study.cas == "all":
-        return group_options("cas")
+        return in_all_options("cas")
     names = [study.cas] if isinstance(study.cas, str) else list(study.cas)
     valid = group_options("cas")
     for name in names:

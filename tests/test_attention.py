@@ -332,3 +332,25 @@ def test_gymnasium_env_of_the_attention_encoding(small_table):
     for _ in range(40):
         obs, *_ = env.step(5)
         assert env.observation_space.contains(obs)
+
+
+def test_cas_all_leaves_out_the_variants_marked_not_in_all():
+    """`cas=all` (dac.run) and `study.cas: all` fly every CAS option but corrected_attention
+    (`cas.in_all: false`: not yet trained at full size), which flies when named; the marker
+    is in no result key."""
+    from dac.analysis.results import result_keys
+    from dac.cli.entry import expand_all
+    from dac.core.config import group_options
+    from dac.study import _cas_list
+
+    every = group_options("cas")
+    assert "corrected_attention" in every
+    want = [c for c in every if c != "corrected_attention"]
+    expanded = next(a for a in expand_all(["cas=all"]) if a.startswith("cas="))
+    assert expanded == "cas=" + ",".join(want)
+    assert _cas_list(compose([]).study) == want
+    assert _cas_list(compose(["study.cas=[corrected_attention]"]).study) == ["corrected_attention"]
+    cfg = compose(["cas=corrected_attention"])
+    assert cfg.cas.in_all is False
+    assert result_keys(cfg) == result_keys(compose(["cas=corrected_attention",
+                                                    "cas.in_all=true"]))

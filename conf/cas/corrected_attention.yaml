@@ -14,3 +14,6 @@ cas:
   # compiled airspace step covers the 4-slot encodings: this CAS flies the numpy reference
   # (the simulator's sensed pairs, the numpy encoding, the table's lookups) on any backend
   forward: torch
+  # not in `cas=all` nor `study.cas: all` (its network is not yet trained at full size nor
+  # compared): name it (`cas=corrected_attention`) to fly it
+  in_all: false

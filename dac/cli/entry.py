@@ -27,7 +27,7 @@ import hydra
 
 from dac.cli.checks import check_jobs
 from dac.core.artifacts import building_now, remove_partial_writes
-from dac.core.config import CONF_DIR, ConfigError, cells, group_options
+from dac.core.config import CONF_DIR, ConfigError, cells, group_options, in_all_options
 
 EXIT_BAD_INPUT = 2
 # config groups (conf/<group>/) that `+group=option` may add
@@ -56,7 +56,7 @@ def expand_all(argv: list[str]) -> list[str]:
     expanded = False
     for arg in argv:
         if arg == "cas=all":
-            arg = "cas=" + ",".join(group_options("cas"))
+            arg = "cas=" + ",".join(in_all_options("cas"))
             expanded = True
         key, eq, value = arg.partition("=")
         if eq and key in GROUP_ALIASES:

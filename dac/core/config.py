@@ -19,6 +19,7 @@ import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
 from omegaconf import DictConfig, OmegaConf
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"   # dac/core/config.py -> the checkout
@@ -203,6 +204,20 @@ def group_options(group: str) -> list[str]:
                    if not p.stem.startswith("_")})
 
 
+def in_all_options(group: str) -> list[str]:
+    """What `<group>=all` flies: the options of `group_options` less those whose file sets
+    `<group>.in_all: false` (variants beyond the paper whose network is not yet trained at
+    full size, named explicitly to fly them; not a result key)."""
+    out = []
+    for name in group_options(group):
+        path = next(d / group / f"{name}.yaml" for d in config_dirs()
+                    if (d / group / f"{name}.yaml").exists())
+        node = (yaml.safe_load(path.read_text()) or {}).get(group, {})
+        if not (isinstance(node, dict) and node.get("in_all") is False):
+            out.append(name)
+    return out
+
+
 def check_group_choices(overrides: list[str]) -> None:
     """Fail early, listing the valid options, on an unknown `group=option` override."""
     for item in overrides:
@@ -244,6 +259,7 @@ def subtree(cfg: DictConfig, key: str) -> dict:
 # conf/config.yaml's
 # `override_dirname.exclude_keys` is checked against them (tests/test_results.py).
 NON_RESULT_KEYS = ("hydra", "paths", "sweep_id", "force", "study", "device", "sim.progress",
+                   "cas.in_all",
                    "sim.threads", "mdp.solver.threads", "mdp.solver.chunk_states",
                    "correction.dqn.threads",
                    "correction.dqn.log_every", "correction.dqn.checkpoint_every",
