@@ -47,7 +47,6 @@ import numpy as np
 import pandas as pd
 from IPython.display import Markdown, display
 from matplotlib.lines import Line2D
-from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
 from dac.analysis import plotting
 from dac.analysis import summary as analysis
@@ -204,53 +203,19 @@ if not held_out.empty and "w_c" in held_out:
     display(Markdown(plotting.to_markdown(selection)))
 
 # %% [markdown]
-# The same numbers against the take-off rate: ours solid with error bars (s.e. over seeds),
-# the paper's dashed with hollow markers (route length on a log scale).
+# The same numbers against the take-off rate (`plotting.performance_vs_rate`, the function
+# `python -m dac.publish figures` draws the committed results with): one colour per CAS,
+# ours circles and solid lines, the CASIM mode squares and dotted, with error bars (s.e.
+# over each cell's runs); the paper's dashed with hollow circles; NMAC rate and route length
+# on log scales.
 
 # %%
 if not summary.empty:
-    panels = [("nmac_paper", "NMAC / flight hour (×10⁻³)"),
-              ("route_len_norm", "Normalized route length"),
-              ("d_tv", "D_TV vs No CAS (×10⁻²)")]
-    colors = plotting.palette(summary)
-    ref = paper.performance_wide()
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-    for ax, (m, ylabel) in zip(axes, panels, strict=True):
-        scale = 100.0 if m == "d_tv" else 1.0
-        for cas, label in plotting.ordered(summary):
-            g = summary[summary["label"] == label].sort_values("rate")
-            if m not in g or g[m].notna().sum() == 0 or (m == "d_tv" and cas == "nocas"):
-                continue
-            ax.errorbar(g["rate"], g[m] * scale, yerr=g[f"{m}_se"].fillna(0) * scale,
-                        color=colors[label], marker=plotting.mode_marker(label), lw=2,
-                        capsize=3, label=label,
-                        ls=":" if plotting.is_casim_label(label) else "-")
-        for cas in paper.CAS_ORDER:
-            if cas not in set(summary["cas"]) or (m == "d_tv" and cas == "nocas"):
-                continue
-            p = ref[ref["cas"] == cas].sort_values("rate")
-            if p[m].notna().sum() == 0:
-                continue
-            ax.plot(p["rate"], p[m] * scale, ls="--", marker="o", mfc="white",
-                    color=plotting.CAS_COLORS[cas], lw=1.2, alpha=0.9)
-        ax.set_xlabel("Take-off rate (flights / km²-h)")
-        ax.set_ylabel(ylabel)
-        ax.set_xticks(sorted(set(summary["rate"]) | set(paper.RATES)))
-        if m == "route_len_norm":
-            ax.set_yscale("log")
-            lo, hi = ax.get_ylim()
-            ticks = plotting.route_ticks(lo, hi)
-            ax.yaxis.set_major_locator(FixedLocator(ticks))
-            ax.yaxis.set_major_formatter(ScalarFormatter())
-            ax.yaxis.set_minor_formatter(NullFormatter())
-    handles, labels = axes[0].get_legend_handles_labels()
-    handles += [Line2D([], [], color="grey", marker="o", lw=2),
-                Line2D([], [], color="grey", marker="o", mfc="white", ls="--", lw=1.2)]
-    labels += ["ours (± s.e.)", "paper"]
-    fig.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5))
-    fig.suptitle("Airspace simulations: performance vs take-off rate")
-    fig.tight_layout()
-    plotting.save_figure(fig, "performance_vs_rate", FIGURES)
+    try:
+        fig, _ = plotting.performance_vs_rate(raw, paper.performance_wide())
+        plotting.save_figure(fig, "performance_vs_rate", FIGURES)
+    except ValueError as err:
+        plotting.skip(f"figure performance_vs_rate: {err}")
 
 # %% [markdown]
 # ## Figure "pareto_takeoffrates": safety vs efficiency
@@ -286,18 +251,13 @@ if not summary.empty:
             p = ref[(ref["rate"] == rate) & ref["cas"].isin(set(g["cas"]))]
             for r in p.itertuples():
                 ax.plot(r.route_len_norm, r.nmac_paper, marker="o", ms=7, mfc="white",
-                        mec=plotting.CAS_COLORS[r.cas], mew=1.6, ls="none", zorder=3)
+                        mec=plotting.cas_color(r.cas), mew=1.6, ls="none", zorder=3)
             pf = p[analysis.pareto_mask(p["route_len_norm"], p["nmac_paper"])] if len(p) else p
             pf = pf.sort_values("route_len_norm")
             ax.plot(pf["route_len_norm"], pf["nmac_paper"], color="0.5", ls="--", lw=1.2)
-            ax.set_xscale("log")
             xs = pd.concat([g["route_len_norm"], p["route_len_norm"]]).dropna()
             lo, hi = 0.98, max(1.1, float(xs.max()) * 1.08) if len(xs) else 2.0
-            ax.set_xlim(lo, hi)
-            ticks = plotting.route_ticks(lo, hi)
-            ax.xaxis.set_major_locator(FixedLocator(ticks))
-            ax.xaxis.set_major_formatter(ScalarFormatter())
-            ax.xaxis.set_minor_formatter(NullFormatter())
+            plotting.log_route_axis(ax, "x", lo, hi)
             ax.set_ylim(bottom=0)
             mode = "CASIM simulator" if casim else "our simulator"
             ax.set_title(f"rate {rate:g} flights / km²-h, {mode}", fontsize=9)

@@ -310,7 +310,6 @@ def plot(table: pd.DataFrame, figures, name: str = "verdict", paper_rows=None) -
     points (dac.core.paper) as crosses at their route, the paper's settings as flown here
     (`paper_rows`) as squares; log NMAC axis."""
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import FuncFormatter, NullFormatter
 
     from dac.analysis import plotting
     from dac.core import paper
@@ -329,7 +328,7 @@ def plot(table: pd.DataFrame, figures, name: str = "verdict", paper_rows=None) -
         floor = float(at[Y][at[Y] > 0].min()) / 3 if (at[Y] > 0).any() else 1e-3
         for cas in sorted(at["cas"].unique(), key=plotting.cas_sort_key):
             g = at[at["cas"] == cas].sort_values("budget")
-            color = plotting.CAS_COLORS.get(cas, "0.4")
+            color = plotting.cas_color(cas)
             ax.plot(g["budget"], g[Y], marker="o", color=color, lw=1.5,
                     label=plotting.cas_label(cas))
             band = g[g[f"{Y}_lo"].notna()]
@@ -340,9 +339,7 @@ def plot(table: pd.DataFrame, figures, name: str = "verdict", paper_rows=None) -
             if paper_rows is not None and len(paper_rows):
                 q = paper_rows[(paper_rows["cas"] == cas) & (paper_rows["rate"] == rate)]
                 ax.plot(q[X], q[Y], "s", mfc="none", mec=color, ms=8, mew=1.5)
-        ax.set_yscale("log")
-        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.yaxis.set_minor_formatter(NullFormatter())
+        plotting.log_nmac_axis(ax)
         ax.set_title(f"rate {rate:g} flights / km²-h")
         ax.set_xlabel("route budget (normalized route length)")
     axes[0][0].set_ylabel("NMAC / flight hour (×10⁻³), reported seeds")

@@ -29,8 +29,6 @@ from dac.sim.metrics import mean_se
 
 X, Y = "route_len_norm", "nmac_paper"     # the frontier's axes: route length, NMAC rate
 GROUP = ("mode", "cas", "rate")          # one frontier per group
-# ticks of the figure's log NMAC axis
-NMAC_TICKS = (0.1, 0.2, 0.5, 1, 2, 3, 5, 10, 20, 30, 50, 100, 200, 500)
 
 
 def knob_name(key: str) -> str:
@@ -353,23 +351,44 @@ def report(root, figures=None) -> dict[str, pd.DataFrame]:
 
 
 def plot_frontiers(summary, fronts, defaults: dict, tuned, figures, tuned_table=None) -> None:
-    """One panel per rate: each CAS's frontier (mean +/- s.e.), its default setting (open
-    circle), its tuned setting (star), the paper's point (cross) and, where given, the
-    corrected CAS retrained on the tuned table (`tuned_table`: a knob summary; diamond);
-    log axes."""
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter, ScalarFormatter
+    """`frontier_figure` saved as `<figures>/frontier.png` and `.pdf`."""
+    from dac.analysis import plotting
+
+    plotting.setup_plots()
+    fig = frontier_figure(summary, fronts, defaults, tuned, tuned_table)
+    plotting.save_figure(fig, "frontier", figures)
+
+
+def frontier_rates(*frames) -> list[float]:
+    """Every take-off rate present in any of `frames` (None or empty ones skipped), sorted:
+    the frontier figure's panels."""
+    rates = set()
+    for f in frames:
+        if f is not None and len(f) and "rate" in f:
+            rates |= {float(r) for r in f["rate"].dropna().unique()}
+    return sorted(rates)
+
+
+def frontier_figure(summary, fronts, defaults: dict, tuned=None, tuned_table=None):
+    """One panel per take-off rate present in any of the frames: each CAS's frontier
+    (mean +/- s.e.), its default setting (open circle), its tuned setting (star), the paper's
+    point (cross) and, where given, the corrected CAS retrained on the tuned table
+    (`tuned_table`: a knob summary; diamond); log axes. Returns the figure."""
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
 
     from dac.analysis import plotting
     from dac.core import paper
 
-    plotting.setup_plots()
-    rates = sorted(summary["rate"].unique())
-    fig, axes = plt.subplots(1, len(rates), figsize=(4.2 * len(rates), 4.2), squeeze=False)
+    rates = frontier_rates(summary, fronts, tuned, tuned_table)
+    if not rates:
+        raise ValueError("frontier figure: no rate in the summary, frontier or tuned rows")
+    fig = Figure(figsize=(4.2 * len(rates), 4.2))
+    axes = fig.subplots(1, len(rates), squeeze=False)
     ref = paper.performance_wide()
     for ax, rate in zip(axes[0], rates, strict=True):
         for cas in sorted(fronts["cas"].unique(), key=plotting.cas_sort_key):
-            color = plotting.CAS_COLORS.get(cas, "0.4")
+            color = plotting.cas_color(cas)
             f = fronts[(fronts["cas"] == cas) & (fronts["rate"] == rate)]
             ax.errorbar(f[X], f[Y], xerr=f[f"{X}_se"], yerr=f[f"{Y}_se"], color=color,
                         marker=".", lw=1.5, capsize=2, label=plotting.cas_label(cas))
@@ -385,16 +404,8 @@ def plot_frontiers(summary, fronts, defaults: dict, tuned, figures, tuned_table=
                 t = tuned_table[(tuned_table["cas"] == cas) & (tuned_table["rate"] == rate)]
                 ax.errorbar(t[X], t[Y], xerr=t[f"{X}_se"], yerr=t[f"{Y}_se"], fmt="D",
                             color=color, ms=8, mec="k", mew=0.6, capsize=2)
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        lo, hi = ax.get_xlim()
-        ax.xaxis.set_major_locator(FixedLocator(plotting.route_ticks(lo, hi) or [lo, hi]))
-        ax.xaxis.set_major_formatter(ScalarFormatter())
-        ax.xaxis.set_minor_formatter(NullFormatter())
-        ylo, yhi = ax.get_ylim()
-        ax.yaxis.set_major_locator(FixedLocator([v for v in NMAC_TICKS if ylo <= v <= yhi]))
-        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.yaxis.set_minor_formatter(NullFormatter())
+        plotting.log_route_axis(ax, "x")
+        plotting.log_nmac_axis(ax, "y")
         ax.set_title(f"rate {rate:g} flights / km²-h")
         ax.set_xlabel("Normalized route length")
     axes[0][0].set_ylabel("NMAC / flight hour (×10⁻³)")
@@ -403,11 +414,11 @@ def plot_frontiers(summary, fronts, defaults: dict, tuned, figures, tuned_table=
               ("x", "0.3", 9, "paper")]
     if tuned_table is not None and not tuned_table.empty:
         shapes.append(("D", "0.3", 7, "corrected, on the tuned table"))
-    marks = [plt.Line2D([], [], ls="none", marker=m, color="0.3", mfc=fc, ms=ms)
+    marks = [Line2D([], [], ls="none", marker=m, color="0.3", mfc=fc, ms=ms)
              for m, fc, ms, _ in shapes]
     # as many legend columns as the panels' width holds (a wider legend widens the figure)
     n_items = len(labels) + len(shapes)
     fig.legend(handles + marks, labels + [name for *_, name in shapes], loc="upper center",
                ncol=min(n_items, 9, max(3, 2 * len(rates) + 1)), bbox_to_anchor=(0.5, 0.0),
                fontsize=9)
-    plotting.save_figure(fig, "frontier", figures)
+    return fig

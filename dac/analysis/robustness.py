@@ -97,7 +97,6 @@ def plot(df: pd.DataFrame, figures, name: str = "surveillance") -> None:
     """NMAC against the surveillance level per CAS, one panel per rate (one line style per
     unequipped share), log NMAC axis, 95 % intervals as bars."""
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import FuncFormatter, NullFormatter
 
     rates = sorted(df["rate"].unique())
     levels = list(dict.fromkeys(["ideal", "adsb", "degraded", *sorted(df["level"].unique())]))
@@ -113,12 +112,10 @@ def plot(df: pd.DataFrame, figures, name: str = "surveillance") -> None:
                 err = np.vstack([c["mean"] - c["lo"], c["hi"] - c["mean"]])
                 ax.errorbar(x, c["mean"], yerr=np.where(np.isfinite(err), err, 0),
                             ls=styles[k % len(styles)], marker="o", ms=4,
-                            color=plotting.CAS_COLORS.get(cas), capsize=2,
+                            color=plotting.cas_color(cas), capsize=2,
                             label=f"{plotting.cas_label(cas)}, {share:.0%} unequipped")
         ax.set_xticks(range(len(levels)), levels)
-        ax.set_yscale("log")
-        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.yaxis.set_minor_formatter(NullFormatter())
+        plotting.log_nmac_axis(ax)
         ax.set_title(f"rate {rate:g} flights / km²-h")
         ax.set_xlabel("surveillance level")
     axes[0][0].set_ylabel("NMAC / flight hour (×10⁻³)")
