@@ -34,10 +34,12 @@ smoke: venv
 figures: venv
 	$(BIN)/python -m dac.report
 
-# every generated table of README.md and docs/ rewritten from the committed results/
-# (dac.publish; `python -m dac.publish pages --check` is the check CI runs)
+# every generated table of README.md and docs/ rewritten from the committed results/, then
+# the registered figures of docs/figures/ rendered from them (dac.publish; `pages --check`
+# and `figures --check` are the checks CI runs)
 docs: venv
 	$(BIN)/python -m dac.publish pages
+	$(BIN)/python -m dac.publish figures
 
 # every experiment the pages cite, from empty, stage by stage (conf/reproduce.yaml), then the
 # pages; `make reproduce ARGS=--plan` prints the stages and their estimates, runs nothing

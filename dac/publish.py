@@ -3,6 +3,8 @@
     python -m dac.publish export paper --from outputs/multirun/paper    # -> results/paper/
     python -m dac.publish pages            # rewrite every generated block of README and docs/
     python -m dac.publish pages --check    # exit 1 on a stale block or a hand-typed table
+    python -m dac.publish figures          # render the registered figures into docs/figures/
+    python -m dac.publish figures --check  # exit 1 when a figure's plotted numbers differ
     python -m dac.publish restore paper    # the committed networks into the artifact cache
     python -m dac.publish restore verdict --runs   # and its rows as done cells: it resumes
     python -m dac.publish verify paper     # do the committed rows' keys match today's code?
@@ -11,7 +13,9 @@
 held-out w_c selection runs, the networks those runs flew (with their key configs and
 training logs) and a manifest (commands, stage times, code states, the machine). `pages`
 regenerates each `<!-- dac:table NAME -->` block of README.md and docs/**/*.md from those
-files (`dac.analysis.tables`); `--check` is what CI runs. `restore` copies the committed
+files (`dac.analysis.tables`); `--check` is what CI runs. `figures` renders each figure of
+`dac.analysis.figures.REGISTRY` from the same files, a CSV of the numbers it plots beside
+each PNG; its `--check` compares those CSVs with a fresh render. `restore` copies the committed
 networks into `paths.artifacts`, so re-flying a committed cell trains nothing.
 """
 
@@ -29,7 +33,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from dac.analysis import pages, tables
+from dac.analysis import figures, pages, tables
 from dac.analysis import summary as analysis
 from dac.analysis.results import WC_SELECTION_DIR, ResultsError
 from dac.core.artifacts import atomic_write
@@ -260,6 +264,27 @@ def render_pages(root: Path, results: Path, check: bool) -> int:
     return 1 if (stale or strays) else 0
 
 
+def render_figures(check: bool, names=None, root: Path = PROJECT_ROOT,
+                   results: Path | None = None) -> int:
+    """Render the registered figures `names` (default all) from the committed results into
+    `root`; with `check`, write nothing there and return 1 if a figure's CSV (the numbers it
+    plots) differs from a fresh render, or its PNG or CSV is missing."""
+    names = list(names or sorted(figures.REGISTRY))
+    for n in names:
+        figures.spec(n)                 # an unknown name fails before anything renders
+    if check:
+        diffs = figures.check(names, results, root)
+        for d in diffs:
+            print(d)
+        print(f"{len(names)} figure(s) checked" + (f"; {len(diffs)} difference(s)" if diffs
+                                                    else ", each plots what the results give"))
+        return 1 if diffs else 0
+    for n in names:
+        png, csv = figures.render(n, root, results)
+        print(f"wrote {png.relative_to(root)} and {csv.name}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m dac.publish", description=__doc__.split("\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -275,6 +300,12 @@ def main(argv: list[str] | None = None) -> int:
     vf.add_argument("name")
     pg = sub.add_parser("pages", help="regenerate the generated blocks of README and docs/")
     pg.add_argument("--check", action="store_true", help="write nothing; exit 1 on a diff")
+    fg = sub.add_parser("figures", help="render the registered figures into docs/figures/")
+    fg.add_argument("--check", action="store_true",
+                    help="write nothing; exit 1 when a figure's plotted numbers differ")
+    fg.add_argument("--only", action="append", default=[], metavar="NAME",
+                    help="this figure only (repeatable; default every registered one: "
+                         f"{', '.join(sorted(figures.REGISTRY))})")
     rs = sub.add_parser("restore", help="the committed networks into the artifact cache")
     rs.add_argument("name")
     rs.add_argument("--artifacts", default=None)
@@ -301,6 +332,11 @@ def main(argv: list[str] | None = None) -> int:
                 cells = restore_runs(args.name, Path(args.runs or paths()["multirun"]))
                 print(f"restored {len(cells)} cell result file(s) of {args.name}")
             return 0
+        if args.what == "figures":
+            import matplotlib
+
+            matplotlib.use("Agg")
+            return render_figures(args.check, args.only)
         return render_pages(PROJECT_ROOT, tables.RESULTS_DIR, args.check)
     except (ConfigError, ResultsError, pages.PageError) as err:
         print(f"error: {err}", file=sys.stderr)
