@@ -474,17 +474,28 @@ def verdict_main(cfg, argv: list[str], want_plan: bool) -> dict:
         points = chosen_points(vd, choices, rate)
         timings[f"report_rate{rate:g}_s"] = round(run_stage(
             f"report rate {rate:g}", verdict_report_commands(cfg, argv, rate, points), 1), 1)
-    if "analysis" not in stages:
-        print(json.dumps(timings))
-        return timings
-    t0 = time.perf_counter()
-    budget.report(root, Path(cfg.paths.figures) / str(cfg.study.name))
-    timings["analysis_s"] = round(time.perf_counter() - t0, 1)
-    out = root / "timings.json"
-    with atomic_write(out) as tmp:
-        tmp.write_text(json.dumps({"plan": size, **timings}, indent=2))
+    if "analysis" in stages:
+        t0 = time.perf_counter()
+        budget.report(root, Path(cfg.paths.figures) / str(cfg.study.name))
+        timings["analysis_s"] = round(time.perf_counter() - t0, 1)
+    write_verdict_timings(root, size, stages, vd["rates"], timings)
     print(json.dumps(timings))
     return timings
+
+
+def write_verdict_timings(root: Path, size: dict, stages, rates, timings: dict) -> Path:
+    """`<root>/timings.json`: this sitting's stage times (s) at the top, and every sitting's
+    (stages, rates, code state, times) under `sittings`, so a run split over sittings keeps
+    them all."""
+    from dac.core.provenance import code_state
+
+    out = root / "timings.json"
+    old = json.loads(out.read_text()) if out.exists() else {}
+    sittings = [*old.get("sittings", []), {"stages": list(stages), "rates": list(rates),
+                                            **code_state(), **timings}]
+    with atomic_write(out) as tmp:
+        tmp.write_text(json.dumps({"plan": size, **timings, "sittings": sittings}, indent=2))
+    return out
 
 
 def main(argv: list[str]) -> dict:

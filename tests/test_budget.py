@@ -8,6 +8,7 @@ commands and plan (dac.frontier)."""
 from __future__ import annotations
 
 import itertools
+import json
 
 import numpy as np
 import pandas as pd
@@ -360,3 +361,17 @@ def test_the_verdict_preset_plan_and_commands():
     bad = compose(["experiment=verdict", "study.verdict.tune_seeds=[1,100]"])
     with pytest.raises(ConfigError, match="held out"):
         frontier.verdict_settings(bad)
+
+
+def test_a_verdict_split_over_sittings_keeps_every_sittings_stage_times(tmp_path):
+    from dac import frontier
+
+    frontier.write_verdict_timings(tmp_path, {"runs": 1}, ["train", "tune"], [40],
+                                   {"tune_rate40_s": 2165.3})
+    frontier.write_verdict_timings(tmp_path, {"runs": 1}, ["train", "tune", "report"], [40],
+                                   {"report_rate40_s": 5000.0})
+    got = json.loads((tmp_path / "timings.json").read_text())
+    assert got["report_rate40_s"] == 5000.0 and "tune_rate40_s" not in got
+    assert [s["stages"] for s in got["sittings"]] == [["train", "tune"],
+                                                      ["train", "tune", "report"]]
+    assert got["sittings"][0]["tune_rate40_s"] == 2165.3 and "code_commit" in got["sittings"][0]
