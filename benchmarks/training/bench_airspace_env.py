@@ -65,7 +65,8 @@ def main() -> None:
         at = [*base, f"correction.env.rate.min={rate}", f"correction.env.rate.max={rate}"]
         env_rate, airborne = bench_env(compose(at), table, args.seconds)
         short = compose([*at, f"correction.dqn.total_steps={args.train_steps}",
-                         "correction.dqn.learning_starts=2000", "correction.dqn.checkpoint_every=0"])
+                         "correction.dqn.learning_starts=2000",
+                         "correction.dqn.checkpoint_every=0"])
         t0 = time.perf_counter()
         res = train(short, table, progress=False)
         wall = time.perf_counter() - t0

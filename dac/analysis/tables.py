@@ -192,6 +192,10 @@ def stress(name: str, root: Path | None = None) -> str:
     return plotting.to_markdown(pd.DataFrame(rows))
 
 
+def _fmt_or_blank(value, spec: str) -> str:
+    return "" if pd.isna(value) else format(value, spec)
+
+
 def verdict_choices(name: str, root: Path | None = None) -> str:
     """The verdict's rule read on its held-out seeds alone (its `tune` sweep, `budget.choose`):
     per rate, budget and CAS, the setting it will fly on the reported seeds and that setting's
@@ -224,9 +228,9 @@ def verdict_choices(name: str, root: Path | None = None) -> str:
                                                        strict=True)],
         "CAS": chosen["cas"].map(plotting.cas_label),
         "chosen setting": chosen["knob"].fillna("none within the budget"),
-        "held-out NMAC (×10⁻³)": chosen["tune_nmac"].map(lambda v: "" if pd.isna(v) else f"{v:.3g}"),
-        "held-out route": chosen["tune_route"].map(lambda v: "" if pd.isna(v) else f"{v:.3f}"),
-        "runs": chosen["runs"].map(lambda v: "" if pd.isna(v) else f"{int(v)}"),
+        "held-out NMAC (×10⁻³)": chosen["tune_nmac"].map(lambda v: _fmt_or_blank(v, ".3g")),
+        "held-out route": chosen["tune_route"].map(lambda v: _fmt_or_blank(v, ".3f")),
+        "runs": chosen["runs"].map(lambda v: _fmt_or_blank(v, ".0f")),
         "settings tried": chosen["settings_tried"],
     })
     return plotting.to_markdown(out.sort_values("_o", kind="stable").drop(columns="_o"))
