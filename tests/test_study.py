@@ -9,7 +9,7 @@ import pytest
 
 from dac.analysis.results import load_results
 from dac.cli.checks import check_overrides
-from dac.core.config import ConfigError, compose, group_options
+from dac.core.config import ConfigError, compose, group_options, in_all_options
 
 GROUPS = ("mdp", "cas", "sim", "correction", "experiment")
 TINY = ["experiment=smoke", "sim.duration_s=60", "sim.n_initial=10"]
@@ -41,11 +41,11 @@ def test_cas_all_multirun_one_parquet_per_cell_and_resume(tmp_path, in_process, 
     res = in_process("dac.run", args)
     assert res.returncode == 0, res.stderr[-2000:]
     files = sorted((out / "multirun" / "t").rglob("*.parquet"))
-    n_cas = len(group_options("cas"))
+    n_cas = len(in_all_options("cas"))     # every option but those marked cas.in_all: false
     assert len(files) == 2 * n_cas
     df = load_results(out / "multirun" / "t")
     assert len(df) == 2 * n_cas
-    assert set(df.cas) == {compose([f"cas={c}"]).cas.name for c in group_options("cas")}
+    assert set(df.cas) == {compose([f"cas={c}"]).cas.name for c in in_all_options("cas")}
     assert sorted(set(df.rate)) == [5, 60]
     for col in ("nmac_paper", "route_len_norm", "enc_1", "enc_6plus", "choice_cas"):
         assert col in df
@@ -153,7 +153,8 @@ def test_sweep_runs_under_hydra_launchers(launcher, tmp_path, in_process):
 
 @pytest.mark.slow
 def test_glob_sweeps_every_cas(tmp_path):
-    # Hydra's own glob over the cas group sweeps the same options as cas=all
+    # Hydra's own glob over the cas group sweeps every option (cas=all leaves out those marked
+    # cas.in_all: false)
     res = run_cli(["dac.run", "-m", "cas=glob(*)", "rate=20", *TINY,
                    f"paths.outputs={tmp_path}", "sweep_id=g"])
     assert res.returncode == 0, res.stderr[-2000:]
