@@ -300,3 +300,73 @@ def test_the_verdict_choices_table_reads_the_rule_off_the_held_out_rows(tmp_path
     assert got["route within 2"][3] == "2"                       # tune runs only
     # NMAC within 5: the shortest route among 250 (4.0) and 1500 (1.1)
     assert got["NMAC within 5"][:3] == ("w_conflict=250", "4", "1.300")
+
+
+def _verdict_cell(root, split, cas, knob, seed, nmac, route):
+    row = pd.DataFrame([{"cas": cas, "rate": 40.0, "seed": seed, "duration_s": 5000.0,
+                         "nmac_paper": nmac, "route_len_norm": route,
+                         "casim_shared_sensor": False}])
+    over = f"cas={cas} {knob} rate=40 seed={seed}".split()
+    results.write_parquet(results.with_config_columns(row, {}, over),
+                          root / split / f"{cas},{knob},seed={seed}" / "airspace.parquet")
+
+
+def test_the_verdict_budget_table_reads_the_held_out_choice_on_the_reported_seeds(tmp_path):
+    """Two CAS on two held-out and three reported seeds, worked by hand. Within route 1.5
+    VICASMulti's w_conflict 250 (held-out NMAC 4, route 1.3) and MVP's lookahead 20 (6, 1.4)
+    are chosen; VICASMulti is the best on the held-out seeds, so MVP's reported NMAC
+    (5, 7, 6 on seeds 0-2) is compared with its (2, 3, 4), paired by seed: differences
+    3, 4, 2, mean 3, s.e. 1/sqrt(3), t(2): interval 3 ± 4.303/sqrt(3), p 0.035, the only
+    comparison, so Holm leaves it. The unchosen settings' reported rows must not count."""
+    root = tmp_path / "multirun" / "verdict"
+    tune = {("vicas_multi", "mdp.reward.w_conflict=15.0"): ((9.0, 1.1), (9.0, 1.1)),
+            ("vicas_multi", "mdp.reward.w_conflict=250.0"): ((3.0, 1.25), (5.0, 1.35)),
+            ("mvp", "cas.lookahead_s=10.0"): ((8.0, 1.2), (8.0, 1.2)),
+            ("mvp", "cas.lookahead_s=20.0"): ((6.0, 1.4), (6.0, 1.4))}
+    for (cas, knob), per_seed in tune.items():
+        for seed, (nmac, route) in zip((100, 101), per_seed, strict=True):
+            _verdict_cell(root, "tune", cas, knob, seed, nmac, route)
+    report = {("vicas_multi", "mdp.reward.w_conflict=250.0"): (2.0, 3.0, 4.0),
+              ("mvp", "cas.lookahead_s=20.0"): (5.0, 7.0, 6.0),
+              ("mvp", "cas.lookahead_s=10.0"): (0.0, 0.0, 0.0)}     # not chosen at 1.5
+    for (cas, knob), per_seed in report.items():
+        for seed, nmac in enumerate(per_seed):
+            _verdict_cell(root, "report", cas, knob, seed, nmac, 1.3)
+    grids = {"vicas_multi": {"mdp.reward.w_conflict": [15.0, 250.0]},
+             "mvp": {"cas.lookahead_s": [10.0, 20.0]}}
+    (root / "verdict.json").write_text(json.dumps(
+        {"rates": [40], "grids": grids, "route_budgets": [1.5], "nmac_budgets": {"40": []},
+         "paper_settings": {"mvp": {"cas.lookahead_s": 10.0}}}))
+    art = tmp_path / "artifacts"
+    (art / "correction").mkdir(parents=True)
+    exported = publish.export("verdict", [root], art, ["dac.frontier ..."],
+                              root=tmp_path / "results")
+    gens = tables.generators(exported.parent)
+    table, paper_rows = tables.verdict_table("verdict", exported.parent)
+    mvp = table[table["cas"] == "mvp"].iloc[0]
+    assert mvp["knob"] == "lookahead_s=20" and mvp["best"] == "vicas_multi"
+    half = 4.302653 / np.sqrt(3)
+    assert mvp["diff"] == pytest.approx(3.0)
+    assert (mvp["diff_lo"], mvp["diff_hi"]) == pytest.approx((3 - half, 3 + half), rel=1e-5)
+    assert mvp["p_holm"] == pytest.approx(0.0351, abs=5e-4)
+    lines = gens["verdict/verdict_budget"]().splitlines()
+    mvp_line = next(line for line in lines if "| MVP |" in line)
+    assert f"NMAC 3 [{3 - half:.3g}, {3 + half:.3g}]" in mvp_line
+    assert "VICASMulti lower" in mvp_line
+    summary = gens["verdict/verdict_summary"]().splitlines()[2]
+    cells = [c.strip() for c in summary.strip("|").split("|")]
+    assert cells[2] == "VICASMulti (w_conflict=250)"
+    assert cells[3].startswith("NMAC 3 [")                      # mean of 2, 3, 4
+    assert (cells[4], cells[5], cells[6]) == ("", "MVP", "")
+    # the paper's setting (lookahead 10) read on the reported seeds: NMAC 0 on each
+    assert paper_rows.iloc[0]["nmac_paper"] == 0.0
+    assert "| 40 | MVP | lookahead_s=10 | 0 [0, 0] |" in gens["verdict/verdict_paper_settings"]()
+    # the budget figure plots exactly these: each chosen setting's reported mean at its budget
+    from dac.analysis import figures
+
+    fig, points = figures.verdict_budget("verdict", exported.parent)
+    chosen = points[points["kind"] == "chosen"].set_index("cas")
+    assert chosen.loc["vicas_multi", "nmac_paper"] == pytest.approx(3.0)
+    assert chosen.loc["mvp", "nmac_paper"] == pytest.approx(6.0)
+    assert (chosen["budget"] == 1.5).all()
+    assert points[points["kind"] == "paper setting"]["nmac_paper"].tolist() == [0.0]

@@ -304,41 +304,61 @@ def table_view(table: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def plot(table: pd.DataFrame, figures, name: str = "verdict", paper_rows=None) -> None:
-    """NMAC against the route budget, one panel per rate: per CAS its chosen settings' reported
-    NMAC (a curve over the budgets with feasible settings) and its 95 % band; the paper's
-    points (dac.core.paper) as crosses at their route, the paper's settings as flown here
-    (`paper_rows`) as squares; log NMAC axis."""
+def figure_points(table: pd.DataFrame, paper_rows=None) -> pd.DataFrame:
+    """The numbers `draw` plots, one row each: `kind` 'chosen' (a CAS's chosen setting at a
+    route budget, its reported NMAC and 95 % interval), 'paper' (the paper's published point,
+    dac.core.paper) and 'paper setting' (the paper's setting as flown here, `paper_rows`)."""
+    from dac.core import paper
+
+    t = table[(table["direction"] == "route") & (table["status"] == "chosen")]
+    rates = list(dict.fromkeys(table.loc[table["direction"] == "route", "rate"]))
+    cols = ["kind", "rate", "cas", "budget", X, Y, f"{Y}_lo", f"{Y}_hi"]
+    parts = [t.assign(kind="chosen")[cols]]
+    ref = paper.performance_wide()
+    ref = ref[ref["rate"].isin(rates) & ref["cas"].isin(t["cas"].unique())]
+    parts.append(ref.assign(kind="paper", budget=math.nan, **{f"{Y}_lo": math.nan,
+                                                              f"{Y}_hi": math.nan})[cols])
+    if paper_rows is not None and len(paper_rows):
+        q = paper_rows[paper_rows["rate"].isin(rates)]
+        parts.append(q.assign(kind="paper setting", budget=math.nan)[cols])
+    out = pd.concat([p for p in parts if len(p)], ignore_index=True)
+    out["rate"] = out["rate"].astype(float)
+    return out.sort_values(["kind", "rate", "cas", "budget"], kind="stable",
+                           ignore_index=True)
+
+
+def draw(points: pd.DataFrame):
+    """NMAC against the route budget, one panel per rate, from `figure_points`: per CAS its
+    chosen settings' reported NMAC (a curve over the budgets with feasible settings) and its
+    95 % band; the paper's points as crosses at their route, the paper's settings as flown
+    here as squares; log NMAC axis. Returns the figure."""
     import matplotlib.pyplot as plt
 
     from dac.analysis import plotting
-    from dac.core import paper
 
-    plotting.setup_plots()
-    t = table[(table["direction"] == "route") & (table["status"] == "chosen")]
-    rates = list(dict.fromkeys(table.loc[table["direction"] == "route", "rate"]))
+    chosen = points[points["kind"] == "chosen"]
+    rates = sorted(chosen["rate"].unique())
     if not rates:
-        return
+        raise ValueError("no chosen setting was read on the reported seeds")
     fig, axes = plt.subplots(1, len(rates), figsize=(4.2 * len(rates), 4.2), squeeze=False)
-    ref = paper.performance_wide()
     for ax, rate in zip(axes[0], rates, strict=True):
-        at = t[t["rate"] == rate]
+        at = points[points["rate"] == rate]
+        ch = at[at["kind"] == "chosen"]
         # a band's lower end below a third of the panel's lowest mean (an interval reaching
         # 0 or below: few seeds) is drawn at that floor; the table holds the interval itself
-        floor = float(at[Y][at[Y] > 0].min()) / 3 if (at[Y] > 0).any() else 1e-3
-        for cas in sorted(at["cas"].unique(), key=plotting.cas_sort_key):
-            g = at[at["cas"] == cas].sort_values("budget")
+        floor = float(ch[Y][ch[Y] > 0].min()) / 3 if (ch[Y] > 0).any() else 1e-3
+        for cas in sorted(ch["cas"].unique(), key=plotting.cas_sort_key):
+            g = ch[ch["cas"] == cas].sort_values("budget")
             color = plotting.cas_color(cas)
             ax.plot(g["budget"], g[Y], marker="o", color=color, lw=1.5,
                     label=plotting.cas_label(cas))
             band = g[g[f"{Y}_lo"].notna()]
             ax.fill_between(band["budget"], band[f"{Y}_lo"].clip(lower=floor),
                             band[f"{Y}_hi"], color=color, alpha=0.18, lw=0)
-            p = ref[(ref["cas"] == cas) & (ref["rate"] == rate)]
+            p = at[(at["kind"] == "paper") & (at["cas"] == cas)]
             ax.plot(p[X], p[Y], "x", color=color, ms=9, mew=2)
-            if paper_rows is not None and len(paper_rows):
-                q = paper_rows[(paper_rows["cas"] == cas) & (paper_rows["rate"] == rate)]
-                ax.plot(q[X], q[Y], "s", mfc="none", mec=color, ms=8, mew=1.5)
+            q = at[(at["kind"] == "paper setting") & (at["cas"] == cas)]
+            ax.plot(q[X], q[Y], "s", mfc="none", mec=color, ms=8, mew=1.5)
         plotting.log_nmac_axis(ax)
         ax.set_title(f"rate {rate:g} flights / km²-h")
         ax.set_xlabel("route budget (normalized route length)")
@@ -354,7 +374,35 @@ def plot(table: pd.DataFrame, figures, name: str = "verdict", paper_rows=None) -
     fig.legend(handles + marks, labels + ["paper (published)", "paper's setting, flown here"],
                loc="upper center", ncol=min(len(labels) + 2, 8), bbox_to_anchor=(0.5, 0.0),
                fontsize=9)
-    plotting.save_figure(fig, name, figures)
+    return fig
+
+
+def plot(table: pd.DataFrame, figures, name: str = "verdict", paper_rows=None) -> None:
+    """The budget figure (`draw`) of `table` saved as `<figures>/<name>.png`/`.pdf`."""
+    from dac.analysis import plotting
+
+    if not (table["direction"] == "route").any():
+        return
+    plotting.setup_plots()
+    plotting.save_figure(draw(figure_points(table, paper_rows)), name, figures)
+
+
+def budget_table(rows: pd.DataFrame, vd: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The budget table (`verdict`, sorted: route budgets first, rates in the run's order)
+    and the paper's settings read on the reported seeds (`read_settings`) of a verdict run's
+    rows (`load_rows`, or the committed ones) and its settings `vd` (verdict.json)."""
+    from dac.analysis import pareto
+
+    budgets = {"route": budgets_by_rate(vd["route_budgets"], vd["rates"]),
+               "nmac": budgets_by_rate(vd["nmac_budgets"], vd["rates"])}
+    table = verdict(rows, budgets, pareto.knob_columns(vd["grids"]))
+    order = {float(r): i for i, r in enumerate(vd["rates"])}
+    table = table.sort_values(["direction", "rate", "budget", "cas"], kind="stable",
+                              key=lambda c: c.map(order) if c.name == "rate" else c,
+                              ascending=[False, True, True, True]).reset_index(drop=True)
+    paper_rows = read_settings(rows, {c: pareto.setting_label(s)
+                                      for c, s in vd.get("paper_settings", {}).items()})
+    return table, paper_rows
 
 
 def report(root, figures=None) -> dict[str, pd.DataFrame]:
@@ -365,23 +413,14 @@ def report(root, figures=None) -> dict[str, pd.DataFrame]:
     import json
     from pathlib import Path
 
-    from dac.analysis import pareto, plotting
+    from dac.analysis import plotting
 
     path = Path(root) / "verdict.json"
     if not path.exists():
         raise FileNotFoundError(f"{path}: not a verdict run's folder (run: python -m "
                                 "dac.frontier experiment=verdict)")
     vd = json.loads(path.read_text())
-    budgets = {"route": budgets_by_rate(vd["route_budgets"], vd["rates"]),
-               "nmac": budgets_by_rate(vd["nmac_budgets"], vd["rates"])}
-    rows = load_rows(root, vd["grids"])
-    table = verdict(rows, budgets, pareto.knob_columns(vd["grids"]))
-    order = {float(r): i for i, r in enumerate(vd["rates"])}
-    table = table.sort_values(["direction", "rate", "budget", "cas"], kind="stable",
-                              key=lambda c: c.map(order) if c.name == "rate" else c,
-                              ascending=[False, True, True, True]).reset_index(drop=True)
-    paper_rows = read_settings(rows, {c: pareto.setting_label(s)
-                                      for c, s in vd.get("paper_settings", {}).items()})
+    table, paper_rows = budget_table(load_rows(root, vd["grids"]), vd)
     out = {"table": table, "paper_settings": paper_rows}
     if figures is not None:
         figures = Path(figures)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dac.analysis import plotting, tables
+from dac.analysis import budget, plotting, tables
 from dac.analysis import summary as analysis
 from dac.analysis.pages import PageError
 from dac.core import paper
@@ -53,6 +53,15 @@ def performance_vs_rate(name: str, root: Path | None = None):
     against No CAS added) and the paper's values (`plotting.performance_vs_rate`)."""
     rows = analysis.add_d_tv(tables.runs(name, "airspace", root=root))
     return plotting.performance_vs_rate(rows, paper.performance_wide())
+
+
+def verdict_budget(name: str, root: Path | None = None):
+    """Figure verdict_budget of verdict experiment `name`: per rate, each CAS's reported NMAC
+    at its chosen setting against the route budget, from the committed rows
+    (`tables.verdict_table`, `budget.figure_points`, `budget.draw`)."""
+    table, paper_rows = tables.verdict_table(name, root)
+    points = budget.figure_points(table, paper_rows)
+    return budget.draw(points), points
 
 
 # name -> figure; the paper study's is registered the same way once results/paper/ exists

@@ -196,21 +196,172 @@ def _fmt_or_blank(value, spec: str) -> str:
     return "" if pd.isna(value) else format(value, spec)
 
 
-def verdict_choices(name: str, root: Path | None = None) -> str:
-    """The verdict's rule read on its held-out seeds alone (its `tune` sweep, `budget.choose`):
-    per rate, budget and CAS, the setting it will fly on the reported seeds and that setting's
-    held-out means over tune seeds x tune networks. Chosen before any reported seed flies."""
+def verdict_settings(name: str, root: Path | None = None) -> dict:
+    """The verdict settings of experiment `name` (its verdict.json, kept in the manifest)."""
     vd = manifest(name, root).get("verdict")
     if not vd:
         raise PageError(f"experiment {name!r} is not a verdict run (no verdict settings in "
                         "its manifest)")
+    return vd
+
+
+def verdict_rows(name: str, root: Path | None = None) -> pd.DataFrame:
+    """The committed rows of verdict experiment `name` as `budget.load_rows` gives them from
+    an outputs folder: knob columns, `knob` label, `split` (tune/report, from the sweep each
+    row was flown in) and `train_seed` (NaN for a CAS without networks)."""
+    vd = verdict_settings(name, root)
     df = runs(name, root=root)
-    df = df[df["source"].astype(str).str.split("/").str[1] == "tune"]
-    if df.empty:
-        raise PageError(f"experiment {name!r} has no held-out (tune) rows yet")
-    rows = pareto.knob_rows(df, vd["grids"]).assign(split="tune")
+    df = df.assign(split=df["source"].astype(str).str.split("/").str[1])
+    df = df[df["split"].isin(budget.SPLITS)]
+    rows = pareto.knob_rows(df, vd["grids"])
     if "train_seed" not in rows:
         rows["train_seed"] = np.nan
+    return rows
+
+
+@lru_cache(maxsize=8)
+def _verdict_table(name: str, root: Path | None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    vd = verdict_settings(name, root)
+    rows = verdict_rows(name, root)
+    if not (rows["split"] == "report").any():
+        raise PageError(f"experiment {name!r} has no reported rows yet (its report stage has "
+                        "not run)")
+    order = [float(r) for r in vd["rates"]]
+    rates = [r for r in order if (rows["rate"] == r).any()]
+    rates += sorted(set(rows["rate"].astype(float)) - set(rates))
+    return budget.budget_table(rows, {**vd, "rates": rates})
+
+
+def verdict_table(name: str, root: Path | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The budget table and the paper's settings of verdict experiment `name` read from its
+    committed rows (`budget.budget_table`; copies)."""
+    table, paper_rows = _verdict_table(name, root)
+    return table.copy(), paper_rows.copy()
+
+
+def _ci(m, lo, hi, spec: str) -> str:
+    if pd.isna(m):
+        return ""
+    if pd.isna(lo):
+        return format(m, spec)
+    return f"{m:{spec}} [{lo:{spec}}, {hi:{spec}}]"
+
+
+def verdict_budget(name: str, root: Path | None = None) -> str:
+    """The verdict's budget table: per rate, budget and CAS the setting chosen on the
+    held-out seeds, read on the reported ones (95 % intervals, networks a random effect),
+    its paired difference to the budget's best CAS (chosen on the held-out seeds) and the
+    call after Holm's adjustment over every comparison of the table."""
+    table, _ = verdict_table(name, root)
+    what = {"route": "route ≤", "nmac": "NMAC ≤"}
+    objective = {"route": "NMAC", "nmac": "route"}
+    spec = {"route": ".3g", "nmac": ".3f"}
+    out = pd.DataFrame({
+        "rate": table["rate"].map(lambda r: f"{r:g}"),
+        "budget": [f"{what[d]} {b:g}" for d, b in zip(table["direction"], table["budget"],
+                                                       strict=True)],
+        "CAS": table["cas"].map(plotting.cas_label),
+        "setting": [k if st == "chosen" else ("none within the budget" if k is None or
+                                              pd.isna(k) else f"{k} ({st})")
+                    for k, st in zip(table["knob"], table["status"], strict=True)],
+        "NMAC (×10⁻³) [95% CI]": [_ci(r[budget.Y], r[f"{budget.Y}_lo"], r[f"{budget.Y}_hi"],
+                                      ".3g") for _, r in table.iterrows()],
+        "route [95% CI]": [_ci(r[budget.X], r[f"{budget.X}_lo"], r[f"{budget.X}_hi"], ".3f")
+                           for _, r in table.iterrows()],
+        "networks × seeds": [f"{int(n)}×{int(s)}" if n else "" for n, s in
+                             zip(table["networks"], table["seeds"], strict=True)],
+        "difference to the best": [
+            "" if pd.isna(r["diff"]) else objective[r["direction"]] + " " + _ci(
+                r["diff"], r["diff_lo"], r["diff_hi"], spec[r["direction"]])
+            for _, r in table.iterrows()],
+        "p (Holm)": table["p_holm"].map(lambda v: _fmt_or_blank(v, ".2g")),
+        "call": [_call_text(c, b) for c, b in zip(table["call"], table["best"], strict=True)],
+    })
+    return plotting.to_markdown(out)
+
+
+def _call_text(call: str, best: str) -> str:
+    """A call of `budget.compare` with the CAS's names as the pages print them."""
+    if not call:
+        return ""
+    if call.endswith(" lower"):
+        return f"{plotting.cas_label(call[:-len(' lower')])} lower"
+    return call
+
+
+def _names(cas) -> str:
+    return ", ".join(plotting.cas_label(c) for c in sorted(cas, key=plotting.cas_sort_key))
+
+
+def verdict_summary(name: str, root: Path | None = None) -> str:
+    """The verdict in one row per (rate, budget): the best CAS (chosen on the held-out
+    seeds) with its reported objective, the CAS whose difference to it is not significant
+    after Holm's adjustment, and those significantly worse (better: named so)."""
+    table, _ = verdict_table(name, root)
+    what = {"route": "route ≤", "nmac": "NMAC ≤"}
+    rows = []
+    for (direction, rate, b), g in table.groupby(["direction", "rate", "budget"], sort=False):
+        best = g["best"].iloc[0]
+        objective = budget.DIRECTIONS[direction][1]
+        unit = "NMAC" if objective == budget.Y else "route"
+        spec = ".3g" if objective == budget.Y else ".3f"
+        if not best:
+            rows.append({"rate": f"{rate:g}", "budget": f"{what[direction]} {b:g}",
+                         "best on the held-out seeds": "no CAS within the budget",
+                         "its reported value [95% CI]": "", "not significantly different": "",
+                         "significantly worse": "", "significantly better": "",
+                         "not read": ""})
+            continue
+        top = g[g["cas"] == best].iloc[0]
+        same = g[g["call"] == "no significant difference"]["cas"]
+        worse = g[g["call"] == f"{best} lower"]["cas"]
+        better = g[g["call"].str.endswith(" lower") & (g["call"] != f"{best} lower")]["cas"]
+        unread = g[(g["status"] != "chosen") & g["knob"].notna()]["cas"]
+        rows.append({
+            "rate": f"{rate:g}", "budget": f"{what[direction]} {b:g}",
+            "best on the held-out seeds": f"{plotting.cas_label(best)} ({top['knob']})",
+            "its reported value [95% CI]": (
+                f"{unit} " + _ci(top[objective], top[f"{objective}_lo"],
+                                 top[f"{objective}_hi"], spec)
+                if top["status"] == "chosen" else top["status"]),
+            "not significantly different": _names(same), "significantly worse": _names(worse),
+            "significantly better": _names(better), "not read": _names(unread)})
+    return plotting.to_markdown(pd.DataFrame(rows))
+
+
+def verdict_paper_settings(name: str, root: Path | None = None) -> str:
+    """The paper's settings (the verdict's `paper_settings`) flown on the reported seeds:
+    NMAC and route with 95 % intervals, beside the paper's published values."""
+    _, paper_rows = verdict_table(name, root)
+    if paper_rows.empty:
+        raise PageError(f"experiment {name!r}: no paper setting was flown on the reported "
+                        "seeds")
+    ref = paper.performance_wide()
+    out = []
+    for _, r in paper_rows.iterrows():
+        p = ref[(ref["cas"] == r["cas"]) & (ref["rate"] == r["rate"])]
+        out.append({
+            "rate": f"{r['rate']:g}", "CAS": plotting.cas_label(r["cas"]),
+            "setting": r["knob"],
+            "NMAC (×10⁻³) [95% CI]": _ci(r[budget.Y], r[f"{budget.Y}_lo"],
+                                         r[f"{budget.Y}_hi"], ".3g"),
+            "route [95% CI]": _ci(r[budget.X], r[f"{budget.X}_lo"], r[f"{budget.X}_hi"],
+                                  ".3f"),
+            "networks × seeds": f"{int(r['networks'])}×{int(r['seeds'])}",
+            "paper NMAC": _fmt_or_blank(p[budget.Y].iloc[0], ".3g") if len(p) else "",
+            "paper route": _fmt_or_blank(p[budget.X].iloc[0], ".3f") if len(p) else ""})
+    return plotting.to_markdown(pd.DataFrame(out))
+
+
+def verdict_choices(name: str, root: Path | None = None) -> str:
+    """The verdict's rule read on its held-out seeds alone (its `tune` sweep, `budget.choose`):
+    per rate, budget and CAS, the setting it will fly on the reported seeds and that setting's
+    held-out means over tune seeds x tune networks. Chosen before any reported seed flies."""
+    vd = verdict_settings(name, root)
+    rows = verdict_rows(name, root)
+    rows = rows[rows["split"] == "tune"]
+    if rows.empty:
+        raise PageError(f"experiment {name!r} has no held-out (tune) rows yet")
     rates = sorted(float(r) for r in rows["rate"].unique())
     budgets = {"route": budget.budgets_by_rate(vd["route_budgets"], rates),
                "nmac": budget.budgets_by_rate(vd["nmac_budgets"], rates)}
@@ -273,6 +424,9 @@ def generators(root: Path | None = None) -> dict[str, Callable[[], str]]:
             out[f"{name}/stress"] = partial(stress, name, root)
         if json.loads(m.read_text()).get("verdict"):
             out[f"{name}/verdict_choices"] = partial(verdict_choices, name, root)
+            out[f"{name}/verdict_budget"] = partial(verdict_budget, name, root)
+            out[f"{name}/verdict_summary"] = partial(verdict_summary, name, root)
+            out[f"{name}/verdict_paper_settings"] = partial(verdict_paper_settings, name, root)
         if json.loads(m.read_text()).get("timings"):
             out[f"{name}/stage_times"] = partial(stage_times, name, root)
     return out
