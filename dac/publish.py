@@ -44,6 +44,9 @@ from dac.core.provenance import code_state
 KINDS = tuple(k for k in analysis.KINDS if k != "training")
 # a network, its key config (dac.core.artifacts) and its training log
 NETWORK_FILES = (".pt", ".pt.json", ".log.csv")
+# the JSON records a run writes beside its sweeps, kept in the manifest under these keys
+RUN_RECORDS = (("timings.json", "timings"), ("wc_selection.json", "wc_selection"),
+               ("verdict.json", "verdict"))
 
 
 def machine() -> dict:
@@ -136,8 +139,7 @@ def export(name: str, sources, artifacts: Path, commands: list[str],
     for f in nets:
         shutil.copy2(f, tmp / "networks" / f.name)
     found = {}
-    for fname, key in (("timings.json", "timings"), ("wc_selection.json", "wc_selection"),
-                       ("verdict.json", "verdict")):
+    for fname, key in RUN_RECORDS:
         for source in sources:
             if (source / fname).exists() and key not in found:
                 found[key] = json.loads((source / fname).read_text())
@@ -199,6 +201,7 @@ def restore_runs(name: str, outputs: Path, root: Path = tables.RESULTS_DIR) -> l
 
     folder = tables.experiment_dir(name, root)
     done = []
+    runs = set()
     for f in sorted(folder.rglob("*.parquet")):
         if "networks" in f.relative_to(folder).parts:
             continue
@@ -207,6 +210,7 @@ def restore_runs(name: str, outputs: Path, root: Path = tables.RESULTS_DIR) -> l
             continue
         for source, rows in df.groupby("source", sort=True):
             target = Path(outputs) / str(source)
+            runs.add(Path(outputs) / Path(str(source)).parts[0])
             if target.exists():
                 continue
             rows = rows.drop(columns="source").dropna(axis=1, how="all")
@@ -216,6 +220,16 @@ def restore_runs(name: str, outputs: Path, root: Path = tables.RESULTS_DIR) -> l
                 keys.setdefault(k, "")
             write_parquet(rows.reset_index(drop=True), target, keys=keys)
             done.append(target)
+    # the run's records (stage times of earlier sittings, its choices) back beside its
+    # sweeps, so the next sitting adds to them instead of starting them afresh
+    m = tables.manifest(name, root)
+    for run in sorted(runs):
+        for fname, key in RUN_RECORDS:
+            if key in m and not (run / fname).exists():
+                run.mkdir(parents=True, exist_ok=True)
+                with atomic_write(run / fname) as tmp:
+                    tmp.write_text(json.dumps(m[key], indent=2))
+                done.append(run / fname)
     return done
 
 
@@ -329,8 +343,10 @@ def main(argv: list[str] | None = None) -> int:
             done = restore(args.name, Path(args.artifacts or paths()["artifacts"]))
             print(f"restored {len(done)} network file(s) of {args.name}")
             if args.runs is not None:
-                cells = restore_runs(args.name, Path(args.runs or paths()["multirun"]))
-                print(f"restored {len(cells)} cell result file(s) of {args.name}")
+                done = restore_runs(args.name, Path(args.runs or paths()["multirun"]))
+                cells = [p for p in done if p.suffix == ".parquet"]
+                print(f"restored {len(cells)} cell result file(s) of {args.name}"
+                      + "".join(f", {p.name}" for p in done if p.suffix == ".json"))
             return 0
         if args.what == "figures":
             import matplotlib

@@ -197,14 +197,31 @@ def test_a_staged_run_restored_on_an_empty_machine_resumes_without_flying(tmp_pa
         (nets / f"trained{suffix}").write_text(suffix)
     (out / "multirun" / "stage" / "verdict.json").write_text(json.dumps(
         {"network_keys": ["trained", "not_trained_yet"]}))
+    from dac.frontier import write_verdict_timings
+
+    write_verdict_timings(out / "multirun" / "stage", {}, ["tune"], [40], {"tune_s": 7.0})
     exported = publish.export("stage", [out / "multirun" / "stage"], out / "artifacts",
                               ["dac.run ..."], root=tmp_path / "results")
     manifest = json.loads((exported / tables.MANIFEST).read_text())
     assert manifest["networks_not_yet_flown"] == ["trained"]
+    # a run split over sittings: one row per sitting and stage, the plan left out
+    assert tables.stage_times("stage", exported.parent).splitlines()[2].startswith(
+        "| 1 | tune | ")
     publish.restore("stage", fresh / "artifacts", root=exported.parent)
     assert (fresh / "artifacts" / "correction" / "trained.pt").exists()
-    cells = publish.restore_runs("stage", fresh / "multirun", root=exported.parent)
+    done = publish.restore_runs("stage", fresh / "multirun", root=exported.parent)
+    cells = [p for p in done if p.suffix == ".parquet"]
     original = next((out / "multirun" / "stage" / "tune").rglob("airspace.parquet"))
+    # the run's records come back beside its sweeps, so the next sitting's stage times are
+    # added to the first's instead of replacing them
+    assert sorted(p.name for p in done if p.suffix == ".json") == ["timings.json",
+                                                                    "verdict.json"]
+    write_verdict_timings(fresh / "multirun" / "stage", {}, ["report"], [40],
+                          {"report_s": 9.0})
+    sittings = json.loads((fresh / "multirun" / "stage" / "timings.json").read_text())[
+        "sittings"]
+    assert [(x["stages"], x.get("tune_s"), x.get("report_s")) for x in sittings] == \
+        [(["tune"], 7.0, None), (["report"], None, 9.0)]
     assert [c.relative_to(fresh / "multirun") for c in cells] == \
         [original.relative_to(out / "multirun")]
     assert results.read_keys(cells[0]) == results.read_keys(original)

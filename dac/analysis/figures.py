@@ -69,6 +69,8 @@ def verdict_budget(name: str, root: Path | None = None):
 REGISTRY: dict[str, FigureSpec] = {
     "smoke/performance_vs_rate": FigureSpec(
         "smoke", performance_vs_rate, "docs/figures/smoke/performance_vs_rate.png"),
+    "verdict/verdict_budget": FigureSpec(
+        "verdict", verdict_budget, "docs/figures/verdict/verdict_budget.png"),
 }
 
 

@@ -125,12 +125,26 @@ def code_state(name: str, root: Path | None = None) -> str:
 
 
 def stage_times(name: str, root: Path | None = None) -> str:
-    """The study's stage wall times (s) as its run recorded them (`timings.json`)."""
+    """The run's stage wall times (s) as it recorded them (`timings.json`): one row per stage,
+    or, for a run split over sittings (its `sittings` list), one per sitting and stage with
+    the code state that ran it; a stage not timed in a sitting is left blank."""
     t = manifest(name, root).get("timings") or {}
     if not t:
         raise PageError(f"experiment {name!r} recorded no stage times")
-    return plotting.to_markdown(pd.DataFrame([{"stage": k.removesuffix("_s"), "wall (s)": v}
-                                              for k, v in t.items()]))
+    sittings = t.get("sittings")
+    if not sittings:
+        return plotting.to_markdown(pd.DataFrame(
+            [{"stage": k.removesuffix("_s"), "wall (s)": v} for k, v in t.items()
+             if isinstance(v, (int, float))]))
+    rows = []
+    for i, sit in enumerate(sittings, 1):
+        for k, v in sit.items():
+            if k.endswith("_s"):
+                rows.append({"sitting": i, "stages run": ", ".join(sit.get("stages", [])),
+                             "code": str(sit.get("code_commit", ""))[:10],
+                             "stage": k.removesuffix("_s"),
+                             "wall (s)": "" if v is None else f"{v:,.0f}"})
+    return plotting.to_markdown(pd.DataFrame(rows))
 
 
 def wc_selection(name: str, root: Path | None = None) -> str:
@@ -253,6 +267,10 @@ def verdict_budget(name: str, root: Path | None = None) -> str:
     its paired difference to the budget's best CAS (chosen on the held-out seeds) and the
     call after Holm's adjustment over every comparison of the table."""
     table, _ = verdict_table(name, root)
+    # the CAS in the pages' order within each (direction, rate, budget) group
+    group = table.groupby(["direction", "rate", "budget"], sort=False).ngroup()
+    table = table.assign(_g=group, _c=table["cas"].map(plotting.cas_sort_key)).sort_values(
+        ["_g", "_c"], kind="stable").drop(columns=["_g", "_c"])
     what = {"route": "route ≤", "nmac": "NMAC ≤"}
     objective = {"route": "NMAC", "nmac": "route"}
     spec = {"route": ".3g", "nmac": ".3f"}
