@@ -319,13 +319,14 @@ def test_the_verdict_choices_table_reads_the_rule_off_the_held_out_rows(tmp_path
     assert got["NMAC within 5"][:3] == ("w_conflict=250", "4", "1.300")
 
 
-def _verdict_cell(root, split, cas, knob, seed, nmac, route):
-    row = pd.DataFrame([{"cas": cas, "rate": 40.0, "seed": seed, "duration_s": 5000.0,
+def _verdict_cell(root, split, cas, knob, seed, nmac, route, rate=40):
+    row = pd.DataFrame([{"cas": cas, "rate": float(rate), "seed": seed, "duration_s": 5000.0,
                          "nmac_paper": nmac, "route_len_norm": route,
                          "casim_shared_sensor": False}])
-    over = f"cas={cas} {knob} rate=40 seed={seed}".split()
+    over = f"cas={cas} {knob} rate={rate} seed={seed}".split()
     results.write_parquet(results.with_config_columns(row, {}, over),
-                          root / split / f"{cas},{knob},seed={seed}" / "airspace.parquet")
+                          root / split / f"{cas},{knob},rate={rate},seed={seed}"
+                          / "airspace.parquet")
 
 
 def test_the_verdict_budget_table_reads_the_held_out_choice_on_the_reported_seeds(tmp_path):
@@ -343,6 +344,8 @@ def test_the_verdict_budget_table_reads_the_held_out_choice_on_the_reported_seed
     for (cas, knob), per_seed in tune.items():
         for seed, (nmac, route) in zip((100, 101), per_seed, strict=True):
             _verdict_cell(root, "tune", cas, knob, seed, nmac, route)
+    # a rate tuned but not yet reported stays out of the budget table
+    _verdict_cell(root, "tune", "mvp", "cas.lookahead_s=10.0", 100, 1.0, 1.0, rate=20)
     report = {("vicas_multi", "mdp.reward.w_conflict=250.0"): (2.0, 3.0, 4.0),
               ("mvp", "cas.lookahead_s=20.0"): (5.0, 7.0, 6.0),
               ("mvp", "cas.lookahead_s=10.0"): (0.0, 0.0, 0.0)}     # not chosen at 1.5
@@ -352,7 +355,8 @@ def test_the_verdict_budget_table_reads_the_held_out_choice_on_the_reported_seed
     grids = {"vicas_multi": {"mdp.reward.w_conflict": [15.0, 250.0]},
              "mvp": {"cas.lookahead_s": [10.0, 20.0]}}
     (root / "verdict.json").write_text(json.dumps(
-        {"rates": [40], "grids": grids, "route_budgets": [1.5], "nmac_budgets": {"40": []},
+        {"rates": [40], "grids": grids, "route_budgets": [1.5],
+         "nmac_budgets": {"40": [], "20": []},
          "paper_settings": {"mvp": {"cas.lookahead_s": 10.0}}}))
     art = tmp_path / "artifacts"
     (art / "correction").mkdir(parents=True)
@@ -360,6 +364,7 @@ def test_the_verdict_budget_table_reads_the_held_out_choice_on_the_reported_seed
                               root=tmp_path / "results")
     gens = tables.generators(exported.parent)
     table, paper_rows = tables.verdict_table("verdict", exported.parent)
+    assert set(table["rate"]) == {40.0}
     mvp = table[table["cas"] == "mvp"].iloc[0]
     assert mvp["knob"] == "lookahead_s=20" and mvp["best"] == "vicas_multi"
     half = 4.302653 / np.sqrt(3)

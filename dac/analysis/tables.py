@@ -240,6 +240,9 @@ def _verdict_table(name: str, root: Path | None) -> tuple[pd.DataFrame, pd.DataF
     if not (rows["split"] == "report").any():
         raise PageError(f"experiment {name!r} has no reported rows yet (its report stage has "
                         "not run)")
+    # a rate whose report has not run yet is left out (its choices: `verdict_choices`)
+    reported = rows.loc[rows["split"] == "report", "rate"].unique()
+    rows = rows[rows["rate"].isin(reported)]
     order = [float(r) for r in vd["rates"]]
     rates = [r for r in order if (rows["rate"] == r).any()]
     rates += sorted(set(rows["rate"].astype(float)) - set(rates))
