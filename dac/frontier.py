@@ -80,25 +80,27 @@ def settings(cfg) -> dict:
     return fr
 
 
-def _fmt(value) -> str:
+def fmt_value(value) -> str:
     """A knob value as Hydra reads it back with the same type: floats keep their point
     (`50.0`, not `50`: an int would key a second copy of the same table)."""
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
-def _csv(values) -> str:
-    return ",".join(_fmt(v) for v in values)
+def csv_values(values) -> str:
+    return ",".join(fmt_value(v) for v in values)
 
 
 def _axes(grid: dict) -> list[str]:
-    return [f"{k}={_csv(v)}" for k, v in grid.items()]
+    return [f"{k}={csv_values(v)}" for k, v in grid.items()]
 
 
-def _run(cas: str, axes: list[str], seeds, rate, sweep: str, nets, launcher, child):
+def sweep_command(cas: str, axes: list[str], seeds, rate, sweep: str, nets, launcher, child):
+    """The `dac.run --multirun` of one CAS in the airspace: its `axes` (`key=v1,v2`) x seeds
+    at `rate` into sweep `sweep`, a corrected CAS with the networks `nets`."""
     corrected = cas.startswith("corrected_")
     return PY + ["dac.run", "--multirun", "sim=airspace", f"cas={cas}", *axes,
-                 "seed=" + _csv(seeds), f"rate={_fmt(rate)}",
-                 *(["cas.train_seed=" + _csv(nets)] if corrected else []),
+                 "seed=" + csv_values(seeds), f"rate={fmt_value(rate)}",
+                 *(["cas.train_seed=" + csv_values(nets)] if corrected else []),
                  f"sweep_id={sweep}", *launcher, *child]
 
 
@@ -107,19 +109,19 @@ def rate_commands(cfg, overrides: list[str], rate) -> dict[str, list[list[str]]]
     fr = settings(cfg)
     name = str(cfg.study.name)
     child = child_overrides(overrides)
-    launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={cfg.study.jobs}"]
+    launcher = joblib_launcher(cfg)
     nets = train_seeds(cfg.study)
     ref = fr["reference"]
-    ref_axes = [f"{k}={_fmt(v)}" for k, v in ref["setting"].items()]
-    tune = [_run(c, _axes(fr["grids"][c]), fr["tune_seeds"], rate, f"{name}/tune", nets[:1],
-                 launcher, child) for c in fr["tuned"]]
-    tune.append(_run(ref["cas"], ref_axes, fr["tune_seeds"], rate, f"{name}/tune", nets[:1],
-                     launcher, child))
-    grid = [_run(c, _axes(g), fr["seeds"], rate, f"{name}/grid", nets[:1], launcher, child)
-            for c, g in fr["grids"].items()]
+    ref_axes = [f"{k}={fmt_value(v)}" for k, v in ref["setting"].items()]
+    tune = [sweep_command(c, _axes(fr["grids"][c]), fr["tune_seeds"], rate, f"{name}/tune",
+                          nets[:1], launcher, child) for c in fr["tuned"]]
+    tune.append(sweep_command(ref["cas"], ref_axes, fr["tune_seeds"], rate, f"{name}/tune",
+                              nets[:1], launcher, child))
+    grid = [sweep_command(c, _axes(g), fr["seeds"], rate, f"{name}/grid", nets[:1], launcher,
+                          child) for c, g in fr["grids"].items()]
     if len(nets) > 1:
-        grid.append(_run(ref["cas"], ref_axes, fr["seeds"], rate, f"{name}/grid", nets[1:],
-                         launcher, child))
+        grid.append(sweep_command(ref["cas"], ref_axes, fr["seeds"], rate, f"{name}/grid",
+                                  nets[1:], launcher, child))
     return {"tune": tune, "grid": grid}
 
 
@@ -155,10 +157,11 @@ def casim_commands(cfg, overrides: list[str], rate, choice: dict | None) -> list
     if not fr.get("casim_comparison", False):
         return []
     fr = {**fr, "defaults": default_settings(fr["grids"])}
-    launcher = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={cfg.study.jobs}"]
+    launcher = joblib_launcher(cfg)
     child = child_overrides(overrides) + casim_overrides(cfg)
-    return [_run(cas, [f"{k}={_fmt(v)}" for k, v in setting.items()], fr["seeds"], rate,
-                 f"{cfg.study.name}/casim", train_seeds(cfg.study), launcher, child)
+    return [sweep_command(cas, [f"{k}={fmt_value(v)}" for k, v in setting.items()],
+                          fr["seeds"], rate, f"{cfg.study.name}/casim", train_seeds(cfg.study),
+                          launcher, child)
             for cas, setting in comparison_points(fr, rate, choice)]
 
 
@@ -167,7 +170,7 @@ def tuned_table_command(cfg, overrides: list[str], weights: dict) -> list[str]:
     fr = settings(cfg)
     name = str(cfg.study.name)
     keep = [o for o in overrides if not o.lstrip("+~").startswith("study.frontier")]
-    return PY + ["dac.study", *keep, *[f"{k}={_fmt(v)}" for k, v in weights.items()],
+    return PY + ["dac.study", *keep, *[f"{k}={fmt_value(v)}" for k, v in weights.items()],
                  f"study.name={name}/tuned_table", "study.sims=[airspace]", "study.report=false",
                  "study.cas=[" + ",".join(fr["tuned_table_cas"]) + "]",
                  "study.rates=[" + ",".join(f"{r:g}" for r in fr["rates"]) + "]",
@@ -218,7 +221,7 @@ def check(cfg, overrides: list[str]) -> None:
         stages = [*rate_commands(cfg, overrides, rate).values(),
                   casim_commands(cfg, overrides, rate, None)]
         commands += [cmd for cmds in stages for cmd in cmds]
-    _check(commands)
+    check_sweeps(commands)
 
 
 def tuned_weights(choice: dict, rate) -> dict:
@@ -302,21 +305,21 @@ def verdict_train_commands(cfg, overrides: list[str], networks=None) -> list[lis
     for k in (vd["networks"] if networks is None else networks):
         for cas, enc in encodings.items():
             for table in _tables(vd["grids"][cas]):
-                weights = [] if table is None else [f"mdp.reward.w_conflict={_fmt(table)}"]
+                weights = [] if table is None else [f"mdp.reward.w_conflict={fmt_value(table)}"]
                 cmds.append(PY + ["dac.train", f"correction={enc}", *child, *weights,
                                   f"seed={k}"])
     return cmds
 
 
-def _launcher(cfg) -> list[str]:
+def joblib_launcher(cfg) -> list[str]:
     return ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={cfg.study.jobs}"]
 
 
 def verdict_tune_commands(cfg, overrides: list[str], rate) -> list[list[str]]:
     """Every CAS over its whole knob space on the held-out seeds at `rate`."""
     vd = verdict_settings(cfg)
-    return [_run(c, _axes(g), vd["tune_seeds"], rate, f"{cfg.study.name}/tune",
-                 vd["tune_networks"], _launcher(cfg), child_overrides(overrides))
+    return [sweep_command(c, _axes(g), vd["tune_seeds"], rate, f"{cfg.study.name}/tune",
+                          vd["tune_networks"], joblib_launcher(cfg), child_overrides(overrides))
             for c, g in vd["grids"].items()]
 
 
@@ -341,9 +344,10 @@ def chosen_points(vd: dict, choices, rate) -> list[tuple[str, dict]]:
 def verdict_report_commands(cfg, overrides: list[str], rate, points) -> list[list[str]]:
     """The `points` at `rate` on the reported seeds, the corrected CAS with every network."""
     vd = verdict_settings(cfg)
-    return [_run(cas, [f"{k}={_fmt(v)}" for k, v in setting.items()], vd["seeds"], rate,
-                 f"{cfg.study.name}/report", vd["networks"], _launcher(cfg),
-                 child_overrides(overrides)) for cas, setting in points]
+    return [sweep_command(cas, [f"{k}={fmt_value(v)}" for k, v in setting.items()],
+                          vd["seeds"], rate, f"{cfg.study.name}/report", vd["networks"],
+                          joblib_launcher(cfg), child_overrides(overrides))
+            for cas, setting in points]
 
 
 def _grid_points(grid: dict) -> int:
@@ -427,7 +431,7 @@ def write_verdict_settings(cfg, overrides: list[str]) -> Path:
     return out
 
 
-def _check(commands: list[list[str]]) -> None:
+def check_sweeps(commands: list[list[str]]) -> None:
     """Validate the first cell of every `dac.run` command."""
     jobs = []
     for cmd in commands:
@@ -447,7 +451,7 @@ def verdict_main(cfg, argv: list[str], want_plan: bool) -> dict:
     print(json.dumps({"plan": size}, indent=1), flush=True)
     if want_plan:
         return size
-    _check([c for r in vd["rates"] for c in verdict_tune_commands(cfg, argv, r)])
+    check_sweeps([c for r in vd["rates"] for c in verdict_tune_commands(cfg, argv, r)])
     entry.handle_signals()
     root = write_verdict_settings(cfg, argv).parent
     carry = pareto.knob_columns(vd["grids"])
@@ -478,12 +482,12 @@ def verdict_main(cfg, argv: list[str], want_plan: bool) -> dict:
         t0 = time.perf_counter()
         budget.report(root, Path(cfg.paths.figures) / str(cfg.study.name))
         timings["analysis_s"] = round(time.perf_counter() - t0, 1)
-    write_verdict_timings(root, size, stages, vd["rates"], timings)
+    write_stage_times(root, size, stages, vd["rates"], timings)
     print(json.dumps(timings))
     return timings
 
 
-def write_verdict_timings(root: Path, size: dict, stages, rates, timings: dict) -> Path:
+def write_stage_times(root: Path, size: dict, stages, rates, timings: dict) -> Path:
     """`<root>/timings.json`: this sitting's stage times (s) at the top, and every sitting's
     (stages, rates, code state, times) under `sittings`, so a run split over sittings keeps
     them all."""

@@ -46,7 +46,7 @@ KINDS = tuple(k for k in analysis.KINDS if k != "training")
 NETWORK_FILES = (".pt", ".pt.json", ".log.csv")
 # the JSON records a run writes beside its sweeps, kept in the manifest under these keys
 RUN_RECORDS = (("timings.json", "timings"), ("wc_selection.json", "wc_selection"),
-               ("verdict.json", "verdict"))
+               ("verdict.json", "verdict"), ("surveillance.json", "surveillance"))
 
 
 def machine() -> dict:

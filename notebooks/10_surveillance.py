@@ -12,13 +12,16 @@
 # ---
 
 # %% [markdown]
-# # Surveillance and unequipped traffic: does the ranking hold?
+# # Surveillance and unequipped traffic: does the verdict's ranking hold?
 #
-# From the airspace rows of `experiment=surveillance` (dac.sim.surveillance): per rate,
-# surveillance level and share of unequipped flights, each CAS's NMAC rate with its 95 %
-# interval (networks as a random effect), its difference to VICASMulti paired by traffic
-# seed with Holm's adjustment over the table, and whether the ranking is the one under ideal
-# surveillance (`dac.analysis.robustness`). Table "surveillance", figure "surveillance".
+# From the airspace rows of `python -m dac.robustness experiment=surveillance`
+# (dac.sim.surveillance): each CAS at the setting the verdict's rule chose for it on the
+# verdict's held-out seeds, per route budget, rate, surveillance level and share of
+# unequipped flights; its NMAC rate with its 95 % interval (networks as a random effect), its
+# difference to the budget's best CAS on the held-out seeds paired by traffic seed with
+# Holm's adjustment over the table, and whether the ranking is the one under ideal
+# surveillance (`dac.analysis.robustness`). Without the run's record (surveillance.json) the
+# rows are compared with VICASMulti. Table "surveillance", figure "surveillance".
 
 # %% tags=["parameters"]
 import os
@@ -31,30 +34,30 @@ QUERY = os.environ.get("DAC_QUERY") or None  # pandas query on the result rows, 
 
 # %%
 # ruff: noqa: E402 (the imports follow the parameters cell)
+import json
+from pathlib import Path
+
+import pandas as pd
 from IPython.display import Markdown, display
 
 from dac.analysis import plotting, robustness
 from dac.analysis import summary as analysis
 
 plotting.setup_plots()
-raw = analysis.load_kind(RESULTS, "airspace", QUERY)
+record = Path(RESULTS) / "surveillance" / "surveillance.json"
+record = json.loads(record.read_text()) if record.exists() else None
+source = Path(RESULTS) / "surveillance" / "runs" if record else RESULTS
+raw = analysis.load_kind(source, "airspace", QUERY)
 rows = robustness.tidy(raw) if not raw.empty else raw
 if raw.empty or (set(rows["level"]) <= {"ideal"} and set(rows["unequipped"]) <= {0.0}):
     plotting.skip(f"no surveillance or equipage rows under {analysis.resolve(RESULTS)}: table "
                   "and figure 'surveillance' skipped "
-                  "(run: python -m dac.run -m experiment=surveillance)")
+                  "(run: python -m dac.robustness experiment=surveillance)")
 else:
-    table = robustness.table(rows)
+    table = (robustness.verdict_table(raw, record["verdict_grids"],
+                                      pd.DataFrame(record["choices"]))
+             if record else robustness.table(rows))
     robustness.plot(table, FIGURES)
-    view = table.assign(
-        CAS=table["cas"].map(plotting.cas_label),
-        NMAC=[plotting.fmt_pm(m, decimals=2) + f" [{lo:.2f}, {hi:.2f}]"
-              for m, lo, hi in zip(table["mean"], table["lo"], table["hi"], strict=True)],
-        vs_VICASMulti=[("" if d != d else f"{d:+.2f} [{a:+.2f}, {b:+.2f}]"
-                        + (" *" if s else ""))
-                       for d, a, b, s in zip(table["diff"], table["diff_lo"], table["diff_hi"],
-                                             table["significant"], strict=True)])
-    md = plotting.to_markdown(view[["rate", "level", "unequipped", "CAS", "NMAC",
-                                    "vs_VICASMulti", "rank", "ranking_as_ideal"]])
+    md = robustness.markdown(table)
     plotting.save_table(table, "surveillance", FIGURES, md)
     display(Markdown(md))

@@ -366,9 +366,9 @@ def test_the_verdict_preset_plan_and_commands():
 def test_a_verdict_split_over_sittings_keeps_every_sittings_stage_times(tmp_path):
     from dac import frontier
 
-    frontier.write_verdict_timings(tmp_path, {"runs": 1}, ["train", "tune"], [40],
+    frontier.write_stage_times(tmp_path, {"runs": 1}, ["train", "tune"], [40],
                                    {"tune_rate40_s": 2165.3})
-    frontier.write_verdict_timings(tmp_path, {"runs": 1}, ["train", "tune", "report"], [40],
+    frontier.write_stage_times(tmp_path, {"runs": 1}, ["train", "tune", "report"], [40],
                                    {"report_rate40_s": 5000.0})
     got = json.loads((tmp_path / "timings.json").read_text())
     assert got["report_rate40_s"] == 5000.0 and "tune_rate40_s" not in got

@@ -197,9 +197,9 @@ def test_a_staged_run_restored_on_an_empty_machine_resumes_without_flying(tmp_pa
         (nets / f"trained{suffix}").write_text(suffix)
     (out / "multirun" / "stage" / "verdict.json").write_text(json.dumps(
         {"network_keys": ["trained", "not_trained_yet"]}))
-    from dac.frontier import write_verdict_timings
+    from dac.frontier import write_stage_times
 
-    write_verdict_timings(out / "multirun" / "stage", {}, ["tune"], [40], {"tune_s": 7.0})
+    write_stage_times(out / "multirun" / "stage", {}, ["tune"], [40], {"tune_s": 7.0})
     exported = publish.export("stage", [out / "multirun" / "stage"], out / "artifacts",
                               ["dac.run ..."], root=tmp_path / "results")
     manifest = json.loads((exported / tables.MANIFEST).read_text())
@@ -216,7 +216,7 @@ def test_a_staged_run_restored_on_an_empty_machine_resumes_without_flying(tmp_pa
     # added to the first's instead of replacing them
     assert sorted(p.name for p in done if p.suffix == ".json") == ["timings.json",
                                                                     "verdict.json"]
-    write_verdict_timings(fresh / "multirun" / "stage", {}, ["report"], [40],
+    write_stage_times(fresh / "multirun" / "stage", {}, ["report"], [40],
                           {"report_s": 9.0})
     sittings = json.loads((fresh / "multirun" / "stage" / "timings.json").read_text())[
         "sittings"]

@@ -3,6 +3,8 @@ differences to the reference, Holm over the table, and the ranking check against
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -63,3 +65,167 @@ def test_the_table_has_each_mean_the_paired_difference_and_the_ranking_check():
 def test_the_figure_is_written(tmp_path):
     robustness.plot(robustness.table(_rows()), tmp_path)
     assert (tmp_path / "surveillance.png").exists()
+
+
+# ---- the verdict-driven experiment (python -m dac.robustness experiment=surveillance) ----
+
+GRIDS = {"vicas_multi": {"mdp.reward.w_conflict": [250.0, 1500.0]},
+         "corrected_closest": {"mdp.reward.w_conflict": [100.0, 250.0],
+                               "cas.w_c": [0.01, 0.02]}}
+# the verdict's choices at two route budgets: the correction best at 1.3, the table at 1.5;
+# VICASMulti's 1.5 choice (250) differs from its 1.3 one (1500), the correction's not
+CHOICES = pd.DataFrame([
+    {"direction": "route", "rate": 40.0, "budget": 1.3, "cas": "vicas_multi",
+     "status": "chosen", "knob": "w_conflict=1500", "tune_nmac": 6.0, "tune_route": 1.3},
+    {"direction": "route", "rate": 40.0, "budget": 1.3, "cas": "corrected_closest",
+     "status": "chosen", "knob": "w_conflict=250 w_c=0.01", "tune_nmac": 2.7,
+     "tune_route": 1.29},
+    {"direction": "route", "rate": 40.0, "budget": 1.5, "cas": "vicas_multi",
+     "status": "chosen", "knob": "w_conflict=250", "tune_nmac": 2.4, "tune_route": 1.41},
+    {"direction": "route", "rate": 40.0, "budget": 1.5, "cas": "corrected_closest",
+     "status": "chosen", "knob": "w_conflict=250 w_c=0.01", "tune_nmac": 2.7,
+     "tune_route": 1.29}])
+# NMAC per (cas, setting) under ideal; degraded adds 3 to the table at 250 only
+BASE = {("vicas_multi", "mdp.reward.w_conflict=1500.0"): 6.0,
+        ("vicas_multi", "mdp.reward.w_conflict=250.0"): 2.4,
+        ("corrected_closest", "mdp.reward.w_conflict=250.0 cas.w_c=0.01"): 2.7,
+        ("corrected_closest", "mdp.reward.w_conflict=100.0 cas.w_c=0.02"): 9.0,  # not chosen
+        ("nocas", ""): 30.0}
+
+
+def _raw():
+    rng = np.random.default_rng(1)
+    rows = []
+    for (cas, knobs), nmac in BASE.items():
+        for level in ("ideal", "degraded"):
+            extra = 3.0 if level == "degraded" and knobs == "mdp.reward.w_conflict=250.0" else 0
+            for s in SEEDS:
+                for n in ((0, 1) if cas.startswith("corrected") else (None,)):
+                    rows.append({
+                        "cas": cas, "rate": 40.0, "seed": s,
+                        "train_seed": np.nan if n is None else n,
+                        "nmac_paper": nmac + extra + 0.2 * s + rng.normal(0, 0.02),
+                        "route_len_norm": 1.3, "overrides": f"cas={cas} {knobs} "
+                        f"rate=40 seed={s} sim/surveillance={level}"})
+    return pd.DataFrame(rows)
+
+
+def test_budget_rows_fly_each_choice_under_every_budget_that_chose_it():
+    from dac.analysis import pareto
+
+    rows = robustness.tidy(pareto.knob_rows(_raw(), {**GRIDS, "nocas": {}}))
+    got = robustness.budget_rows(rows, robustness.with_best(CHOICES))
+    per = got.groupby("budget").apply(lambda g: sorted(set(zip(g["cas"], g["knob"],
+                                                               strict=True))),
+                                      include_groups=False).to_dict()
+    assert per == {
+        "route ≤ 1.3": [("corrected_closest", "w_conflict=250 w_c=0.01"), ("nocas", ""),
+                        ("vicas_multi", "w_conflict=1500")],
+        "route ≤ 1.5": [("corrected_closest", "w_conflict=250 w_c=0.01"), ("nocas", ""),
+                        ("vicas_multi", "w_conflict=250")]}
+    # the reference is each budget's best on the held-out seeds (lowest tune NMAC)
+    assert got.groupby("budget")["reference"].first().to_dict() == {
+        "route ≤ 1.3": "corrected_closest", "route ≤ 1.5": "vicas_multi"}
+
+
+def test_the_verdict_table_compares_with_each_budgets_best_and_says_where_it_holds():
+    t = robustness.verdict_table(_raw(), GRIDS, robustness.with_best(CHOICES))
+    t = t.set_index(["budget", "level", "cas"])
+    # at 1.5 under ideal the table (2.4) is below the correction (2.7): the reference holds;
+    # degraded lifts the table by 3: the correction is then significantly below it
+    cell = t.loc[("route ≤ 1.5", "ideal", "corrected_closest")]
+    assert cell["reference"] == "vicas_multi"
+    assert cell["diff"] == pytest.approx(0.3, abs=0.03) and cell["significant"]
+    assert bool(cell["reference_holds"])
+    cell = t.loc[("route ≤ 1.5", "degraded", "corrected_closest")]
+    assert cell["diff"] == pytest.approx(-2.7, abs=0.03) and cell["significant"]
+    assert not bool(cell["reference_holds"]) and not bool(cell["ranking_as_ideal"])
+    # at 1.3 the table flies w_conflict 1500, which degraded leaves alone: the ranking holds
+    at13 = t.loc["route ≤ 1.3"]
+    assert at13["reference_holds"].all() and at13["ranking_as_ideal"].all()
+    assert at13.loc[("degraded", "vicas_multi"), "diff"] == pytest.approx(3.3, abs=0.03)
+    assert t["networks"].max() == 2 and t["seeds"].min() == len(SEEDS)
+    md = robustness.markdown(t.reset_index())
+    assert "route ≤ 1.3" in md and "CorrectedClosest" in md
+
+
+def _verdict_run(tmp_path, monkeypatch):
+    """A verdict folder (its verdict.json) whose held-out rows are made from BASE."""
+    import json
+
+    from dac.analysis import budget
+
+    (tmp_path / "verdict.json").write_text(json.dumps({"grids": GRIDS}))
+    tune = []
+    for (cas, knobs), nmac in BASE.items():
+        if cas == "nocas":
+            continue
+        values = {key.rsplit(".", 1)[-1]: float(v)
+                  for key, v in (t.split("=") for t in knobs.split())}
+        label = " ".join(f"{k}={v:g}" for k, v in values.items())
+        route = {"w_conflict=1500": 1.3, "w_conflict=250": 1.41}.get(label, 1.29)
+        for s in (100, 101):
+            for n in ((0, 1) if cas.startswith("corrected") else (np.nan,)):
+                tune.append({"split": "tune", "cas": cas, "knob": label, "rate": 40.0,
+                             "seed": s, "train_seed": n, "nmac_paper": nmac,
+                             "route_len_norm": route, **values})
+    monkeypatch.setattr(budget, "load_rows", lambda root, grids: pd.DataFrame(tune))
+    return tmp_path
+
+
+def test_the_experiment_flies_the_verdicts_held_out_choices(tmp_path, monkeypatch):
+    from dac import robustness as driver
+    from dac.core.config import compose
+
+    root = _verdict_run(tmp_path, monkeypatch)
+    argv = ["experiment=surveillance", f"study.surveillance.verdict={root}",
+            "study.surveillance.rates=[40]",
+            "study.surveillance.cas=[vicas_multi,corrected_closest,nocas]"]
+    cfg = compose(argv)
+    sv = driver.settings(cfg)
+    picked = driver.choices(sv)
+    points = driver.points(sv, picked, GRIDS, 40.0)
+    assert points == [
+        ("corrected_closest", {"mdp.reward.w_conflict": 250.0, "cas.w_c": 0.01}),
+        ("vicas_multi", {"mdp.reward.w_conflict": 1500.0}),
+        ("vicas_multi", {"mdp.reward.w_conflict": 250.0}), ("nocas", {})]
+    cmds = driver.commands(cfg, argv, sv, 40.0, points)
+    assert len(cmds) == 4
+    for cmd in cmds:
+        assert "sim/surveillance=ideal,adsb,degraded" in cmd
+        assert "sim.equipage.fraction=0.0,0.1,0.3" in cmd
+        assert "seed=0,1,2,3,4,5,6,7,8,9" in cmd and "sweep_id=surveillance/runs" in cmd
+        assert ("cas.train_seed=0,1,2" in cmd) == ("cas=corrected_closest" in cmd)
+    assert "mdp.reward.w_conflict=1500.0" in cmds[1] and "cas.w_c=0.01" in cmds[0]
+    # 9 conditions x 10 seeds: 3 networks for the correction, 1 for the others
+    assert driver.plan(sv, picked, GRIDS)["runs"] == 90 * (3 + 1 + 1 + 1)
+    assert driver.plan(sv, picked, GRIDS)["runs_per_rate"] == {"40": 540}
+    record = json.loads(driver.write_record(tmp_path / "out", sv, picked).read_text())
+    assert record["verdict_grids"] == GRIDS and len(record["choices"]) == 4
+
+
+@pytest.mark.parametrize("override, match", [
+    ("study.surveillance.levels=[ideal,foggy]", "valid: adsb, degraded, ideal"),
+    ("study.surveillance.unequipped=[0.0,1.0]", r"in \[0, 1\)"),
+    ("study.surveillance.cas=[nocas,vicas_sum]", "the verdict tuned only"),
+    ("study.surveillance.rates=[60]", "rate 60 has no held-out rows"),
+    ("study.surveillance.stages=[runs,fly]", "study.surveillance.stages")])
+def test_bad_settings_name_the_key_and_the_valid_choices(tmp_path, monkeypatch, override,
+                                                         match):
+    from dac import robustness as driver
+    from dac.core.config import ConfigError, compose
+
+    root = _verdict_run(tmp_path, monkeypatch)
+    cfg = compose(["experiment=surveillance", f"study.surveillance.verdict={root}",
+                   "study.surveillance.cas=[vicas_multi,nocas]", override])
+    with pytest.raises(ConfigError, match=match):
+        driver.choices(driver.settings(cfg))
+
+
+def test_a_missing_verdict_run_says_how_to_restore_it(tmp_path):
+    from dac import robustness as driver
+    from dac.core.config import ConfigError, compose
+
+    cfg = compose(["experiment=surveillance", f"study.surveillance.verdict={tmp_path}/none"])
+    with pytest.raises(ConfigError, match="restore verdict --runs"):
+        driver.choices(driver.settings(cfg))

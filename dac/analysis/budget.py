@@ -122,7 +122,9 @@ def runs_grid(rows: pd.DataFrame, col: str) -> pd.DataFrame:
     return grid.dropna(axis=0, how="any").sort_index(axis=1)
 
 
-def _interval(grid: pd.DataFrame) -> tuple[float, float, float]:
+def grid_interval(grid: pd.DataFrame) -> tuple[float, float, float]:
+    """Mean and 95 % interval of a (networks x seeds) grid (`stats.mean_interval`); the
+    mean alone (NaN bounds) with fewer than 2 seeds."""
     if grid.shape[1] < 2 or grid.shape[0] == 0:
         return (float(grid.to_numpy().mean()) if grid.size else math.nan, math.nan, math.nan)
     return stats.mean_interval(grid.to_numpy())
@@ -148,7 +150,7 @@ def read(rows: pd.DataFrame, choices: pd.DataFrame) -> pd.DataFrame:
             else:
                 for col in (Y, X):
                     grid = runs_grid(g, col)
-                    rec[col], rec[f"{col}_lo"], rec[f"{col}_hi"] = _interval(grid)
+                    rec[col], rec[f"{col}_lo"], rec[f"{col}_hi"] = grid_interval(grid)
                 rec["networks"], rec["seeds"] = grid.shape
                 limit = DIRECTIONS[c["direction"]][0]
                 rec["within_on_report"] = bool(rec[limit] <= c["budget"])
@@ -249,7 +251,7 @@ def read_settings(rows: pd.DataFrame, settings: dict) -> pd.DataFrame:
             rec = {"rate": rate, "cas": cas, "knob": knob}
             for col in (Y, X):
                 grid = runs_grid(g, col)
-                rec[col], rec[f"{col}_lo"], rec[f"{col}_hi"] = _interval(grid)
+                rec[col], rec[f"{col}_lo"], rec[f"{col}_hi"] = grid_interval(grid)
             rec["networks"], rec["seeds"] = grid.shape
             out.append(rec)
     return pd.DataFrame(out)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dac.analysis import budget, plotting, tables
+from dac.analysis import budget, plotting, robustness, tables
 from dac.analysis import summary as analysis
 from dac.analysis.pages import PageError
 from dac.core import paper
@@ -62,6 +62,15 @@ def verdict_budget(name: str, root: Path | None = None):
     table, paper_rows = tables.verdict_table(name, root)
     points = budget.figure_points(table, paper_rows)
     return budget.draw(points), points
+
+
+def surveillance(name: str, root: Path | None = None):
+    """Figure surveillance of surveillance experiment `name`: per verdict budget and rate,
+    each CAS's NMAC against the surveillance level, one line per unequipped share
+    (`tables.surveillance_rows`, `robustness.draw`)."""
+    t = tables.surveillance_rows(name, root)
+    cols = ["budget", "rate", "level", "unequipped", "cas", "mean", "lo", "hi"]
+    return robustness.draw(t), t[cols]
 
 
 # name -> figure; the paper study's is registered the same way once results/paper/ exists

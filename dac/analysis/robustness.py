@@ -11,16 +11,15 @@ CAS by mean NMAC is the one under ideal surveillance with every flight equipped.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pandas as pd
 
-from dac.analysis import plotting, stats
-from dac.analysis.budget import runs_grid
+from dac.analysis import pareto, plotting, stats
+from dac.analysis.budget import best_on_tune, grid_interval, runs_grid
 
 IDEAL = ("ideal", 0.0)        # the reference condition: perfect surveillance, all equipped
 CONDITION = ["rate", "level", "unequipped"]
+ROUTE = "route_len_norm"
 
 
 def _level(overrides: str) -> str:
@@ -51,22 +50,30 @@ def tidy(rows: pd.DataFrame) -> pd.DataFrame:
 
 
 def table(rows: pd.DataFrame, reference: str = "vicas_multi", value: str = "nmac_paper",
-          alpha: float = 0.05) -> pd.DataFrame:
-    """One row per (rate, level, unequipped, cas): mean and 95 % interval of `value`, the
-    paired difference to `reference` (CI, p, Holm-adjusted call over the whole table), the
-    CAS's rank by mean within its condition and whether the condition's ranking is the one
-    under ideal surveillance with every flight equipped at the same rate."""
+          alpha: float = 0.05, by=()) -> pd.DataFrame:
+    """One row per (`by`..., rate, level, unequipped, cas): mean and 95 % interval of `value`
+    (and of the route length where the rows have it), the paired difference to the
+    condition's reference CAS (`reference`, or the rows' own `reference` column where they
+    have one: the verdict's best at a budget; CI, p, Holm-adjusted call over the whole
+    table), the CAS's rank by mean within its condition, whether the condition's ranking is
+    the one under ideal surveillance with every flight equipped (same `by` and rate), and
+    `reference_holds`: no CAS significantly below the reference in the condition."""
+    cond_cols = [*by, *CONDITION]
     out = []
-    for cond, g in rows.groupby(CONDITION, sort=True):
-        ref = g[g["cas"] == reference]
+    for cond, g in rows.groupby(cond_cols, sort=True):
+        ref_cas = g["reference"].iloc[0] if "reference" in g else reference
+        ref = g[g["cas"] == ref_cas]
         ref_grid = runs_grid(ref, value) if len(ref) else None
         for cas, c in g.groupby("cas", sort=False):
             grid = runs_grid(c, value)
-            mean, lo, hi = (stats.mean_interval(grid.to_numpy()) if grid.shape[1] > 1
-                            else (float(grid.to_numpy().mean()), math.nan, math.nan))
-            row = dict(zip(CONDITION, cond, strict=True), cas=cas, mean=mean, lo=lo, hi=hi,
-                       networks=grid.shape[0], seeds=grid.shape[1])
-            if cas != reference and ref_grid is not None:
+            mean, lo, hi = grid_interval(grid)
+            row = dict(zip(cond_cols, cond, strict=True), cas=cas, reference=ref_cas,
+                       mean=mean, lo=lo, hi=hi, networks=grid.shape[0], seeds=grid.shape[1])
+            if ROUTE in c:
+                row["route"], row["route_lo"], row["route_hi"] = grid_interval(runs_grid(c, ROUTE))
+            if "knob" in c:
+                row["knob"] = c["knob"].iloc[0]
+            if cas != ref_cas and ref_grid is not None:
                 seeds = sorted(set(grid.columns) & set(ref_grid.columns))
                 if len(seeds) > 1:
                     cmp = stats.paired_difference(grid[seeds].to_numpy(),
@@ -76,7 +83,7 @@ def table(rows: pd.DataFrame, reference: str = "vicas_multi", value: str = "nmac
     df = pd.DataFrame(out)
     if df.empty:
         return df
-    for col in ("diff", "diff_lo", "diff_hi", "p"):
+    for col in ("diff", "diff_lo", "diff_hi", "p", "p_holm"):
         if col not in df:
             df[col] = np.nan
     tested = df["p"].notna()
@@ -85,41 +92,139 @@ def table(rows: pd.DataFrame, reference: str = "vicas_multi", value: str = "nmac
         reject, adjusted = stats.holm(df.loc[tested, "p"].to_numpy(), alpha)
         df.loc[tested, "p_holm"] = adjusted
         df.loc[tested, "significant"] = reject
-    df["rank"] = df.groupby(CONDITION)["mean"].rank(method="min").astype(int)
+    df["rank"] = df.groupby(cond_cols)["mean"].rank(method="min").astype(int)
     order = {cond: tuple(g.sort_values(["mean", "cas"])["cas"])
-             for cond, g in df.groupby(CONDITION)}
-    df["ranking_as_ideal"] = [order[(r.rate, r.level, r.unequipped)] ==
-                              order.get((r.rate, *IDEAL)) for r in df.itertuples()]
-    return df.sort_values([*CONDITION, "rank", "cas"], ignore_index=True)
+             for cond, g in df.groupby(cond_cols)}
+    n = len(by) + 1         # the `by` columns and the rate: what the ideal condition shares
+
+    def key(r):
+        return tuple(r[c] for c in cond_cols)
+
+    df["ranking_as_ideal"] = [order[key(r)] == order.get((*key(r)[:n], *IDEAL))
+                              for _, r in df.iterrows()]
+    below = df["significant"] & (df["diff"] < 0)
+    beaten = {cond for cond, b in zip(map(tuple, df[cond_cols].to_numpy()), below,
+                                      strict=True) if b}
+    df["reference_holds"] = [tuple(r) not in beaten for r in df[cond_cols].to_numpy()]
+    return df.sort_values([*cond_cols, "rank", "cas"], ignore_index=True)
+
+
+def budget_label(direction: str, value: float) -> str:
+    """A verdict budget as the pages name it: `route ≤ 1.3`, `NMAC ≤ 6`."""
+    return f"{'route' if direction == 'route' else 'NMAC'} ≤ {value:g}"
+
+
+def budget_rows(rows: pd.DataFrame, choices: pd.DataFrame) -> pd.DataFrame:
+    """`rows` (tidy, with the `knob` label of `pareto.knob_rows`) once per verdict budget
+    whose choice they fly: each (rate, cas, knob) row under every budget of `choices`
+    (`budget.choose`'s rows with `best`, the best CAS on the held-out seeds) that chose that
+    setting, with `budget` (its label) and `reference` (that budget's best CAS). A CAS
+    without knobs (No CAS: knob '') joins every budget of its rate."""
+    chosen = choices[choices["status"] == "chosen"]
+    frames = []
+    for (direction, rate, value), group in chosen.groupby(["direction", "rate", "budget"],
+                                                         sort=True):
+        at = rows[rows["rate"] == rate]
+        pick = at["knob"].eq("")
+        for cas, knob in zip(group["cas"], group["knob"], strict=True):
+            pick |= (at["cas"] == cas) & (at["knob"] == knob)
+        frames.append(at[pick].assign(budget=budget_label(direction, value),
+                                      reference=group["best"].iloc[0]))
+    return pd.concat(frames, ignore_index=True) if frames else rows.iloc[0:0].assign(
+        budget="", reference="")
 
 
 def plot(df: pd.DataFrame, figures, name: str = "surveillance") -> None:
-    """NMAC against the surveillance level per CAS, one panel per rate (one line style per
-    unequipped share), log NMAC axis, 95 % intervals as bars."""
+    """`draw` saved as `<figures>/<name>.png` and `.pdf`."""
+    import matplotlib.pyplot as plt
+
+    fig = draw(df)
+    plotting.save_figure(fig, name, figures)
+    plt.close(fig)
+
+
+def draw(df: pd.DataFrame):
+    """NMAC against the surveillance level per CAS, one panel per rate (and one row of
+    panels per verdict budget where the table has them), one line style per unequipped
+    share, log NMAC axis, 95 % intervals as bars. Returns the figure."""
     import matplotlib.pyplot as plt
 
     rates = sorted(df["rate"].unique())
+    budgets = list(dict.fromkeys(df["budget"])) if "budget" in df else [None]
     levels = list(dict.fromkeys(["ideal", "adsb", "degraded", *sorted(df["level"].unique())]))
     levels = [lv for lv in levels if lv in set(df["level"])]
     styles = ["-", "--", ":", "-."]
-    fig, axes = plt.subplots(1, len(rates), figsize=(4.5 * len(rates), 4), squeeze=False)
-    for ax, rate in zip(axes[0], rates, strict=True):
-        d = df[df["rate"] == rate]
-        for k, share in enumerate(sorted(d["unequipped"].unique())):
-            for cas, c in d[d["unequipped"] == share].groupby("cas"):
-                c = c.set_index("level").reindex(levels)
-                x = np.arange(len(levels)) + 0.04 * k
-                err = np.vstack([c["mean"] - c["lo"], c["hi"] - c["mean"]])
-                ax.errorbar(x, c["mean"], yerr=np.where(np.isfinite(err), err, 0),
-                            ls=styles[k % len(styles)], marker="o", ms=4,
-                            color=plotting.cas_color(cas), capsize=2,
-                            label=f"{plotting.cas_label(cas)}, {share:.0%} unequipped")
-        ax.set_xticks(range(len(levels)), levels)
-        plotting.log_nmac_axis(ax)
-        ax.set_title(f"rate {rate:g} flights / km²-h")
-        ax.set_xlabel("surveillance level")
-    axes[0][0].set_ylabel("NMAC / flight hour (×10⁻³)")
-    axes[0][-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig, axes = plt.subplots(len(budgets), len(rates), figsize=(4.5 * len(rates),
+                                                                3.6 * len(budgets) + 0.4),
+                             squeeze=False)
+    for row, bud in zip(axes, budgets, strict=True):
+        for ax, rate in zip(row, rates, strict=True):
+            d = df[(df["rate"] == rate) & ((df["budget"] == bud) if bud is not None else True)]
+            for k, share in enumerate(sorted(d["unequipped"].unique())):
+                for cas, c in d[d["unequipped"] == share].groupby("cas"):
+                    c = c.set_index("level").reindex(levels)
+                    x = np.arange(len(levels)) + 0.04 * k
+                    err = np.vstack([c["mean"] - c["lo"], c["hi"] - c["mean"]])
+                    ax.errorbar(x, c["mean"], yerr=np.where(np.isfinite(err), err, 0),
+                                ls=styles[k % len(styles)], marker="o", ms=4,
+                                color=plotting.cas_color(cas), capsize=2,
+                                label=f"{plotting.cas_label(cas)}, {share:.0%} unequipped")
+            ax.set_xticks(range(len(levels)), levels)
+            plotting.log_nmac_axis(ax)
+            where = f"rate {rate:g} flights / km²-h"
+            ax.set_title(where if bud is None else f"{bud}, {where}", fontsize=9)
+            ax.set_xlabel("surveillance level")
+        row[0].set_ylabel("NMAC / flight hour (×10⁻³)")
+    handles, labels = axes[0][-1].get_legend_handles_labels()
+    for ax in axes.flat:
+        h, lab = ax.get_legend_handles_labels()
+        for one, text in zip(h, lab, strict=True):
+            if text not in labels:
+                handles.append(one)
+                labels.append(text)
+    axes[0][-1].legend(handles, labels, fontsize=7, loc="upper left",
+                       bbox_to_anchor=(1.02, 1.0))
     fig.tight_layout()
-    plotting.save_figure(fig, name, figures)
-    plt.close(fig)
+    return fig
+
+
+def with_best(choices: pd.DataFrame) -> pd.DataFrame:
+    """`budget.choose`'s rows with `best`: per (direction, rate, budget) the best CAS on the
+    held-out seeds (`budget.best_on_tune`), the reference the others are compared with."""
+    out = choices.copy()
+    out["best"] = None
+    for (direction, _, _), g in out.groupby(["direction", "rate", "budget"], sort=False):
+        out.loc[g.index, "best"] = best_on_tune(g, direction)
+    return out
+
+
+def verdict_table(raw: pd.DataFrame, grids: dict, choices: pd.DataFrame,
+                  alpha: float = 0.05) -> pd.DataFrame:
+    """The robustness table of a verdict-driven run (`python -m dac.robustness`): the
+    airspace rows `raw` (knobs read with `grids`, the verdict's; No CAS has none) under every
+    budget of `choices` (`with_best`'s rows) that chose their setting, each condition's CAS
+    compared with that budget's best on the held-out seeds (`table`, by budget)."""
+    rows = tidy(pareto.knob_rows(raw, {**grids, "nocas": {}}))
+    return table(budget_rows(rows, choices), by=("budget",), alpha=alpha)
+
+
+def markdown(df: pd.DataFrame) -> str:
+    """The table as the pages print it: per condition each CAS's NMAC with its interval, its
+    paired difference to the condition's reference (`*`: significant after Holm), rank,
+    whether the ranking is ideal's and whether the reference holds."""
+    def ci(m, lo, hi):
+        return plotting.fmt_pm(m, decimals=2) + ("" if pd.isna(lo) else f" [{lo:.2f}, {hi:.2f}]")
+
+    view = df.assign(
+        CAS=df["cas"].map(plotting.cas_label),
+        reference=df["reference"].map(plotting.cas_label),
+        NMAC=[ci(m, lo, hi) for m, lo, hi in zip(df["mean"], df["lo"], df["hi"], strict=True)],
+        difference=[("" if pd.isna(d) else f"{d:+.2f} [{a:+.2f}, {b:+.2f}]"
+                     + (" *" if s else ""))
+                    for d, a, b, s in zip(df["diff"], df["diff_lo"], df["diff_hi"],
+                                          df["significant"], strict=True)],
+        unequipped=[f"{u:.0%}" for u in df["unequipped"]])
+    cols = [c for c in ("budget", "rate", "level", "unequipped", "CAS", "knob", "NMAC",
+                        "reference", "difference", "rank", "ranking_as_ideal",
+                        "reference_holds") if c in view]
+    return plotting.to_markdown(view[cols])

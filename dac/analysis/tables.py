@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dac.analysis import budget, pareto, plotting
+from dac.analysis import budget, pareto, plotting, robustness
 from dac.analysis import summary as analysis
 from dac.analysis.pages import PageError
 from dac.core import paper
@@ -408,6 +408,50 @@ def verdict_choices(name: str, root: Path | None = None) -> str:
     return plotting.to_markdown(out.sort_values("_o", kind="stable").drop(columns="_o"))
 
 
+def surveillance_rows(name: str, root: Path | None = None) -> pd.DataFrame:
+    """The robustness table of surveillance experiment `name` (`python -m dac.robustness`)
+    from its committed rows and the verdict's choices it flew (its surveillance.json, kept in
+    the manifest): `robustness.verdict_table`."""
+    record = manifest(name, root).get("surveillance")
+    if not record:
+        raise PageError(f"experiment {name!r} has no surveillance record (surveillance.json)")
+    return robustness.verdict_table(runs(name, "airspace", root=root), record["verdict_grids"],
+                                    pd.DataFrame(record["choices"]))
+
+
+def surveillance_table(name: str, root: Path | None = None) -> str:
+    """Every condition's rows of the robustness table (`robustness.markdown`)."""
+    return robustness.markdown(surveillance_rows(name, root))
+
+
+def surveillance_summary(name: str, root: Path | None = None) -> str:
+    """One row per (rate, budget): the budget's best CAS on the verdict's held-out seeds, and
+    per condition (surveillance level, unequipped share) its NMAC and whether it holds (no
+    CAS significantly below it after Holm), else the CAS below it and by how much."""
+    t = surveillance_rows(name, root)
+    out = []
+    for (rate, bud), g in t.groupby(["rate", "budget"], sort=True):
+        ref = g["reference"].iloc[0]
+        rec = {"rate": f"{rate:g}", "budget": bud, "best (held-out)": plotting.cas_label(ref)}
+        for (level, share), c in g.groupby(["level", "unequipped"], sort=False):
+            mine = c[c["cas"] == ref]
+            below = c[c["significant"] & (c["diff"] < 0)].sort_values("mean")
+            text = "" if mine.empty else f"{mine['mean'].iloc[0]:.2f}"
+            if len(below):
+                b = below.iloc[0]
+                text += (f", {plotting.cas_label(b['cas'])} lower by {-b['diff']:.2f} "
+                         f"[{-b['diff_hi']:.2f}, {-b['diff_lo']:.2f}]")
+            else:
+                text += " holds"
+            rec[f"{level}, {share:.0%} unequipped"] = text
+        out.append(rec)
+    levels = list(dict.fromkeys(["ideal", "adsb", "degraded", *t["level"]]))
+    order = sorted((c for c in out[0] if "unequipped" in c),
+                   key=lambda c: (levels.index(c.split(",")[0]), c)) if out else []
+    df = pd.DataFrame(out)
+    return plotting.to_markdown(df[["rate", "budget", "best (held-out)", *order]])
+
+
 def surveillance_levels() -> str:
     """The surveillance presets of conf/sim/surveillance, one row each (ideal first)."""
     from omegaconf import OmegaConf
@@ -448,6 +492,9 @@ def generators(root: Path | None = None) -> dict[str, Callable[[], str]]:
             out[f"{name}/verdict_budget"] = partial(verdict_budget, name, root)
             out[f"{name}/verdict_summary"] = partial(verdict_summary, name, root)
             out[f"{name}/verdict_paper_settings"] = partial(verdict_paper_settings, name, root)
+        if json.loads(m.read_text()).get("surveillance"):
+            out[f"{name}/surveillance_table"] = partial(surveillance_table, name, root)
+            out[f"{name}/surveillance_summary"] = partial(surveillance_summary, name, root)
         if json.loads(m.read_text()).get("timings"):
             out[f"{name}/stage_times"] = partial(stage_times, name, root)
     return out
