@@ -278,8 +278,7 @@ def verdict_settings(cfg) -> dict:
         require(set(setting) == set(vd["grids"][cas]), "study.verdict.paper_settings",
                 f"must set every knob of {cas}'s grid: {list(vd['grids'][cas])}", setting)
     try:
-        vd["budgets"] = {"route": budget.budgets_by_rate(vd["route_budgets"], vd["rates"]),
-                         "nmac": budget.budgets_by_rate(vd["nmac_budgets"], vd["rates"])}
+        vd["budgets"] = budget.budgets(vd, vd["rates"])
     except ValueError as err:
         raise ConfigError(f"study.verdict budgets: {err}") from None
     return vd

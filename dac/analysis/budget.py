@@ -283,24 +283,37 @@ def load_rows(root, grids: dict) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
+def ci_text(m, lo, hi, spec: str) -> str:
+    """A mean and its interval in words (`2.46 [2.41, 2.51]` with spec `.3g`): the mean alone
+    without an interval, '' without a mean."""
+    if pd.isna(m):
+        return ""
+    if pd.isna(lo):
+        return format(m, spec)
+    return f"{m:{spec}} [{lo:{spec}}, {hi:{spec}}]"
+
+
+def budgets(vd: dict, rates) -> dict:
+    """{direction: {rate: [budgets]}} of a verdict's settings `vd` (its `route_budgets` and
+    `nmac_budgets`) at `rates`."""
+    return {"route": budgets_by_rate(vd["route_budgets"], rates),
+            "nmac": budgets_by_rate(vd["nmac_budgets"], rates)}
+
+
 def table_view(table: pd.DataFrame) -> pd.DataFrame:
     """The budget table as printed: one row per (direction, rate, budget, cas), each value
     with its interval in words."""
-    def ci(m, lo, hi, d=3):
-        if pd.isna(m):
-            return ""
-        return f"{m:.{d}g} [{lo:.{d}g}, {hi:.{d}g}]" if not pd.isna(lo) else f"{m:.{d}g}"
-
     out = pd.DataFrame({
         "direction": table["direction"], "rate": table["rate"], "budget": table["budget"],
         "cas": table["cas"], "setting": table["knob"].fillna(""), "status": table["status"],
-        "NMAC [95% CI]": [ci(r[Y], r[f"{Y}_lo"], r[f"{Y}_hi"]) for _, r in table.iterrows()],
-        "route [95% CI]": [ci(r[X], r[f"{X}_lo"], r[f"{X}_hi"], 4)
+        "NMAC [95% CI]": [ci_text(r[Y], r[f"{Y}_lo"], r[f"{Y}_hi"], ".3g")
+                          for _, r in table.iterrows()],
+        "route [95% CI]": [ci_text(r[X], r[f"{X}_lo"], r[f"{X}_hi"], ".4g")
                            for _, r in table.iterrows()],
         "n": [f"{int(n)}x{int(s)}" if n else "" for n, s in zip(table["networks"],
                                                                 table["seeds"], strict=True)],
         "best": table["best"],
-        "diff to best [95% CI]": [ci(r["diff"], r["diff_lo"], r["diff_hi"])
+        "diff to best [95% CI]": [ci_text(r["diff"], r["diff_lo"], r["diff_hi"], ".3g")
                                   for _, r in table.iterrows()],
         "p (Holm)": table["p_holm"], "call": table["call"]})
     return out
@@ -395,9 +408,7 @@ def budget_table(rows: pd.DataFrame, vd: dict) -> tuple[pd.DataFrame, pd.DataFra
     rows (`load_rows`, or the committed ones) and its settings `vd` (verdict.json)."""
     from dac.analysis import pareto
 
-    budgets = {"route": budgets_by_rate(vd["route_budgets"], vd["rates"]),
-               "nmac": budgets_by_rate(vd["nmac_budgets"], vd["rates"])}
-    table = verdict(rows, budgets, pareto.knob_columns(vd["grids"]))
+    table = verdict(rows, budgets(vd, vd["rates"]), pareto.knob_columns(vd["grids"]))
     order = {float(r): i for i, r in enumerate(vd["rates"])}
     table = table.sort_values(["direction", "rate", "budget", "cas"], kind="stable",
                               key=lambda c: c.map(order) if c.name == "rate" else c,

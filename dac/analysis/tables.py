@@ -19,6 +19,7 @@ import pandas as pd
 
 from dac.analysis import budget, pareto, plotting, robustness
 from dac.analysis import summary as analysis
+from dac.analysis.budget import ci_text
 from dac.analysis.pages import PageError
 from dac.core import paper
 from dac.core.config import PROJECT_ROOT
@@ -256,14 +257,6 @@ def verdict_table(name: str, root: Path | None = None) -> tuple[pd.DataFrame, pd
     return table.copy(), paper_rows.copy()
 
 
-def _ci(m, lo, hi, spec: str) -> str:
-    if pd.isna(m):
-        return ""
-    if pd.isna(lo):
-        return format(m, spec)
-    return f"{m:{spec}} [{lo:{spec}}, {hi:{spec}}]"
-
-
 def verdict_budget(name: str, root: Path | None = None) -> str:
     """The verdict's budget table: per rate, budget and CAS the setting chosen on the
     held-out seeds, read on the reported ones (95 % intervals, networks a random effect),
@@ -285,14 +278,14 @@ def verdict_budget(name: str, root: Path | None = None) -> str:
         "setting": [k if st == "chosen" else ("none within the budget" if k is None or
                                               pd.isna(k) else f"{k} ({st})")
                     for k, st in zip(table["knob"], table["status"], strict=True)],
-        "NMAC (×10⁻³) [95% CI]": [_ci(r[budget.Y], r[f"{budget.Y}_lo"], r[f"{budget.Y}_hi"],
+        "NMAC (×10⁻³) [95% CI]": [ci_text(r[budget.Y], r[f"{budget.Y}_lo"], r[f"{budget.Y}_hi"],
                                       ".3g") for _, r in table.iterrows()],
-        "route [95% CI]": [_ci(r[budget.X], r[f"{budget.X}_lo"], r[f"{budget.X}_hi"], ".3f")
+        "route [95% CI]": [ci_text(r[budget.X], r[f"{budget.X}_lo"], r[f"{budget.X}_hi"], ".3f")
                            for _, r in table.iterrows()],
         "networks × seeds": [f"{int(n)}×{int(s)}" if n else "" for n, s in
                              zip(table["networks"], table["seeds"], strict=True)],
         "difference to the best": [
-            "" if pd.isna(r["diff"]) else objective[r["direction"]] + " " + _ci(
+            "" if pd.isna(r["diff"]) else objective[r["direction"]] + " " + ci_text(
                 r["diff"], r["diff_lo"], r["diff_hi"], spec[r["direction"]])
             for _, r in table.iterrows()],
         "p (Holm)": table["p_holm"].map(lambda v: _fmt_or_blank(v, ".2g")),
@@ -342,7 +335,7 @@ def verdict_summary(name: str, root: Path | None = None) -> str:
             "rate": f"{rate:g}", "budget": f"{what[direction]} {b:g}",
             "best on the held-out seeds": f"{plotting.cas_label(best)} ({top['knob']})",
             "its reported value [95% CI]": (
-                f"{unit} " + _ci(top[objective], top[f"{objective}_lo"],
+                f"{unit} " + ci_text(top[objective], top[f"{objective}_lo"],
                                  top[f"{objective}_hi"], spec)
                 if top["status"] == "chosen" else top["status"]),
             "not significantly different": _names(same), "significantly worse": _names(worse),
@@ -364,9 +357,9 @@ def verdict_paper_settings(name: str, root: Path | None = None) -> str:
         out.append({
             "rate": f"{r['rate']:g}", "CAS": plotting.cas_label(r["cas"]),
             "setting": r["knob"],
-            "NMAC (×10⁻³) [95% CI]": _ci(r[budget.Y], r[f"{budget.Y}_lo"],
+            "NMAC (×10⁻³) [95% CI]": ci_text(r[budget.Y], r[f"{budget.Y}_lo"],
                                          r[f"{budget.Y}_hi"], ".3g"),
-            "route [95% CI]": _ci(r[budget.X], r[f"{budget.X}_lo"], r[f"{budget.X}_hi"],
+            "route [95% CI]": ci_text(r[budget.X], r[f"{budget.X}_lo"], r[f"{budget.X}_hi"],
                                   ".3f"),
             "networks × seeds": f"{int(r['networks'])}×{int(r['seeds'])}",
             "paper NMAC": _fmt_or_blank(p[budget.Y].iloc[0], ".3g") if len(p) else "",
@@ -384,10 +377,8 @@ def verdict_choices(name: str, root: Path | None = None) -> str:
     if rows.empty:
         raise PageError(f"experiment {name!r} has no held-out (tune) rows yet")
     rates = sorted(float(r) for r in rows["rate"].unique())
-    budgets = {"route": budget.budgets_by_rate(vd["route_budgets"], rates),
-               "nmac": budget.budgets_by_rate(vd["nmac_budgets"], rates)}
     carry = pareto.knob_columns(vd["grids"])
-    chosen = budget.choose(rows, budgets, carry)
+    chosen = budget.choose(rows, budget.budgets(vd, rates), carry)
     counts = budget.setting_means(rows, "tune")[["rate", "cas", "knob", "runs"]]
     chosen = chosen.merge(counts, on=["rate", "cas", "knob"], how="left")
     what = {"route": "route within", "nmac": "NMAC within"}
