@@ -380,6 +380,8 @@ def test_the_verdict_budget_table_reads_the_held_out_choice_on_the_reported_seed
     assert cells[2] == "VICASMulti (w_conflict=250)"
     assert cells[3].startswith("NMAC 3 [")                      # mean of 2, 3, 4
     assert (cells[4], cells[5], cells[6]) == ("", "MVP", "")
+    # at a glance: MVP significantly worse, the only other CAS read there, hence the star
+    assert gens["verdict/verdict_overview"]().splitlines()[2] == "| 40 | VICASMulti * |"
     # the paper's setting (lookahead 10) read on the reported seeds: NMAC 0 on each
     assert paper_rows.iloc[0]["nmac_paper"] == 0.0
     assert "| 40 | MVP | lookahead_s=10 | 0 [0, 0] |" in gens["verdict/verdict_paper_settings"]()

@@ -343,6 +343,39 @@ def verdict_summary(name: str, root: Path | None = None) -> str:
     return plotting.to_markdown(pd.DataFrame(rows))
 
 
+def verdict_overview(name: str, root: Path | None = None) -> str:
+    """The verdict at a glance: one row per rate, one column per budget (NMAC budgets, which
+    differ by rate, by rank with the value in the cell), each cell the best CAS on the
+    held-out seeds, `*` where every other CAS read there is significantly worse after Holm,
+    else `≈` and the CAS not significantly different from it (`!` and a name: a CAS
+    significantly better on the reported seeds)."""
+    table, _ = verdict_table(name, root)
+    rows: dict = {}
+    for (direction, rate, b), g in table.groupby(["direction", "rate", "budget"], sort=False):
+        best = g["best"].iloc[0]
+        rec = rows.setdefault(rate, {"rate": f"{rate:g}"})
+        if direction == "route":
+            col, where = f"route ≤ {b:g}", ""
+        else:       # NMAC budgets differ by rate: columns by rank, the value in the cell
+            mine = sorted(table.loc[(table["direction"] == "nmac") & (table["rate"] == rate),
+                                    "budget"].unique())
+            col, where = f"NMAC budget {mine.index(b) + 1}", f"≤ {b:g}: "
+        if not best:
+            rec[col] = where + "none"
+            continue
+        same = g[g["call"] == "no significant difference"]["cas"]
+        better = g[g["call"].str.endswith(" lower") & (g["call"] != f"{best} lower")]["cas"]
+        text = where + plotting.cas_label(best)
+        if len(better):
+            text += " ! " + _names(better) + " better"
+        elif len(same):
+            text += " ≈ " + _names(same)
+        elif (g["call"] == f"{best} lower").any():
+            text += " *"
+        rec[col] = text
+    return plotting.to_markdown(pd.DataFrame(list(rows.values())).fillna(""))
+
+
 def verdict_paper_settings(name: str, root: Path | None = None) -> str:
     """The paper's settings (the verdict's `paper_settings`) flown on the reported seeds:
     NMAC and route with 95 % intervals, beside the paper's published values."""
@@ -482,6 +515,7 @@ def generators(root: Path | None = None) -> dict[str, Callable[[], str]]:
             out[f"{name}/verdict_choices"] = partial(verdict_choices, name, root)
             out[f"{name}/verdict_budget"] = partial(verdict_budget, name, root)
             out[f"{name}/verdict_summary"] = partial(verdict_summary, name, root)
+            out[f"{name}/verdict_overview"] = partial(verdict_overview, name, root)
             out[f"{name}/verdict_paper_settings"] = partial(verdict_paper_settings, name, root)
         if json.loads(m.read_text()).get("surveillance"):
             out[f"{name}/surveillance_table"] = partial(surveillance_table, name, root)
