@@ -362,6 +362,10 @@ def draw(points: pd.DataFrame):
         # a band's lower end below a third of the panel's lowest mean (an interval reaching
         # 0 or below: few seeds) is drawn at that floor; the table holds the interval itself
         floor = float(ch[Y][ch[Y] > 0].min()) / 3 if (ch[Y] > 0).any() else 1e-3
+        # the axis spans the budgets (and paper points up to 0.2 beyond the last); a paper
+        # point farther out is drawn at the right edge with its route written beside it
+        left = float(min(ch["budget"].min(), at[X].min())) - 0.03
+        right = float(max(ch["budget"].max(), min(at[X].max(), ch["budget"].max() + 0.2)))
         for cas in sorted(ch["cas"].unique(), key=plotting.cas_sort_key):
             g = ch[ch["cas"] == cas].sort_values("budget")
             color = plotting.cas_color(cas)
@@ -370,10 +374,18 @@ def draw(points: pd.DataFrame):
             band = g[g[f"{Y}_lo"].notna()]
             ax.fill_between(band["budget"], band[f"{Y}_lo"].clip(lower=floor),
                             band[f"{Y}_hi"], color=color, alpha=0.18, lw=0)
-            p = at[(at["kind"] == "paper") & (at["cas"] == cas)]
-            ax.plot(p[X], p[Y], "x", color=color, ms=9, mew=2)
-            q = at[(at["kind"] == "paper setting") & (at["cas"] == cas)]
-            ax.plot(q[X], q[Y], "s", mfc="none", mec=color, ms=8, mew=1.5)
+            for kind, style in (("paper", dict(marker="x", color=color, ms=9, mew=2)),
+                                ("paper setting", dict(marker="s", mfc="none", mec=color,
+                                                       ms=8, mew=1.5))):
+                q = at[(at["kind"] == kind) & (at["cas"] == cas)]
+                inside = q[X] <= right
+                ax.plot(q.loc[inside, X], q.loc[inside, Y], ls="none", **style)
+                for _, far in q[~inside].iterrows():   # beyond the budgets: at the edge
+                    ax.plot([right], [far[Y]], ls="none", **style)
+                    ax.annotate(f"route {far[X]:.2f} →", (right, far[Y]), xytext=(-4, 6),
+                                textcoords="offset points", ha="right", fontsize=7,
+                                color=color)
+        ax.set_xlim(left, right + 0.03)
         plotting.log_nmac_axis(ax)
         ax.set_title(f"rate {rate:g} flights / km²-h")
         ax.set_xlabel("route budget (normalized route length)")
