@@ -229,3 +229,20 @@ def test_a_missing_verdict_run_says_how_to_restore_it(tmp_path):
     cfg = compose(["experiment=surveillance", f"study.surveillance.verdict={tmp_path}/none"])
     with pytest.raises(ConfigError, match="restore verdict --runs"):
         driver.choices(driver.settings(cfg))
+
+
+def test_an_ideal_fully_equipped_cell_is_the_verdicts_reported_cell():
+    """The surveillance experiment's reference condition flies exactly the verdict's cell
+    (same result key), so its rows can be checked against the verdict's."""
+    from dac.analysis.results import result_keys
+    from dac.core.config import compose
+
+    cell = ["sim=airspace", "cas=corrected_closest", "mdp.reward.w_conflict=250.0",
+            "cas.w_c=0.01", "cas.train_seed=0", "rate=40", "seed=3"]
+    verdict = compose(["experiment=verdict", *cell, "sweep_id=verdict/report"])
+    ideal = compose(["experiment=surveillance", *cell, "sim/surveillance=ideal",
+                     "sim.equipage.fraction=0.0", "sweep_id=surveillance/runs"])
+    noisy = compose(["experiment=surveillance", *cell, "sim/surveillance=adsb",
+                     "sim.equipage.fraction=0.0", "sweep_id=surveillance/runs"])
+    assert result_keys(ideal)["result_key"] == result_keys(verdict)["result_key"]
+    assert result_keys(noisy)["result_key"] != result_keys(verdict)["result_key"]
