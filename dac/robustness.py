@@ -15,8 +15,12 @@ held-out seeds) are the verdict's, fixed before these runs.
     python -m dac.robustness experiment=surveillance 'study.surveillance.rates=[40]'
 
 Stages (`study.surveillance.stages`): runs (per rate, sweep <study.name>/runs; finished
-cells are skipped on a rerun), analysis (`dac.analysis.robustness.verdict_table`: the table
-surveillance.csv/.md and figure surveillance.png into <paths.figures>/<study.name>). The
+cells are skipped on a rerun), stress (the stress test, sweep <study.name>/stress, of the
+choices at `study.surveillance.stress.rate` under every level, in a sitting whose rates hold
+that rate), analysis
+(`dac.analysis.robustness.verdict_table` and `stress_table`: the tables surveillance and
+surveillance_stress (.csv/.md) and figure surveillance.png into
+<paths.figures>/<study.name>). The
 choices flown are written first to <paths.multirun>/<study.name>/surveillance.json, the
 stage times of every sitting to timings.json beside it.
 """
@@ -46,7 +50,7 @@ from dac.frontier import (
 )
 from dac.study import child_overrides, run_stage
 
-STAGES = ("runs", "analysis")
+STAGES = ("runs", "stress", "analysis")
 RECORD = "surveillance.json"
 
 
@@ -131,6 +135,29 @@ def commands(cfg, overrides: list[str], sv: dict, rate, flown) -> list[list[str]
             for cas, setting in flown]
 
 
+def _stress_now(sv: dict) -> bool:
+    """The stress test flies in a sitting whose rates hold its rate (its choices are read
+    there)."""
+    return float(sv["stress"]["rate"]) in [float(r) for r in sv["rates"]]
+
+
+def stress_commands(cfg, overrides: list[str], sv: dict, flown) -> list[list[str]]:
+    """The stress test (`sim=stress`) of the points chosen at `study.surveillance.stress.rate`
+    under every level (it has no unequipped flights), on the stress seeds, every network."""
+    st = sv["stress"]
+    out = []
+    for cas, setting in flown:
+        nets = (["cas.train_seed=" + csv_values(sv["networks"])]
+                if cas.startswith("corrected_") else [])
+        out.append([sys.executable, "-m", "dac.run", "--multirun", "sim=stress", f"cas={cas}",
+                    *[f"{k}={fmt_value(v)}" for k, v in setting.items()],
+                    "sim/surveillance=" + ",".join(sv["levels"]),
+                    "seed=" + csv_values(st["seeds"]), *nets,
+                    f"sweep_id={cfg.study.name}/stress", *joblib_launcher(cfg),
+                    *child_overrides(overrides)])
+    return out
+
+
 def plan(sv: dict, picked: pd.DataFrame, grids: dict) -> dict:
     """The experiment's size: airspace runs per rate (every cell, done or not)."""
     conditions = len(sv["levels"]) * len(sv["unequipped"]) * len(sv["seeds"])
@@ -140,7 +167,11 @@ def plan(sv: dict, picked: pd.DataFrame, grids: dict) -> dict:
         per_rate[f"{rate:g}"] = sum(
             conditions * (len(sv["networks"]) if cas.startswith("corrected_") else 1)
             for cas, _ in flown)
-    return {"runs_per_rate": per_rate, "runs": sum(per_rate.values()),
+    st = sv["stress"]
+    stress = 0 if not _stress_now(sv) else sum(len(sv["levels"]) * len(st["seeds"])
+                 * (len(sv["networks"]) if cas.startswith("corrected_") else 1)
+                 for cas, _ in points(sv, picked, grids, st["rate"]))
+    return {"runs_per_rate": per_rate, "runs": sum(per_rate.values()), "stress_cells": stress,
             "conditions": {"levels": sv["levels"], "unequipped": sv["unequipped"],
                            "seeds": len(sv["seeds"]), "networks": len(sv["networks"])}}
 
@@ -167,6 +198,11 @@ def analyse(root: Path, figures: Path) -> pd.DataFrame:
                                  pd.DataFrame(record["choices"]))
     robustness.plot(t, figures)
     plotting.save_table(t, "surveillance", figures, robustness.markdown(t))
+    stress = analysis.load_kind(root / "stress", "stress", verbose=False)
+    if not stress.empty:
+        s = robustness.stress_table(stress, record["verdict_grids"],
+                                    pd.DataFrame(record["choices"]), record["stress"]["rate"])
+        plotting.save_table(s, "surveillance_stress", figures, robustness.markdown(s))
     return t
 
 
@@ -196,6 +232,14 @@ def main(argv: list[str]) -> dict:
         for rate, cmds in by_rate.items():
             timings[f"runs_rate{rate:g}_s"] = round(run_stage(f"runs rate {rate:g}", cmds,
                                                               1), 1)
+    st = sv["stress"]
+    if "stress" in stages and not _stress_now(sv):
+        print(f"\n=== stress: not in this sitting (its rate {st['rate']:g} is not in "
+              "study.surveillance.rates)", flush=True)
+    elif "stress" in stages:
+        timings["stress_s"] = round(run_stage(
+            f"stress (rate {st['rate']:g}'s choices)",
+            stress_commands(cfg, argv, sv, points(sv, picked, grids, st["rate"])), 1), 1)
     if "analysis" in stages:
         t0 = time.perf_counter()
         try:

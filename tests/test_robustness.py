@@ -197,9 +197,18 @@ def test_the_experiment_flies_the_verdicts_held_out_choices(tmp_path, monkeypatc
         assert "seed=0,1,2,3,4,5,6,7,8,9" in cmd and "sweep_id=surveillance/runs" in cmd
         assert ("cas.train_seed=0,1,2" in cmd) == ("cas=corrected_closest" in cmd)
     assert "mdp.reward.w_conflict=1500.0" in cmds[1] and "cas.w_c=0.01" in cmds[0]
+    stress = driver.stress_commands(cfg, argv, sv, points)
+    assert [c[4:6] for c in stress] == [["sim=stress", f"cas={c}"] for c, _ in points]
+    for cmd in stress:
+        assert "sim/surveillance=ideal,adsb,degraded" in cmd and "seed=0,1,2" in cmd
+        assert "sweep_id=surveillance/stress" in cmd
+        assert not any(a.startswith(("rate=", "sim.equipage")) for a in cmd)
+        assert ("cas.train_seed=0,1,2" in cmd) == ("cas=corrected_closest" in cmd)
     # 9 conditions x 10 seeds: 3 networks for the correction, 1 for the others
     assert driver.plan(sv, picked, GRIDS)["runs"] == 90 * (3 + 1 + 1 + 1)
     assert driver.plan(sv, picked, GRIDS)["runs_per_rate"] == {"40": 540}
+    # the stress test: 3 levels x 3 seeds, 3 networks for the correction
+    assert driver.plan(sv, picked, GRIDS)["stress_cells"] == 9 * (3 + 1 + 1 + 1)
     record = json.loads(driver.write_record(tmp_path / "out", sv, picked).read_text())
     assert record["verdict_grids"] == GRIDS and len(record["choices"]) == 4
 
@@ -246,3 +255,35 @@ def test_an_ideal_fully_equipped_cell_is_the_verdicts_reported_cell():
                      "sim.equipage.fraction=0.0", "sweep_id=surveillance/runs"])
     assert result_keys(ideal)["result_key"] == result_keys(verdict)["result_key"]
     assert result_keys(noisy)["result_key"] != result_keys(verdict)["result_key"]
+
+
+def test_the_stress_table_averages_p_nmac_over_n_and_compares_per_budget():
+    """P(NMAC) = base + 0.05 N: the per-run mean over N = 2..7 is base + 0.225; under
+    degraded the table at 250 gains 0.2, below the correction's 0.1 lead otherwise."""
+    base = {("vicas_multi", "mdp.reward.w_conflict=1500.0"): 0.30,
+            ("vicas_multi", "mdp.reward.w_conflict=250.0"): 0.10,
+            ("corrected_closest", "mdp.reward.w_conflict=250.0 cas.w_c=0.01"): 0.20,
+            ("nocas", ""): 0.60}
+    rng = np.random.default_rng(3)
+    rows = []
+    for (cas, knobs), b in base.items():
+        for level in ("ideal", "degraded"):
+            extra = 0.2 if level == "degraded" and knobs.endswith("=250.0") else 0.0
+            for s in SEEDS:
+                for net in ((0, 1) if cas.startswith("corrected") else (np.nan,)):
+                    for n in range(2, 8):
+                        rows.append({"cas": cas, "n_aircraft": n, "seed": s, "train_seed": net,
+                                     "p_nmac": b + extra + 0.05 * n + 0.01 * s
+                                     + rng.normal(0, 0.002),
+                                     "overrides": f"sim=stress cas={cas} {knobs} seed={s} "
+                                                  f"sim/surveillance={level}"})
+    t = robustness.stress_table(pd.DataFrame(rows), GRIDS, robustness.with_best(CHOICES), 40)
+    t = t.set_index(["budget", "level", "cas"])
+    assert t.loc[("route ≤ 1.5", "ideal", "vicas_multi"), "mean"] == pytest.approx(
+        0.10 + 0.225 + 0.01 * np.mean(list(SEEDS)), abs=2e-3)
+    assert t.loc[("route ≤ 1.5", "ideal", "corrected_closest"), "diff"] == pytest.approx(
+        0.10, abs=3e-3)
+    cell = t.loc[("route ≤ 1.5", "degraded", "corrected_closest")]
+    assert cell["diff"] == pytest.approx(-0.10, abs=3e-3) and not cell["reference_holds"]
+    assert t.loc["route ≤ 1.3", "reference_holds"].all()
+    assert set(t.reset_index()["rate"]) == {40.0}

@@ -30,5 +30,8 @@ study:
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
     # the corrected CAS's networks (cas.train_seed; the verdict trained 0-4): a random effect
     networks: [0, 1, 2]
-    stages: [runs, analysis]
+    # the stress test (every flight equipped, 2-7 aircraft) of one rate's choices under
+    # every level, on its own seeds (each seed: conf/sim/stress.yaml's episodes per N)
+    stress: {rate: 40, seeds: [0, 1, 2]}
+    stages: [runs, stress, analysis]
   jobs: 2

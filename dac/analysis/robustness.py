@@ -228,3 +228,17 @@ def markdown(df: pd.DataFrame) -> str:
                         "reference", "difference", "rank", "ranking_as_ideal",
                         "reference_holds") if c in view]
     return plotting.to_markdown(view[cols])
+
+
+def stress_table(raw: pd.DataFrame, grids: dict, choices: pd.DataFrame, rate,
+                 alpha: float = 0.05) -> pd.DataFrame:
+    """The robustness table of the stress test (`sim=stress`, every flight equipped) flown at
+    the verdict's choices at `rate`: per run (seed x network) the P(NMAC) averaged over the
+    numbers of aircraft flown (each N weighted alike), read per budget and level as
+    `verdict_table` reads the airspace (`table`, value `p_nmac`)."""
+    rows = tidy(pareto.knob_rows(raw, {**grids, "nocas": {}}))
+    keys = ["cas", "knob", "level", "unequipped", "seed", "train_seed"]
+    rows = rows.groupby(keys, dropna=False)["p_nmac"].mean().reset_index()
+    rows["rate"] = float(rate)
+    at = choices[choices["rate"] == float(rate)]
+    return table(budget_rows(rows, at), value="p_nmac", by=("budget",), alpha=alpha)

@@ -448,6 +448,17 @@ def surveillance_table(name: str, root: Path | None = None) -> str:
     return robustness.markdown(surveillance_rows(name, root))
 
 
+def surveillance_stress(name: str, root: Path | None = None) -> str:
+    """The stress test of surveillance experiment `name` (`robustness.stress_table`: P(NMAC)
+    averaged over 2-7 aircraft, per budget, level and CAS, against the budget's best)."""
+    record = manifest(name, root).get("surveillance") or {}
+    if "stress" not in record:
+        raise PageError(f"experiment {name!r} has no surveillance record with a stress test")
+    t = robustness.stress_table(runs(name, "stress", root=root), record["verdict_grids"],
+                                pd.DataFrame(record["choices"]), record["stress"]["rate"])
+    return robustness.markdown(t)
+
+
 def surveillance_summary(name: str, root: Path | None = None) -> str:
     """One row per (rate, budget): the budget's best CAS on the verdict's held-out seeds, and
     per condition (surveillance level, unequipped share) its NMAC and whether it holds (no
@@ -520,6 +531,8 @@ def generators(root: Path | None = None) -> dict[str, Callable[[], str]]:
         if json.loads(m.read_text()).get("surveillance"):
             out[f"{name}/surveillance_table"] = partial(surveillance_table, name, root)
             out[f"{name}/surveillance_summary"] = partial(surveillance_summary, name, root)
+            if "stress" in kinds:
+                out[f"{name}/surveillance_stress"] = partial(surveillance_stress, name, root)
         if json.loads(m.read_text()).get("timings"):
             out[f"{name}/stage_times"] = partial(stage_times, name, root)
     return out
