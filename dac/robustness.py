@@ -202,7 +202,8 @@ def analyse(root: Path, figures: Path) -> pd.DataFrame:
     if not stress.empty:
         s = robustness.stress_table(stress, record["verdict_grids"],
                                     pd.DataFrame(record["choices"]), record["stress"]["rate"])
-        plotting.save_table(s, "surveillance_stress", figures, robustness.markdown(s))
+        plotting.save_table(s, "surveillance_stress", figures,
+                            robustness.markdown(s, "P(NMAC) over 2-7 aircraft", 3))
     return t
 
 

@@ -208,26 +208,30 @@ def verdict_table(raw: pd.DataFrame, grids: dict, choices: pd.DataFrame,
     return table(budget_rows(rows, choices), by=("budget",), alpha=alpha)
 
 
-def markdown(df: pd.DataFrame) -> str:
+def markdown(df: pd.DataFrame, value: str = "NMAC (×10⁻³)", decimals: int = 2) -> str:
     """The table as the pages print it: per condition each CAS's NMAC with its interval, its
     paired difference to the condition's reference (`*`: significant after Holm), rank,
     whether the ranking is ideal's and whether the reference holds."""
     def ci(m, lo, hi):
-        return plotting.fmt_pm(m, decimals=2) + ("" if pd.isna(lo) else f" [{lo:.2f}, {hi:.2f}]")
+        return plotting.fmt_pm(m, decimals=decimals) + (
+            "" if pd.isna(lo) else f" [{lo:.{decimals}f}, {hi:.{decimals}f}]")
 
     view = df.assign(
         CAS=df["cas"].map(plotting.cas_label),
         reference=df["reference"].map(plotting.cas_label),
-        NMAC=[ci(m, lo, hi) for m, lo, hi in zip(df["mean"], df["lo"], df["hi"], strict=True)],
-        difference=[("" if pd.isna(d) else f"{d:+.2f} [{a:+.2f}, {b:+.2f}]"
+        value=[ci(m, lo, hi) for m, lo, hi in zip(df["mean"], df["lo"], df["hi"],
+                                                  strict=True)],
+        difference=[("" if pd.isna(d) else
+                     f"{d:+.{decimals}f} [{a:+.{decimals}f}, {b:+.{decimals}f}]"
                      + (" *" if s else ""))
                     for d, a, b, s in zip(df["diff"], df["diff_lo"], df["diff_hi"],
                                           df["significant"], strict=True)],
         unequipped=[f"{u:.0%}" for u in df["unequipped"]])
-    cols = [c for c in ("budget", "rate", "level", "unequipped", "CAS", "knob", "NMAC",
+    cols = [c for c in ("budget", "rate", "level", "unequipped", "CAS", "knob", "value",
                         "reference", "difference", "rank", "ranking_as_ideal",
                         "reference_holds") if c in view]
-    return plotting.to_markdown(view[cols])
+    return plotting.to_markdown(view[cols].rename(columns={
+        "value": value, "knob": "setting", "difference": "difference to the reference"}))
 
 
 def stress_table(raw: pd.DataFrame, grids: dict, choices: pd.DataFrame, rate,

@@ -456,7 +456,7 @@ def surveillance_stress(name: str, root: Path | None = None) -> str:
         raise PageError(f"experiment {name!r} has no surveillance record with a stress test")
     t = robustness.stress_table(runs(name, "stress", root=root), record["verdict_grids"],
                                 pd.DataFrame(record["choices"]), record["stress"]["rate"])
-    return robustness.markdown(t)
+    return robustness.markdown(t, "P(NMAC) over 2-7 aircraft", 3)
 
 
 def surveillance_summary(name: str, root: Path | None = None) -> str:
