@@ -197,9 +197,9 @@ def test_a_staged_run_restored_on_an_empty_machine_resumes_without_flying(tmp_pa
         (nets / f"trained{suffix}").write_text(suffix)
     (out / "multirun" / "stage" / "verdict.json").write_text(json.dumps(
         {"network_keys": ["trained", "not_trained_yet"]}))
-    from dac.frontier import write_verdict_timings
+    from dac.frontier import write_stage_times
 
-    write_verdict_timings(out / "multirun" / "stage", {}, ["tune"], [40], {"tune_s": 7.0})
+    write_stage_times(out / "multirun" / "stage", {}, ["tune"], [40], {"tune_s": 7.0})
     exported = publish.export("stage", [out / "multirun" / "stage"], out / "artifacts",
                               ["dac.run ..."], root=tmp_path / "results")
     manifest = json.loads((exported / tables.MANIFEST).read_text())
@@ -216,7 +216,7 @@ def test_a_staged_run_restored_on_an_empty_machine_resumes_without_flying(tmp_pa
     # added to the first's instead of replacing them
     assert sorted(p.name for p in done if p.suffix == ".json") == ["timings.json",
                                                                     "verdict.json"]
-    write_verdict_timings(fresh / "multirun" / "stage", {}, ["report"], [40],
+    write_stage_times(fresh / "multirun" / "stage", {}, ["report"], [40],
                           {"report_s": 9.0})
     sittings = json.loads((fresh / "multirun" / "stage" / "timings.json").read_text())[
         "sittings"]
@@ -380,6 +380,8 @@ def test_the_verdict_budget_table_reads_the_held_out_choice_on_the_reported_seed
     assert cells[2] == "VICASMulti (w_conflict=250)"
     assert cells[3].startswith("NMAC 3 [")                      # mean of 2, 3, 4
     assert (cells[4], cells[5], cells[6]) == ("", "MVP", "")
+    # at a glance: MVP significantly worse, the only other CAS read there, hence the star
+    assert gens["verdict/verdict_overview"]().splitlines()[2] == "| 40 | VICASMulti * |"
     # the paper's setting (lookahead 10) read on the reported seeds: NMAC 0 on each
     assert paper_rows.iloc[0]["nmac_paper"] == 0.0
     assert "| 40 | MVP | lookahead_s=10 | 0 [0, 0] |" in gens["verdict/verdict_paper_settings"]()

@@ -122,7 +122,9 @@ def runs_grid(rows: pd.DataFrame, col: str) -> pd.DataFrame:
     return grid.dropna(axis=0, how="any").sort_index(axis=1)
 
 
-def _interval(grid: pd.DataFrame) -> tuple[float, float, float]:
+def grid_interval(grid: pd.DataFrame) -> tuple[float, float, float]:
+    """Mean and 95 % interval of a (networks x seeds) grid (`stats.mean_interval`); the
+    mean alone (NaN bounds) with fewer than 2 seeds."""
     if grid.shape[1] < 2 or grid.shape[0] == 0:
         return (float(grid.to_numpy().mean()) if grid.size else math.nan, math.nan, math.nan)
     return stats.mean_interval(grid.to_numpy())
@@ -148,7 +150,7 @@ def read(rows: pd.DataFrame, choices: pd.DataFrame) -> pd.DataFrame:
             else:
                 for col in (Y, X):
                     grid = runs_grid(g, col)
-                    rec[col], rec[f"{col}_lo"], rec[f"{col}_hi"] = _interval(grid)
+                    rec[col], rec[f"{col}_lo"], rec[f"{col}_hi"] = grid_interval(grid)
                 rec["networks"], rec["seeds"] = grid.shape
                 limit = DIRECTIONS[c["direction"]][0]
                 rec["within_on_report"] = bool(rec[limit] <= c["budget"])
@@ -249,7 +251,7 @@ def read_settings(rows: pd.DataFrame, settings: dict) -> pd.DataFrame:
             rec = {"rate": rate, "cas": cas, "knob": knob}
             for col in (Y, X):
                 grid = runs_grid(g, col)
-                rec[col], rec[f"{col}_lo"], rec[f"{col}_hi"] = _interval(grid)
+                rec[col], rec[f"{col}_lo"], rec[f"{col}_hi"] = grid_interval(grid)
             rec["networks"], rec["seeds"] = grid.shape
             out.append(rec)
     return pd.DataFrame(out)
@@ -281,24 +283,37 @@ def load_rows(root, grids: dict) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
+def ci_text(m, lo, hi, spec: str) -> str:
+    """A mean and its interval in words (`2.46 [2.41, 2.51]` with spec `.3g`): the mean alone
+    without an interval, '' without a mean."""
+    if pd.isna(m):
+        return ""
+    if pd.isna(lo):
+        return format(m, spec)
+    return f"{m:{spec}} [{lo:{spec}}, {hi:{spec}}]"
+
+
+def budgets(vd: dict, rates) -> dict:
+    """{direction: {rate: [budgets]}} of a verdict's settings `vd` (its `route_budgets` and
+    `nmac_budgets`) at `rates`."""
+    return {"route": budgets_by_rate(vd["route_budgets"], rates),
+            "nmac": budgets_by_rate(vd["nmac_budgets"], rates)}
+
+
 def table_view(table: pd.DataFrame) -> pd.DataFrame:
     """The budget table as printed: one row per (direction, rate, budget, cas), each value
     with its interval in words."""
-    def ci(m, lo, hi, d=3):
-        if pd.isna(m):
-            return ""
-        return f"{m:.{d}g} [{lo:.{d}g}, {hi:.{d}g}]" if not pd.isna(lo) else f"{m:.{d}g}"
-
     out = pd.DataFrame({
         "direction": table["direction"], "rate": table["rate"], "budget": table["budget"],
         "cas": table["cas"], "setting": table["knob"].fillna(""), "status": table["status"],
-        "NMAC [95% CI]": [ci(r[Y], r[f"{Y}_lo"], r[f"{Y}_hi"]) for _, r in table.iterrows()],
-        "route [95% CI]": [ci(r[X], r[f"{X}_lo"], r[f"{X}_hi"], 4)
+        "NMAC [95% CI]": [ci_text(r[Y], r[f"{Y}_lo"], r[f"{Y}_hi"], ".3g")
+                          for _, r in table.iterrows()],
+        "route [95% CI]": [ci_text(r[X], r[f"{X}_lo"], r[f"{X}_hi"], ".4g")
                            for _, r in table.iterrows()],
         "n": [f"{int(n)}x{int(s)}" if n else "" for n, s in zip(table["networks"],
                                                                 table["seeds"], strict=True)],
         "best": table["best"],
-        "diff to best [95% CI]": [ci(r["diff"], r["diff_lo"], r["diff_hi"])
+        "diff to best [95% CI]": [ci_text(r["diff"], r["diff_lo"], r["diff_hi"], ".3g")
                                   for _, r in table.iterrows()],
         "p (Holm)": table["p_holm"], "call": table["call"]})
     return out
@@ -347,6 +362,10 @@ def draw(points: pd.DataFrame):
         # a band's lower end below a third of the panel's lowest mean (an interval reaching
         # 0 or below: few seeds) is drawn at that floor; the table holds the interval itself
         floor = float(ch[Y][ch[Y] > 0].min()) / 3 if (ch[Y] > 0).any() else 1e-3
+        # the axis spans the budgets (and paper points up to 0.2 beyond the last); a paper
+        # point farther out is drawn at the right edge with its route written beside it
+        left = float(min(ch["budget"].min(), at[X].min())) - 0.03
+        right = float(max(ch["budget"].max(), min(at[X].max(), ch["budget"].max() + 0.2)))
         for cas in sorted(ch["cas"].unique(), key=plotting.cas_sort_key):
             g = ch[ch["cas"] == cas].sort_values("budget")
             color = plotting.cas_color(cas)
@@ -355,10 +374,18 @@ def draw(points: pd.DataFrame):
             band = g[g[f"{Y}_lo"].notna()]
             ax.fill_between(band["budget"], band[f"{Y}_lo"].clip(lower=floor),
                             band[f"{Y}_hi"], color=color, alpha=0.18, lw=0)
-            p = at[(at["kind"] == "paper") & (at["cas"] == cas)]
-            ax.plot(p[X], p[Y], "x", color=color, ms=9, mew=2)
-            q = at[(at["kind"] == "paper setting") & (at["cas"] == cas)]
-            ax.plot(q[X], q[Y], "s", mfc="none", mec=color, ms=8, mew=1.5)
+            for kind, style in (("paper", dict(marker="x", color=color, ms=9, mew=2)),
+                                ("paper setting", dict(marker="s", mfc="none", mec=color,
+                                                       ms=8, mew=1.5))):
+                q = at[(at["kind"] == kind) & (at["cas"] == cas)]
+                inside = q[X] <= right
+                ax.plot(q.loc[inside, X], q.loc[inside, Y], ls="none", **style)
+                for _, far in q[~inside].iterrows():   # beyond the budgets: at the edge
+                    ax.plot([right], [far[Y]], ls="none", **style)
+                    ax.annotate(f"route {far[X]:.2f} →", (right, far[Y]), xytext=(-4, 6),
+                                textcoords="offset points", ha="right", fontsize=7,
+                                color=color)
+        ax.set_xlim(left, right + 0.03)
         plotting.log_nmac_axis(ax)
         ax.set_title(f"rate {rate:g} flights / km²-h")
         ax.set_xlabel("route budget (normalized route length)")
@@ -393,9 +420,7 @@ def budget_table(rows: pd.DataFrame, vd: dict) -> tuple[pd.DataFrame, pd.DataFra
     rows (`load_rows`, or the committed ones) and its settings `vd` (verdict.json)."""
     from dac.analysis import pareto
 
-    budgets = {"route": budgets_by_rate(vd["route_budgets"], vd["rates"]),
-               "nmac": budgets_by_rate(vd["nmac_budgets"], vd["rates"])}
-    table = verdict(rows, budgets, pareto.knob_columns(vd["grids"]))
+    table = verdict(rows, budgets(vd, vd["rates"]), pareto.knob_columns(vd["grids"]))
     order = {float(r): i for i, r in enumerate(vd["rates"])}
     table = table.sort_values(["direction", "rate", "budget", "cas"], kind="stable",
                               key=lambda c: c.map(order) if c.name == "rate" else c,

@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dac.analysis import budget, pareto, plotting
+from dac.analysis import budget, pareto, plotting, robustness
 from dac.analysis import summary as analysis
+from dac.analysis.budget import ci_text
 from dac.analysis.pages import PageError
 from dac.core import paper
 from dac.core.config import PROJECT_ROOT
@@ -256,14 +257,6 @@ def verdict_table(name: str, root: Path | None = None) -> tuple[pd.DataFrame, pd
     return table.copy(), paper_rows.copy()
 
 
-def _ci(m, lo, hi, spec: str) -> str:
-    if pd.isna(m):
-        return ""
-    if pd.isna(lo):
-        return format(m, spec)
-    return f"{m:{spec}} [{lo:{spec}}, {hi:{spec}}]"
-
-
 def verdict_budget(name: str, root: Path | None = None) -> str:
     """The verdict's budget table: per rate, budget and CAS the setting chosen on the
     held-out seeds, read on the reported ones (95 % intervals, networks a random effect),
@@ -285,14 +278,14 @@ def verdict_budget(name: str, root: Path | None = None) -> str:
         "setting": [k if st == "chosen" else ("none within the budget" if k is None or
                                               pd.isna(k) else f"{k} ({st})")
                     for k, st in zip(table["knob"], table["status"], strict=True)],
-        "NMAC (×10⁻³) [95% CI]": [_ci(r[budget.Y], r[f"{budget.Y}_lo"], r[f"{budget.Y}_hi"],
+        "NMAC (×10⁻³) [95% CI]": [ci_text(r[budget.Y], r[f"{budget.Y}_lo"], r[f"{budget.Y}_hi"],
                                       ".3g") for _, r in table.iterrows()],
-        "route [95% CI]": [_ci(r[budget.X], r[f"{budget.X}_lo"], r[f"{budget.X}_hi"], ".3f")
+        "route [95% CI]": [ci_text(r[budget.X], r[f"{budget.X}_lo"], r[f"{budget.X}_hi"], ".3f")
                            for _, r in table.iterrows()],
         "networks × seeds": [f"{int(n)}×{int(s)}" if n else "" for n, s in
                              zip(table["networks"], table["seeds"], strict=True)],
         "difference to the best": [
-            "" if pd.isna(r["diff"]) else objective[r["direction"]] + " " + _ci(
+            "" if pd.isna(r["diff"]) else objective[r["direction"]] + " " + ci_text(
                 r["diff"], r["diff_lo"], r["diff_hi"], spec[r["direction"]])
             for _, r in table.iterrows()],
         "p (Holm)": table["p_holm"].map(lambda v: _fmt_or_blank(v, ".2g")),
@@ -342,12 +335,45 @@ def verdict_summary(name: str, root: Path | None = None) -> str:
             "rate": f"{rate:g}", "budget": f"{what[direction]} {b:g}",
             "best on the held-out seeds": f"{plotting.cas_label(best)} ({top['knob']})",
             "its reported value [95% CI]": (
-                f"{unit} " + _ci(top[objective], top[f"{objective}_lo"],
+                f"{unit} " + ci_text(top[objective], top[f"{objective}_lo"],
                                  top[f"{objective}_hi"], spec)
                 if top["status"] == "chosen" else top["status"]),
             "not significantly different": _names(same), "significantly worse": _names(worse),
             "significantly better": _names(better), "not read": _names(unread)})
     return plotting.to_markdown(pd.DataFrame(rows))
+
+
+def verdict_overview(name: str, root: Path | None = None) -> str:
+    """The verdict at a glance: one row per rate, one column per budget (NMAC budgets, which
+    differ by rate, by rank with the value in the cell), each cell the best CAS on the
+    held-out seeds, `*` where every other CAS read there is significantly worse after Holm,
+    else `≈` and the CAS not significantly different from it (`!` and a name: a CAS
+    significantly better on the reported seeds)."""
+    table, _ = verdict_table(name, root)
+    rows: dict = {}
+    for (direction, rate, b), g in table.groupby(["direction", "rate", "budget"], sort=False):
+        best = g["best"].iloc[0]
+        rec = rows.setdefault(rate, {"rate": f"{rate:g}"})
+        if direction == "route":
+            col, where = f"route ≤ {b:g}", ""
+        else:       # NMAC budgets differ by rate: columns by rank, the value in the cell
+            mine = sorted(table.loc[(table["direction"] == "nmac") & (table["rate"] == rate),
+                                    "budget"].unique())
+            col, where = f"NMAC budget {mine.index(b) + 1}", f"≤ {b:g}: "
+        if not best:
+            rec[col] = where + "none"
+            continue
+        same = g[g["call"] == "no significant difference"]["cas"]
+        better = g[g["call"].str.endswith(" lower") & (g["call"] != f"{best} lower")]["cas"]
+        text = where + plotting.cas_label(best)
+        if len(better):
+            text += " ! " + _names(better) + " better"
+        elif len(same):
+            text += " ≈ " + _names(same)
+        elif (g["call"] == f"{best} lower").any():
+            text += " *"
+        rec[col] = text
+    return plotting.to_markdown(pd.DataFrame(list(rows.values())).fillna(""))
 
 
 def verdict_paper_settings(name: str, root: Path | None = None) -> str:
@@ -364,9 +390,9 @@ def verdict_paper_settings(name: str, root: Path | None = None) -> str:
         out.append({
             "rate": f"{r['rate']:g}", "CAS": plotting.cas_label(r["cas"]),
             "setting": r["knob"],
-            "NMAC (×10⁻³) [95% CI]": _ci(r[budget.Y], r[f"{budget.Y}_lo"],
+            "NMAC (×10⁻³) [95% CI]": ci_text(r[budget.Y], r[f"{budget.Y}_lo"],
                                          r[f"{budget.Y}_hi"], ".3g"),
-            "route [95% CI]": _ci(r[budget.X], r[f"{budget.X}_lo"], r[f"{budget.X}_hi"],
+            "route [95% CI]": ci_text(r[budget.X], r[f"{budget.X}_lo"], r[f"{budget.X}_hi"],
                                   ".3f"),
             "networks × seeds": f"{int(r['networks'])}×{int(r['seeds'])}",
             "paper NMAC": _fmt_or_blank(p[budget.Y].iloc[0], ".3g") if len(p) else "",
@@ -384,10 +410,8 @@ def verdict_choices(name: str, root: Path | None = None) -> str:
     if rows.empty:
         raise PageError(f"experiment {name!r} has no held-out (tune) rows yet")
     rates = sorted(float(r) for r in rows["rate"].unique())
-    budgets = {"route": budget.budgets_by_rate(vd["route_budgets"], rates),
-               "nmac": budget.budgets_by_rate(vd["nmac_budgets"], rates)}
     carry = pareto.knob_columns(vd["grids"])
-    chosen = budget.choose(rows, budgets, carry)
+    chosen = budget.choose(rows, budget.budgets(vd, rates), carry)
     counts = budget.setting_means(rows, "tune")[["rate", "cas", "knob", "runs"]]
     chosen = chosen.merge(counts, on=["rate", "cas", "knob"], how="left")
     what = {"route": "route within", "nmac": "NMAC within"}
@@ -406,6 +430,61 @@ def verdict_choices(name: str, root: Path | None = None) -> str:
         "settings tried": chosen["settings_tried"],
     })
     return plotting.to_markdown(out.sort_values("_o", kind="stable").drop(columns="_o"))
+
+
+def surveillance_rows(name: str, root: Path | None = None) -> pd.DataFrame:
+    """The robustness table of surveillance experiment `name` (`python -m dac.robustness`)
+    from its committed rows and the verdict's choices it flew (its surveillance.json, kept in
+    the manifest): `robustness.verdict_table`."""
+    record = manifest(name, root).get("surveillance")
+    if not record:
+        raise PageError(f"experiment {name!r} has no surveillance record (surveillance.json)")
+    return robustness.verdict_table(runs(name, "airspace", root=root), record["verdict_grids"],
+                                    pd.DataFrame(record["choices"]))
+
+
+def surveillance_table(name: str, root: Path | None = None) -> str:
+    """Every condition's rows of the robustness table (`robustness.markdown`)."""
+    return robustness.markdown(surveillance_rows(name, root))
+
+
+def surveillance_stress(name: str, root: Path | None = None) -> str:
+    """The stress test of surveillance experiment `name` (`robustness.stress_table`: P(NMAC)
+    averaged over 2-7 aircraft, per budget, level and CAS, against the budget's best)."""
+    record = manifest(name, root).get("surveillance") or {}
+    if "stress" not in record:
+        raise PageError(f"experiment {name!r} has no surveillance record with a stress test")
+    t = robustness.stress_table(runs(name, "stress", root=root), record["verdict_grids"],
+                                pd.DataFrame(record["choices"]), record["stress"]["rate"])
+    return robustness.markdown(t, "P(NMAC) over 2-7 aircraft", 3)
+
+
+def surveillance_summary(name: str, root: Path | None = None) -> str:
+    """One row per (rate, budget): the budget's best CAS on the verdict's held-out seeds, and
+    per condition (surveillance level, unequipped share) its NMAC and whether it holds (no
+    CAS significantly below it after Holm), else the CAS below it and by how much."""
+    t = surveillance_rows(name, root)
+    out = []
+    for (rate, bud), g in t.groupby(["rate", "budget"], sort=True):
+        ref = g["reference"].iloc[0]
+        rec = {"rate": f"{rate:g}", "budget": bud, "best (held-out)": plotting.cas_label(ref)}
+        for (level, share), c in g.groupby(["level", "unequipped"], sort=False):
+            mine = c[c["cas"] == ref]
+            below = c[c["significant"] & (c["diff"] < 0)].sort_values("mean")
+            text = "" if mine.empty else f"{mine['mean'].iloc[0]:.2f}"
+            if len(below):
+                b = below.iloc[0]
+                text += (f", {plotting.cas_label(b['cas'])} lower by {-b['diff']:.2f} "
+                         f"[{-b['diff_hi']:.2f}, {-b['diff_lo']:.2f}]")
+            else:
+                text += " holds"
+            rec[f"{level}, {share:.0%} unequipped"] = text
+        out.append(rec)
+    levels = list(dict.fromkeys(["ideal", "adsb", "degraded", *t["level"]]))
+    order = sorted((c for c in out[0] if "unequipped" in c),
+                   key=lambda c: (levels.index(c.split(",")[0]), c)) if out else []
+    df = pd.DataFrame(out)
+    return plotting.to_markdown(df[["rate", "budget", "best (held-out)", *order]])
 
 
 def surveillance_levels() -> str:
@@ -447,7 +526,13 @@ def generators(root: Path | None = None) -> dict[str, Callable[[], str]]:
             out[f"{name}/verdict_choices"] = partial(verdict_choices, name, root)
             out[f"{name}/verdict_budget"] = partial(verdict_budget, name, root)
             out[f"{name}/verdict_summary"] = partial(verdict_summary, name, root)
+            out[f"{name}/verdict_overview"] = partial(verdict_overview, name, root)
             out[f"{name}/verdict_paper_settings"] = partial(verdict_paper_settings, name, root)
+        if json.loads(m.read_text()).get("surveillance"):
+            out[f"{name}/surveillance_table"] = partial(surveillance_table, name, root)
+            out[f"{name}/surveillance_summary"] = partial(surveillance_summary, name, root)
+            if "stress" in kinds:
+                out[f"{name}/surveillance_stress"] = partial(surveillance_stress, name, root)
         if json.loads(m.read_text()).get("timings"):
             out[f"{name}/stage_times"] = partial(stage_times, name, root)
     return out
