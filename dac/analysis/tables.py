@@ -244,10 +244,8 @@ def _verdict_table(name: str, root: Path | None) -> tuple[pd.DataFrame, pd.DataF
     # a rate whose report has not run yet is left out (its choices: `verdict_choices`)
     reported = rows.loc[rows["split"] == "report", "rate"].unique()
     rows = rows[rows["rate"].isin(reported)]
-    order = [float(r) for r in vd["rates"]]
-    rates = [r for r in order if (rows["rate"] == r).any()]
-    rates += sorted(set(rows["rate"].astype(float)) - set(rates))
-    return budget.budget_table(rows, {**vd, "rates": rates})
+    # rates ascending (a sitting's verdict.json names only the rates it ran)
+    return budget.budget_table(rows, {**vd, "rates": sorted(set(rows["rate"].astype(float)))})
 
 
 def verdict_table(name: str, root: Path | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
