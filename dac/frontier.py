@@ -295,18 +295,17 @@ def _tables(grid: dict) -> list:
 
 def verdict_train_commands(cfg, overrides: list[str], networks=None) -> list[list[str]]:
     """`dac.train` of every network the corrected CAS fly (or of `networks` only), network
-    by network: per network seed, every encoding and table."""
+    by network: per network seed, every corrected CAS and table. Trained as `cas=<cas>`, so
+    a CAS's own correction settings (its encoding, its training environment:
+    corrected_closest_airspace's `correction/env: airspace`) key and train its network."""
     vd = verdict_settings(cfg)
     child = child_overrides(overrides)
-    encodings = {cas: str(compose([f"cas={cas}"]).cas.encoding)
-                 for cas in _corrected(vd["grids"])}
     cmds = []
     for k in (vd["networks"] if networks is None else networks):
-        for cas, enc in encodings.items():
+        for cas in _corrected(vd["grids"]):
             for table in _tables(vd["grids"][cas]):
                 weights = [] if table is None else [f"mdp.reward.w_conflict={fmt_value(table)}"]
-                cmds.append(PY + ["dac.train", f"correction={enc}", *child, *weights,
-                                  f"seed={k}"])
+                cmds.append(PY + ["dac.train", f"cas={cas}", *child, *weights, f"seed={k}"])
     return cmds
 
 

@@ -88,10 +88,11 @@ def verdict_record(sv: dict) -> dict:
     return json.loads(path.read_text())
 
 
-def choices(sv: dict) -> pd.DataFrame:
+def choices(sv: dict, vd: dict | None = None) -> pd.DataFrame:
     """The verdict's rule on its held-out seeds for the CAS, rates and budgets of `sv`
-    (`budget.choose`, knob columns carried), with each budget's best CAS (`best`)."""
-    vd = verdict_record(sv)
+    (`budget.choose`, knob columns carried), with each budget's best CAS (`best`); `vd`: the
+    verdict's record (`verdict_record(sv)`, read when not given)."""
+    vd = verdict_record(sv) if vd is None else vd
     grids = vd["grids"]
     tuned = [c for c in sv["cas"] if c != "nocas"]
     bad = [c for c in tuned if c not in grids]
@@ -141,10 +142,28 @@ def _stress_now(sv: dict) -> bool:
     return float(sv["stress"]["rate"]) in [float(r) for r in sv["rates"]]
 
 
+def _stress_overrides(overrides: list[str]) -> list[str]:
+    """The child overrides a stress cell takes: a `sim.*` key the stress simulator lacks (an
+    airspace key such as sim.duration_s) is the airspace runs' alone and is left out."""
+    stress = compose(["sim=stress"])
+    out = []
+    for o in child_overrides(overrides):
+        key = o.lstrip("+~").split("=", 1)[0]
+        if key.startswith("sim.") and OmegaConf.select(stress, key, default=_ABSENT) is _ABSENT:
+            continue
+        out.append(o)
+    return out
+
+
+_ABSENT = object()
+
+
 def stress_commands(cfg, overrides: list[str], sv: dict, flown) -> list[list[str]]:
     """The stress test (`sim=stress`) of the points chosen at `study.surveillance.stress.rate`
-    under every level (it has no unequipped flights), on the stress seeds, every network."""
+    under every level (it has no unequipped flights), on the stress seeds, every network;
+    the sitting's overrides less the airspace-only `sim.*` keys (`_stress_overrides`)."""
     st = sv["stress"]
+    child = _stress_overrides(overrides)
     out = []
     for cas, setting in flown:
         nets = (["cas.train_seed=" + csv_values(sv["networks"])]
@@ -153,8 +172,7 @@ def stress_commands(cfg, overrides: list[str], sv: dict, flown) -> list[list[str
                     *[f"{k}={fmt_value(v)}" for k, v in setting.items()],
                     "sim/surveillance=" + ",".join(sv["levels"]),
                     "seed=" + csv_values(st["seeds"]), *nets,
-                    f"sweep_id={cfg.study.name}/stress", *joblib_launcher(cfg),
-                    *child_overrides(overrides)])
+                    f"sweep_id={cfg.study.name}/stress", *joblib_launcher(cfg), *child])
     return out
 
 
@@ -176,12 +194,13 @@ def plan(sv: dict, picked: pd.DataFrame, grids: dict) -> dict:
                            "seeds": len(sv["seeds"]), "networks": len(sv["networks"])}}
 
 
-def write_record(root: Path, sv: dict, picked: pd.DataFrame) -> Path:
-    """`<root>/surveillance.json`: the settings and the verdict's choices flown."""
+def write_record(root: Path, sv: dict, picked: pd.DataFrame, grids: dict | None = None) -> Path:
+    """`<root>/surveillance.json`: the settings and the verdict's choices flown (`grids`:
+    the verdict's, read from its record when not given)."""
     out = root / RECORD
     out.parent.mkdir(parents=True, exist_ok=True)
     record = {**{k: v for k, v in sv.items() if k != "verdict"},
-              "verdict_grids": verdict_record(sv)["grids"],
+              "verdict_grids": verdict_record(sv)["grids"] if grids is None else grids,
               "choices": json.loads(picked.to_json(orient="records"))}
     with atomic_write(out) as tmp:
         tmp.write_text(json.dumps(record, indent=2))
@@ -213,8 +232,9 @@ def main(argv: list[str]) -> dict:
     try:
         cfg = compose(argv)
         sv = settings(cfg)
-        picked = choices(sv)
-        grids = verdict_record(sv)["grids"]
+        vd = verdict_record(sv)
+        picked = choices(sv, vd)
+        grids = vd["grids"]
         size = plan(sv, picked, grids)
         print(json.dumps({"plan": size}, indent=1), flush=True)
         if want_plan:
@@ -226,7 +246,7 @@ def main(argv: list[str]) -> dict:
         entry.fail(str(err))
     entry.handle_signals()
     root = Path(cfg.paths.multirun) / str(cfg.study.name)
-    write_record(root, sv, picked)
+    write_record(root, sv, picked, grids)
     stages = list(sv.get("stages", STAGES))
     timings = {}
     if "runs" in stages:

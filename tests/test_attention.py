@@ -85,14 +85,15 @@ def test_no_intruder_gives_finite_values_and_gradients():
 
 
 def test_network_choice_and_its_errors():
-    """`correction=attention` builds the attention network for its 99-value input; the
+    """`correction=attention` builds the attention network for its 6 K + 3-value input (K 8:
+    51 values); the
     attention network on a 4-slot encoding, an unknown network and heads that do not divide
     embed fail naming their key."""
     cfg = compose(["correction=attention"])
     enc = Encoder.from_config(cfg.correction)
-    assert (enc.n_slots, enc.obs_dim) == (16, 99)
+    assert (enc.n_slots, enc.obs_dim) == (8, 51)
     net = build_network(cfg.correction.dqn, enc)
-    assert isinstance(net, AttentionCorrectionNet) and net.arch["obs_dim"] == 99
+    assert isinstance(net, AttentionCorrectionNet) and net.arch["obs_dim"] == 51
     closest = Encoder.from_config(compose(["correction=closest"]).correction)
     with pytest.raises(ConfigError, match="correction.dqn.network.*attention"):
         build_network(cfg.correction.dqn, closest)
@@ -235,7 +236,7 @@ def test_tiny_training_is_deterministic_and_its_network_loads_back(tmp_path, sma
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     back, extra = load_network(path)
     assert isinstance(back, AttentionCorrectionNet) and extra["complete"]
-    x, *_ = _obs(np.random.default_rng(5), k=16)
+    x, *_ = _obs(np.random.default_rng(5), k=int(cfg.correction.max_intruders))
     with torch.no_grad():
         assert torch.equal(back(x), again(x))
 
@@ -293,8 +294,8 @@ def test_keys_leave_the_mlp_default_out_and_key_the_attention_network():
     assert given == base
     att = compose(["cas=corrected_attention", "rate=40"])
     key = network_key(att)["correction"]
-    assert key["encoding"] == "attention" and key["max_intruders"] == 16
-    assert {key["dqn"][k] for k in ("network", "embed", "heads")} == {"attention", 32, 4}
+    assert key["encoding"] == "attention" and key["max_intruders"] == 8
+    assert [key["dqn"][k] for k in ("network", "embed", "heads")] == ["attention", 16, 2]
     assert result_keys(att)["network_key"] != base["network_key"]
     assert "network" not in network_key(compose(["correction=attention",
                                                  "correction.dqn.network=mlp"]))["correction"]["dqn"]
@@ -318,7 +319,7 @@ def test_config_checks_refuse_the_numba_forward_and_a_slot_encoding_before_train
 
 
 def test_gymnasium_env_of_the_attention_encoding(small_table):
-    """The single-environment Gymnasium view passes gymnasium's checker with the 99-value
+    """The single-environment Gymnasium view passes gymnasium's checker with the 51-value
     input (its bounds hold the presence flags). Mutation tried: the flags left out of the
     observation space's bounds."""
     from gymnasium.utils.env_checker import check_env
@@ -326,7 +327,7 @@ def test_gymnasium_env_of_the_attention_encoding(small_table):
     from dac.correction.env import make_env
 
     env = make_env(compose(["experiment=correction_smoke", "correction=attention"]), small_table)
-    assert env.observation_space.shape == (99,)
+    assert env.observation_space.shape == (51,)
     check_env(env, skip_render_check=True)
     obs, _ = env.reset(seed=0)
     for _ in range(40):
@@ -335,17 +336,18 @@ def test_gymnasium_env_of_the_attention_encoding(small_table):
 
 
 def test_cas_all_leaves_out_the_variants_marked_not_in_all():
-    """`cas=all` (dac.run) and `study.cas: all` fly every CAS option but corrected_attention
-    (`cas.in_all: false`: not yet trained at full size), which flies when named; the marker
-    is in no result key."""
+    """`cas=all` (dac.run) and `study.cas: all` fly every CAS option but the variants beyond
+    the paper (`cas.in_all: false`: not yet trained at full size), which fly when named; the
+    marker is in no result key."""
     from dac.analysis.results import result_keys
     from dac.cli.entry import expand_all
     from dac.core.config import group_options
     from dac.study import _cas_list
 
     every = group_options("cas")
-    assert "corrected_attention" in every
-    want = [c for c in every if c != "corrected_attention"]
+    beyond = {"corrected_attention", "corrected_closest_airspace", "corrected_attention_airspace"}
+    assert beyond <= set(every)
+    want = [c for c in every if c not in beyond]
     expanded = next(a for a in expand_all(["cas=all"]) if a.startswith("cas="))
     assert expanded == "cas=" + ",".join(want)
     assert _cas_list(compose([]).study) == want

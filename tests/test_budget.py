@@ -363,6 +363,38 @@ def test_the_verdict_preset_plan_and_commands():
         frontier.verdict_settings(bad)
 
 
+def test_the_training_commands_key_the_committed_networks_and_an_airspace_cas_its_own():
+    """Trained as `cas=<cas>`, the verdict's 40 networks keep the keys of the 40 committed
+    ones (results/verdict/manifest.json, trained as `correction=<encoding>`); a corrected
+    CAS whose config trains in the airspace (corrected_closest_airspace) gets networks keyed
+    by that environment, not the ring's."""
+    from dac import frontier
+    from dac.core.artifacts import config_hash
+    from dac.core.config import PROJECT_ROOT
+    from dac.correction.policy import network_key
+    from omegaconf import open_dict
+
+    manifest = json.loads((PROJECT_ROOT / "results" / "verdict" / "manifest.json").read_text())
+    cfg = compose(["experiment=verdict"])
+    assert sorted(frontier.verdict_network_keys(cfg, ["experiment=verdict"])) \
+        == sorted(manifest["networks"])
+    over = ["experiment=verdict", "study.verdict.networks=[0]", "study.verdict.tune_networks=[0]"]
+    one = compose(over)
+    with open_dict(one):
+        one.study.verdict.grids = {c: {"mdp.reward.w_conflict": [250.0], "cas.w_c": [0.05]}
+                                   for c in ("corrected_closest_airspace", "corrected_closest")}
+        one.study.verdict.paper_settings = {}
+    train = frontier.verdict_train_commands(one, over)
+    assert [c[c.index("dac.train") + 1] for c in train] == ["cas=corrected_closest_airspace",
+                                                             "cas=corrected_closest"]
+    airspace, ring = frontier.verdict_network_keys(one, over)
+    assert airspace != ring and ring in manifest["networks"]
+    flown = compose(["sim=airspace", "cas=corrected_closest_airspace",
+                     "mdp.reward.w_conflict=250.0", "cas.train_seed=0"])
+    assert flown.correction.env.kind == "airspace"
+    assert config_hash(network_key(flown)) == airspace
+
+
 def test_a_verdict_split_over_sittings_keeps_every_sittings_stage_times(tmp_path):
     from dac import frontier
 

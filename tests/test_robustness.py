@@ -197,7 +197,12 @@ def test_the_experiment_flies_the_verdicts_held_out_choices(tmp_path, monkeypatc
         assert "seed=0,1,2,3,4,5,6,7,8,9" in cmd and "sweep_id=surveillance/runs" in cmd
         assert ("cas.train_seed=0,1,2" in cmd) == ("cas=corrected_closest" in cmd)
     assert "mdp.reward.w_conflict=1500.0" in cmds[1] and "cas.w_c=0.01" in cmds[0]
-    stress = driver.stress_commands(cfg, argv, sv, points)
+    stress = driver.stress_commands(cfg, argv + ["sim.duration_s=300", "sim.dt=1.0"], sv,
+                                    points)
+    # an airspace-only key stays with the airspace runs; a key both simulators have goes on
+    assert all("sim.duration_s=300" not in c and "sim.dt=1.0" in c for c in stress)
+    assert all("sim.duration_s=300" in c for c in driver.commands(
+        cfg, argv + ["sim.duration_s=300"], sv, 40.0, points))
     assert [c[4:6] for c in stress] == [["sim=stress", f"cas={c}"] for c, _ in points]
     for cmd in stress:
         assert "sim/surveillance=ideal,adsb,degraded" in cmd and "seed=0,1,2" in cmd

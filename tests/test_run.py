@@ -98,9 +98,10 @@ def test_bad_input_through_run_experiment():
 def test_cas_all_expands_to_every_option_and_turns_on_multirun():
     argv = expand_all(["cas=all", "rate=5,10"])
     assert argv[0] == "--multirun"
-    # every option but those marked cas.in_all: false (corrected_attention)
-    assert argv[1] == "cas=" + ",".join(c for c in group_options("cas")
-                                        if c != "corrected_attention")
+    # every option but those marked cas.in_all: false (the variants beyond the paper)
+    beyond = {"corrected_attention", "corrected_closest_airspace", "corrected_attention_airspace"}
+    assert beyond <= set(group_options("cas"))
+    assert argv[1] == "cas=" + ",".join(c for c in group_options("cas") if c not in beyond)
     assert expand_all(["-m", "cas=all"])[0] == "-m" and len(expand_all(["-m", "cas=all"])) == 2
     assert expand_all(["cas=nocas"]) == ["cas=nocas"]
 

@@ -18,7 +18,8 @@ import sys
 from pathlib import Path
 
 CAS = ("nocas", "vicas_multi", "vicas_closest", "vicas_sum", "mvp", "corrected_closest",
-       "corrected_sector", "corrected_attention")
+       "corrected_sector", "corrected_attention", "corrected_closest_airspace",
+       "corrected_attention_airspace")
 # per CAS: each simulator, a cell key, another table, a reward weight, a preset
 SETTINGS = (("sim=airspace",), ("sim=stress",), ("sim=alerts", "rate=60", "seed=3"),
             ("sim=airspace", "mdp=small", "mdp.reward.w_conflict=250.0"),

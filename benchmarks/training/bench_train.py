@@ -3,6 +3,9 @@
     python benchmarks/training/bench_train.py                     # default mdp (mid3) table
     python benchmarks/training/bench_train.py --mdp small --quick
     python benchmarks/training/bench_train.py --mdp small --correction attention   # issue 37
+    python benchmarks/training/bench_train.py --mdp small --correction attention --envs '' \
+        --batches 1024 --threads 1 --train '' correction.max_intruders=16 \
+        correction.dqn.embed=32 correction.dqn.heads=4     # updates/s of one network size
 
 1. environment steps/s of `TrafficBatch` (random ownship actions), per number of batched envs;
 2. gradient updates/s of `gradient_step` per batch size and torch thread count;
@@ -89,17 +92,21 @@ def main() -> None:
     ap.add_argument("--train-steps", type=int, default=20000)
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("overrides", nargs="*", help="config overrides (e.g. correction.dqn.embed=32)")
     args = ap.parse_args()
     if args.quick:
         args.seconds, args.train_steps = 1.0, 6000
-    base = [f"correction={args.correction}"] + ([f"mdp={args.mdp}"] if args.mdp else [])
+    base = ([f"correction={args.correction}"] + ([f"mdp={args.mdp}"] if args.mdp else [])
+            + list(args.overrides))
     cfg = compose(base)
     table = table_from_config(cfg, progress=False)
     torch.set_num_threads(1)
     print(f"mdp={cfg.mdp.name} correction={cfg.correction.name} "
           f"n_intruders={dict(cfg.correction.env.n_intruders)} torch={torch.__version__}")
+    if args.overrides:
+        print("overrides:", " ".join(args.overrides))
     print("\n1. environment steps/s (random actions)")
-    for n in map(int, args.envs.split(",")):
+    for n in map(int, filter(None, args.envs.split(","))):
         print(f"   n_envs={n:3d}: {bench_env(cfg, table, n, args.seconds):9.0f} steps/s")
     print("\n2. gradient updates/s")
     for t in map(int, args.threads.split(",")):
@@ -109,7 +116,7 @@ def main() -> None:
     print(f"\n3. end-to-end training ({args.train_steps} steps, learning from step 2000, "
           f"threads=1)")
     total = int(cfg.correction.dqn.total_steps)
-    for spec in args.train.split(","):
+    for spec in filter(None, args.train.split(",")):
         e, b, f = spec.split(":")
         over = base + [f"correction.env.n_envs={e}", f"correction.dqn.batch_size={b}",
                        f"correction.dqn.train_freq={f}"]

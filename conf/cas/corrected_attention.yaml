@@ -1,7 +1,7 @@
 # @package _global_
 # CorrectedAttention (beyond the paper, issue 37): VICASMulti plus a deep correction whose
-# network attends over the 16 nearest sensed intruders (correction=attention). Q_lo
-# (cas.q_lo: slots) fuses the 16 encoded intruders: VICASMulti's max-min wherever at most 16
+# network attends over the 8 nearest sensed intruders (correction=attention). Q_lo
+# (cas.q_lo: slots) fuses the 8 encoded intruders: VICASMulti's max-min wherever at most 8
 # are sensed. Everything else: _corrected.yaml.
 defaults:
   - _corrected

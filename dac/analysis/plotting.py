@@ -22,6 +22,8 @@ CAS_LABELS = {
     "corrected_sector": "CorrectedSector",
     "corrected_closest": "CorrectedClosest",
     "corrected_attention": "CorrectedAttention",
+    "corrected_closest_airspace": "CorrectedClosest (airspace-trained)",
+    "corrected_attention_airspace": "CorrectedAttention (airspace-trained)",
     "mvp": "MVP",
 }
 # the paper's colours (black, blue, red, magenta, pink), a little darker so they print
@@ -33,6 +35,8 @@ CAS_COLORS = {
     "corrected_sector": "#c000c0",
     "corrected_closest": "#ff7fbf",
     "corrected_attention": "#00827f",
+    "corrected_closest_airspace": "#9b1d5a",
+    "corrected_attention_airspace": "#004d4a",
     "mvp": "#e69f00",
 }
 _EXTRA_COLORS = ("#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#ff7f0e", "#9467bd")
