@@ -272,7 +272,14 @@ def verdict_settings(cfg) -> dict:
     require(len(vd["seeds"]) >= 2, "study.verdict.seeds",
             "needs at least 2 reported seeds (the paired intervals)", vd["seeds"])
     verdict_stages(vd)
-    for cas, setting in vd.get("paper_settings", {}).items():
+    fly = vd.pop("fly", None)
+    vd["paper_settings"] = vd.get("paper_settings") or {}
+    if fly is not None:     # a preset flying some of the grids (experiment=ablation)
+        bad = [c for c in fly if c not in vd["grids"]]
+        require(not bad, "study.verdict.fly", f"valid: {', '.join(vd['grids'])}", bad)
+        vd["grids"] = {c: g for c, g in vd["grids"].items() if c in fly}
+        vd["paper_settings"] = {c: s for c, s in vd["paper_settings"].items() if c in fly}
+    for cas, setting in vd["paper_settings"].items():
         require(cas in vd["grids"], "study.verdict.paper_settings",
                 f"has no grid; valid: {', '.join(vd['grids'])}", cas)
         require(set(setting) == set(vd["grids"][cas]), "study.verdict.paper_settings",

@@ -395,6 +395,34 @@ def test_the_training_commands_key_the_committed_networks_and_an_airspace_cas_it
     assert config_hash(network_key(flown)) == airspace
 
 
+def test_the_ablation_preset_flies_the_two_by_two_beside_vicas_multi_by_the_verdicts_rule():
+    """experiment=ablation: the verdict's seeds, networks and budgets; only the CAS of
+    `study.verdict.fly` (VICASMulti and the four corrected CAS of environment x encoder),
+    no paper settings; its ring-trained closest networks are the verdict's committed ones
+    (same keys), the three other cells train their own; a bad `fly` names the valid grids."""
+    from dac import frontier
+    from dac.core.config import PROJECT_ROOT
+
+    verdict = frontier.verdict_settings(compose(["experiment=verdict"]))
+    cfg = compose(["experiment=ablation"])
+    ab = frontier.verdict_settings(cfg)
+    assert list(ab["grids"]) == ["vicas_multi", "corrected_closest", "corrected_attention",
+                                 "corrected_closest_airspace", "corrected_attention_airspace"]
+    assert ab["paper_settings"] == {} and "fly" not in ab
+    for key in ("seeds", "tune_seeds", "networks", "tune_networks"):
+        assert ab[key] == verdict[key]
+    for direction, by_rate in ab["budgets"].items():
+        assert by_rate == {r: verdict["budgets"][direction][r] for r in ab["rates"]}
+    assert ab["grids"]["vicas_multi"] == verdict["grids"]["vicas_multi"]
+    keys = frontier.verdict_network_keys(cfg, ["experiment=ablation"])
+    manifest = json.loads((PROJECT_ROOT / "results" / "verdict" / "manifest.json").read_text())
+    assert len(set(keys)) == 20 and len(set(keys) & set(manifest["networks"])) == 5
+    assert "fly" not in verdict and verdict["grids"].keys() >= {"vicas_sum", "mvp"}
+    with pytest.raises(ConfigError, match="study.verdict.fly.*valid: vicas_multi"):
+        frontier.verdict_settings(compose(["experiment=ablation",
+                                           "study.verdict.fly=[vicas_multi,vicas_typo]"]))
+
+
 def test_a_verdict_split_over_sittings_keeps_every_sittings_stage_times(tmp_path):
     from dac import frontier
 

@@ -49,6 +49,9 @@ study:
       20: [1.5, 3.0, 6.0]
       10: [0.75, 1.5, 3.0]
       5: [0.5, 1.0, 2.0]
+    # the CAS of `grids` flown (null: every one; a preset flying some, experiment=ablation,
+    # lists them)
+    fly: null
     # the paper's own settings, flown on the reported seeds beside the budget table
     paper_settings:
       vicas_multi: {mdp.reward.w_conflict: 50.0}
