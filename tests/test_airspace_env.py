@@ -131,6 +131,20 @@ def test_the_network_key_names_the_environment(air_cfg, small_outputs):
     assert network_path(air_cfg) != network_path(ring)
 
 
+def test_the_build_hint_of_an_airspace_network_names_its_environment():
+    """A missing airspace-trained network's hint (`train_command`) is a command that builds
+    exactly that network (its key), naming `correction/env=airspace`; the ring's names none."""
+    from dac.correction.policy import train_command
+
+    for cas, env in (("corrected_closest_airspace", "airspace"), ("corrected_closest", None)):
+        cfg = compose([f"cas={cas}"])
+        command = train_command(cfg)
+        assert command.startswith("python -m dac.train ") and "plus the overrides" not in command
+        over = command.split()[3:]
+        assert ("correction/env=airspace" in over) == (env == "airspace")
+        assert network_key(compose(over)) == network_key(cfg)
+
+
 class _Interrupt(Exception):
     pass
 

@@ -129,8 +129,8 @@ def load_or_train(cfg, table=None, progress: bool = True, allow_train: bool = Tr
         partial = partial_path_of(path)
         why = "its cached file is damaged" if damaged else "not cached"
         steps = int(cfg.correction.dqn.total_steps)
-        announce(f"training the correction network correction={cfg.correction.name} "
-                 f"mdp={cfg.mdp.name} seed={cfg.seed} ({steps:,} steps)",
+        announce(f"training the correction network {' '.join(_named(cfg))} "
+                 f"({steps:,} steps)",
                  f"{why} under key {path.stem}"
                  + (f"; resuming from its partial checkpoint {partial}" if partial.exists()
                     else ""), path, "train", steps)
@@ -163,13 +163,22 @@ def interrupted_note(path: Path, partial: Path) -> str:
             "checkpoint (correction.dqn.checkpoint_every): a rerun trains from the start")
 
 
+def _named(cfg) -> list[str]:
+    """The overrides that name a network's config: correction, its training environment
+    when not the paper's ring, mdp and seed."""
+    env = str(cfg.correction.get("env", {}).get("kind", "ring"))
+    return ([f"correction={cfg.correction.name}"]
+            + ([f"correction/env={env}"] if env != "ring" else [])
+            + [f"mdp={cfg.mdp.name}", f"seed={cfg.seed}"])
+
+
 def train_command(cfg, key: dict | None = None) -> str:
     """The `python -m dac.train` command line that builds the network of `cfg`: the first of
     the chosen experiment, none and each `experiment=` option whose network key is `cfg`'s."""
     from dac.core.config import compose, group_options
 
     key = network_key(cfg) if key is None else key
-    base = [f"correction={cfg.correction.name}", f"mdp={cfg.mdp.name}", f"seed={cfg.seed}"]
+    base = _named(cfg)
     chosen = []
     try:   # the experiment the command line chose comes first
         from hydra.core.hydra_config import HydraConfig
