@@ -61,7 +61,7 @@ def test_rows_carry_the_code_state_and_it_changes_no_key(monkeypatch):
     for commit in ("a" * 40, "b" * 40):
         monkeypatch.setattr(results, "code_state",
                             lambda c=commit: {"code_commit": c, "code_dirty": False,
-                                              "dac_version": "9.9"})
+                                              "dac_version": "9.9", "numpy_avx512": False})
         df = results.with_config_columns(pd.DataFrame({"x": [1.0]}), {"cas": "vicas_multi"},
                                          [], results.result_keys(cfg))
         rows.append(df)

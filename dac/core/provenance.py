@@ -11,7 +11,7 @@ from functools import lru_cache
 from dac import __version__
 from dac.core.config import PROJECT_ROOT
 
-PROVENANCE_COLUMNS = ("code_commit", "code_dirty", "dac_version")
+PROVENANCE_COLUMNS = ("code_commit", "code_dirty", "dac_version", "numpy_avx512")
 # what "the code" is: a change under these paths (tracked or new) marks the state dirty
 CODE_PATHS = ("dac", "conf", "hydra_plugins", "pyproject.toml")
 UNKNOWN = "unknown"   # no git checkout (an installed copy, a worker without git)
@@ -36,7 +36,17 @@ def read_code_state(root) -> dict:
             "dac_version": __version__}
 
 
+def numpy_avx512() -> bool:
+    """Whether this process's numpy runs its AVX-512 code paths (`dac.NUMPY_FEATURES_OFF`
+    turns them off when dac is imported before numpy): rows flown with them on may differ
+    in their last bits, then in their numbers, from rows flown on other hosts."""
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    return any(__cpu_features__.get(f, False) for f in ("X86_V4", "AVX512_SKX", "AVX512_ICL"))
+
+
 @lru_cache(maxsize=1)
 def code_state() -> dict:
-    """`read_code_state` of this process's own checkout, read once per process."""
-    return read_code_state(PROJECT_ROOT)
+    """`read_code_state` of this process's own checkout, read once per process, and whether
+    its numpy runs AVX-512 code paths (`numpy_avx512`)."""
+    return {**read_code_state(PROJECT_ROOT), "numpy_avx512": numpy_avx512()}
