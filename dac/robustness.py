@@ -142,6 +142,9 @@ def _stress_now(sv: dict) -> bool:
     return float(sv["stress"]["rate"]) in [float(r) for r in sv["rates"]]
 
 
+_ABSENT = object()
+
+
 def _stress_overrides(overrides: list[str]) -> list[str]:
     """The child overrides a stress cell takes: a `sim.*` key the stress simulator lacks (an
     airspace key such as sim.duration_s) is the airspace runs' alone and is left out."""
@@ -153,9 +156,6 @@ def _stress_overrides(overrides: list[str]) -> list[str]:
             continue
         out.append(o)
     return out
-
-
-_ABSENT = object()
 
 
 def stress_commands(cfg, overrides: list[str], sv: dict, flown) -> list[list[str]]:

@@ -368,11 +368,12 @@ def test_the_training_commands_key_the_committed_networks_and_an_airspace_cas_it
     ones (results/verdict/manifest.json, trained as `correction=<encoding>`); a corrected
     CAS whose config trains in the airspace (corrected_closest_airspace) gets networks keyed
     by that environment, not the ring's."""
+    from omegaconf import open_dict
+
     from dac import frontier
     from dac.core.artifacts import config_hash
     from dac.core.config import PROJECT_ROOT
     from dac.correction.policy import network_key
-    from omegaconf import open_dict
 
     manifest = json.loads((PROJECT_ROOT / "results" / "verdict" / "manifest.json").read_text())
     cfg = compose(["experiment=verdict"])

@@ -2,7 +2,7 @@
 AVX-512 dispatch off before numpy loads (`dac.NUMPY_FEATURES_OFF`), because its float64
 arctan2, arcsin, arctan, exp and log differ there in the last bits from the AVX2 and
 baseline paths (libm's), and dense traffic grows one bit into another run (an MVP cell at
-rate 40 moved by 0.45 NMAC per 1000 flight hours between two hosts; docs/reproduce/determinism.md)."""
+rate 40 moved from NMAC 12.95 to 12.51 between two hosts; docs/reproduce/determinism.md)."""
 
 from __future__ import annotations
 
@@ -60,4 +60,4 @@ def test_this_test_process_runs_the_pinned_paths():
     """The suite itself (conftest imports dac before numpy) flies what the commands fly."""
     assert provenance.code_state()["numpy_avx512"] is False
     y, x = np.array([0.3, -2.0, 1e-3]), np.array([1.0, 0.5, -7.0])
-    assert list(np.arctan2(y, x)) == [math.atan2(p, q) for p, q in zip(y, x)]
+    assert list(np.arctan2(y, x)) == [math.atan2(p, q) for p, q in zip(y, x, strict=True)]
