@@ -8,7 +8,7 @@ from __future__ import annotations
 import subprocess
 from functools import lru_cache
 
-from dac import __version__
+from dac import NUMPY_FEATURES_OFF, __version__
 from dac.core.config import PROJECT_ROOT
 
 PROVENANCE_COLUMNS = ("code_commit", "code_dirty", "dac_version", "numpy_avx512")
@@ -42,7 +42,9 @@ def numpy_avx512() -> bool:
     in their last bits, then in their numbers, from rows flown on other hosts."""
     from numpy._core._multiarray_umath import __cpu_features__
 
-    return any(__cpu_features__.get(f, False) for f in ("X86_V4", "AVX512_SKX", "AVX512_ICL"))
+    # the pinned groups, and numpy's name before 2.3 for the first of them
+    return any(__cpu_features__.get(f, False)
+               for f in (*NUMPY_FEATURES_OFF.split(), "AVX512_SKX"))
 
 
 @lru_cache(maxsize=1)
